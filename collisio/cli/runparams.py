@@ -1,0 +1,256 @@
+"""Where the analysis parameters of a run come from: flags, the sidecar, or the log.
+
+The analysis needs the time step ``dt`` (s) and the outlet geometry (outlet
+width, outlet centre, base height; m).  They are taken, in this order of
+precedence, from
+
+1. command-line flags (``--dt``, ``--outlet-width``, ``--outlet-center``,
+   ``--base-z``), all SI;
+2. the run sidecar (``run.json``) beside, or one folder above, the dumps;
+3. for ``dt`` only: the ``timestep`` command echoed in a LIGGGHTS/LAMMPS log
+   beside the dumps (``log.liggghts``, ``log.lammps`` or ``*.log``).
+
+Anything still missing is a :class:`~collisio.errors.ParameterError` that names
+the flag to pass.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from collisio.errors import ParameterError
+from collisio.sidecar import find_sidecar, load_sidecar
+
+__all__ = ["RunParameters", "find_log", "timestep_from_log", "resolve_run_parameters"]
+
+log = logging.getLogger(__name__)
+
+#: Log names looked for beside the dumps, in this order (then ``*.log``).
+LOG_NAMES: tuple[str, ...] = ("log.liggghts", "log.lammps")
+
+_TIMESTEP = re.compile(r"^\s*timestep\s+(\S+)")
+_UNITS = re.compile(r"^\s*units\s+(\S+)")
+
+
+@dataclass(frozen=True)
+class RunParameters:
+    """Parameters of one run, each with where it came from.
+
+    Attributes
+    ----------
+    dt : float
+        Integration time step, s.
+    outlet_width : float
+        Outlet width D, m.
+    outlet_center_x : float
+        x of the outlet centre, m.
+    base_z : float
+        z of the silo base, m.
+    sidecar : dict or None
+        The loaded sidecar, if one was found.
+    sources : dict of str to str
+        For each parameter name, ``"flag"``, ``"sidecar"`` or ``"log <path>"``.
+    """
+
+    dt: float
+    outlet_width: float
+    outlet_center_x: float
+    base_z: float
+    sidecar: dict[str, Any] | None = None
+    sources: dict[str, str] = field(default_factory=dict)
+
+    def geometry(self) -> dict[str, float]:
+        """The geometry as sidecar-style keys (m)."""
+        return {
+            "outlet_width": self.outlet_width,
+            "outlet_center_x": self.outlet_center_x,
+            "base_z": self.base_z,
+        }
+
+
+def find_log(dump_paths: list[str | os.PathLike[str]]) -> Path | None:
+    """Return the LIGGGHTS/LAMMPS log beside the first dump, if there is one.
+
+    Looks for ``log.liggghts``, then ``log.lammps``, then the only ``*.log``
+    file of the folder (several ``*.log`` files are ambiguous and ignored).
+    """
+    if not dump_paths:
+        return None
+    folder = Path(dump_paths[0]).resolve().parent
+    for name in LOG_NAMES:
+        cand = folder / name
+        if cand.is_file():
+            return cand
+    logs = sorted(p for p in folder.glob("*.log") if p.is_file())
+    if len(logs) == 1:
+        return logs[0]
+    if len(logs) > 1:
+        log.info("several *.log files in %s; not guessing which holds the time step", folder)
+    return None
+
+
+def timestep_from_log(path: str | os.PathLike[str]) -> float:
+    """Read the time step (s) from the ``timestep`` command echoed in a log.
+
+    LIGGGHTS and LAMMPS echo each input line, and after it the line with its
+    variables substituted, so ``timestep ${dt}`` is followed by
+    ``timestep 1e-05``; only numeric values count.
+
+    Parameters
+    ----------
+    path : path-like
+        A ``log.liggghts`` / ``log.lammps`` file.
+
+    Returns
+    -------
+    float
+        The time step in s.
+
+    Raises
+    ------
+    ParameterError
+        If the log sets no numeric time step, sets several different ones, or
+        uses a unit system other than SI.
+    """
+    p = Path(path)
+    values: dict[float, int] = {}
+    units: tuple[str, int] | None = None
+    first_line = ""
+    try:
+        with p.open(errors="replace") as fh:
+            for lineno, line in enumerate(fh, start=1):
+                if lineno == 1:
+                    first_line = line
+                text = line.split("#", 1)[0]
+                m = _UNITS.match(text)
+                if m:
+                    units = (m.group(1), lineno)
+                    continue
+                m = _TIMESTEP.match(text)
+                if not m:
+                    continue
+                try:
+                    value = float(m.group(1))
+                except ValueError:  # "${dt}" or "v_dt": the substituted echo follows
+                    continue
+                values.setdefault(value, lineno)
+    except OSError as exc:
+        raise ParameterError(f"{p}: cannot read the log ({exc.strerror}); pass --dt") from None
+    if not values:
+        raise ParameterError(f"{p}: the log has no numeric 'timestep' command; pass --dt (s)")
+    if len(values) > 1:
+        by_line = sorted(values.items(), key=lambda t: t[1])
+        found = ", ".join(f"{v:g} s (line {n})" for v, n in by_line)
+        raise ParameterError(
+            f"{p}: the log sets several time steps ({found}); pass the one of the dumped "
+            "stretch with --dt (s)"
+        )
+    unit_system = units[0] if units else ("si" if first_line.startswith("LIGGGHTS") else "lj")
+    if unit_system != "si":
+        where = f"line {units[1]}" if units else "no 'units' command, so LAMMPS's default"
+        raise ParameterError(
+            f"{p}: the log uses 'units {unit_system}' ({where}); collisio needs SI dumps "
+            "(units si): convert the dumps, or pass --dt in s if they are SI after all"
+        )
+    (value,) = values
+    if not value > 0:
+        raise ParameterError(f"{p}:{values[value]}: timestep {value:g} is not positive; pass --dt")
+    return value
+
+
+def _positive(name: str, value: float | None) -> None:
+    if value is not None and not value > 0:
+        raise ParameterError(f"--{name} must be positive (SI units), got {value!r}")
+
+
+def resolve_run_parameters(
+    dump_paths: list[str | os.PathLike[str]],
+    *,
+    dt: float | None = None,
+    outlet_width: float | None = None,
+    outlet_center: float | None = None,
+    base_z: float | None = None,
+    sidecar: str | os.PathLike[str] | None = None,
+) -> RunParameters:
+    """Combine flags, sidecar and log into the parameters of one run.
+
+    Parameters
+    ----------
+    dump_paths : list of path-like
+        The dump files of the run (the sidecar and log are looked for beside
+        the first one).
+    dt : float, optional
+        Time step, s (``--dt``).
+    outlet_width : float, optional
+        Outlet width D, m (``--outlet-width``).
+    outlet_center : float, optional
+        x of the outlet centre, m (``--outlet-center``).
+    base_z : float, optional
+        z of the base, m (``--base-z``).
+    sidecar : path-like, optional
+        An explicit sidecar; by default :func:`collisio.sidecar.find_sidecar`.
+
+    Returns
+    -------
+    RunParameters
+
+    Raises
+    ------
+    ParameterError
+        If a parameter is not positive or cannot be found anywhere.
+    SidecarError
+        If a sidecar exists but is malformed.
+    """
+    _positive("dt", dt)
+    _positive("outlet-width", outlet_width)
+    side_path = Path(sidecar) if sidecar is not None else find_sidecar(list(dump_paths))
+    info = load_sidecar(side_path) if side_path is not None else None
+    geo = info["geometry"] if info else {}
+    sources: dict[str, str] = {}
+    values: dict[str, float | None] = {}
+    for name, flag_value, key in (
+        ("outlet_width", outlet_width, "outlet_width"),
+        ("outlet_center_x", outlet_center, "outlet_center_x"),
+        ("base_z", base_z, "base_z"),
+    ):
+        if flag_value is not None:
+            values[name], sources[name] = float(flag_value), "flag"
+            if key in geo and float(geo[key]) != float(flag_value):
+                log.warning("--%s %g overrides the sidecar's %s = %g", name.replace("_", "-"),
+                            flag_value, key, geo[key])
+        elif key in geo:
+            values[name], sources[name] = float(geo[key]), "sidecar"
+        else:
+            values[name] = None
+    if dt is not None:
+        values["dt"], sources["dt"] = float(dt), "flag"
+    elif info is not None:
+        values["dt"], sources["dt"] = float(info["dt"]), "sidecar"
+    else:
+        log_path = find_log(list(dump_paths))
+        if log_path is not None:
+            values["dt"], sources["dt"] = timestep_from_log(log_path), f"log {log_path}"
+        else:
+            values["dt"] = None
+    flags = {"dt": "--dt (s)", "outlet_width": "--outlet-width (m)",
+             "outlet_center_x": "--outlet-center (m)", "base_z": "--base-z (m)"}
+    missing = [flags[k] for k in ("dt", "outlet_width", "outlet_center_x", "base_z")
+               if values.get(k) is None]
+    if missing:
+        first = Path(dump_paths[0]) if dump_paths else Path(".")
+        hint = ("no run.json sidecar and no log.liggghts/log.lammps beside "
+                f"{first}") if info is None else f"the sidecar {side_path} lacks them"
+        raise ParameterError(f"{hint}; pass {', '.join(missing)}")
+    return RunParameters(
+        dt=float(values["dt"]),  # type: ignore[arg-type]
+        outlet_width=float(values["outlet_width"]),  # type: ignore[arg-type]
+        outlet_center_x=float(values["outlet_center_x"]),  # type: ignore[arg-type]
+        base_z=float(values["base_z"]),  # type: ignore[arg-type]
+        sidecar=info,
+        sources=sources,
+    )
