@@ -1,1 +1,49 @@
-"""collisio.readers."""
+"""collisio.readers: LIGGGHTS/LAMMPS dump ingestion.
+
+- :func:`open_dump` -> :class:`DumpTrajectory` of :class:`Frame` (``dump custom``),
+- :func:`open_local_dump` -> :class:`LocalDumpTrajectory` of :class:`LocalFrame`
+  (``dump local`` of ``compute pair/gran/local``),
+- :func:`write_dump`, a ``dump custom`` writer,
+- ``collisio.readers.mda`` (import it to register the MDAnalysis ``"LIGGGHTS"``
+  format) and the xarray backend ``engine="liggghts"``.
+
+Names are imported lazily, so ``import collisio.readers`` does not import numba.
+"""
+
+from __future__ import annotations
+
+import importlib
+from typing import Any
+
+__all__ = [
+    "DumpTrajectory",
+    "DumpWarning",
+    "Frame",
+    "LocalDumpTrajectory",
+    "LocalFrame",
+    "open_dump",
+    "open_local_dump",
+    "write_dump",
+]
+
+_WHERE = {
+    "DumpTrajectory": "dump",
+    "DumpWarning": "dump",
+    "open_dump": "dump",
+    "Frame": "frame",
+    "LocalDumpTrajectory": "local",
+    "LocalFrame": "local",
+    "open_local_dump": "local",
+    "write_dump": "writer",
+}
+
+
+def __getattr__(name: str) -> Any:
+    if name in _WHERE:
+        mod = importlib.import_module(f"collisio.readers.{_WHERE[name]}")
+        return getattr(mod, name)
+    raise AttributeError(f"module 'collisio.readers' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(__all__)

@@ -1,0 +1,167 @@
+"""Byte streams of dump files: compression by magic number, marker-based framing.
+
+A dump is cut into frames at the ``ITEM: TIMESTEP`` lines (the framing of
+lammpsio): the particle count may change from frame to frame, and a damaged
+frame does not shift the ones after it.  Reading is chunked, so memory holds
+one chunk plus one frame whatever the file length.
+"""
+
+from __future__ import annotations
+
+import bz2
+import lzma
+import os
+from collections.abc import Iterator
+from typing import BinaryIO
+
+from collisio.errors import DumpFormatError
+
+__all__ = [
+    "CHUNK",
+    "MARKER",
+    "compression_of",
+    "iter_raw_frames",
+    "line_of",
+    "open_bytes",
+    "read_span",
+]
+
+MARKER = b"ITEM: TIMESTEP"
+_NL_MARKER = b"\n" + MARKER
+CHUNK = 1 << 22  # 4 MiB
+
+_MAGIC = {
+    b"\x1f\x8b": "gz",
+    b"BZh": "bz2",
+    b"\xfd7zXZ\x00": "xz",
+}
+
+
+def compression_of(path: str | os.PathLike[str]) -> str | None:
+    """Compression of a file from its first bytes: ``"gz"``, ``"bz2"``, ``"xz"`` or None."""
+    with open(path, "rb") as f:
+        head = f.read(6)
+    for magic, kind in _MAGIC.items():
+        if head.startswith(magic):
+            return kind
+    return None
+
+
+def open_bytes(path: str | os.PathLike[str]) -> BinaryIO:
+    """Open a dump for binary reading, decompressing gz (with isal), bz2 or xz.
+
+    The compression is recognised by the file's magic number, not its suffix.
+    """
+    kind = compression_of(path)
+    if kind == "gz":
+        from isal import igzip
+
+        return igzip.open(path, "rb")
+    if kind == "bz2":
+        return bz2.open(path, "rb")
+    if kind == "xz":
+        return lzma.open(path, "rb")
+    return open(path, "rb", buffering=0)
+
+
+def _read_into(f: BinaryIO, n: int) -> bytes:
+    """Read up to `n` bytes, fewer only at the end of the stream."""
+    parts = []
+    while n > 0:
+        b = f.read(n)
+        if not b:
+            break
+        parts.append(b)
+        n -= len(b)
+    return b"".join(parts) if len(parts) != 1 else parts[0]
+
+
+def iter_raw_frames(
+    f: BinaryIO, path: str, *, base: int = 0, chunk: int = CHUNK
+) -> Iterator[tuple[int, bytes, bool]]:
+    """Cut a byte stream into frames at ``ITEM: TIMESTEP`` lines.
+
+    Parameters
+    ----------
+    f : binary file
+        Positioned at the start of a frame (or of the file).
+    path : str
+        For error messages.
+    base : int
+        Offset of the current position of `f` in the (decompressed) stream.
+    chunk : int
+        Bytes per read.
+
+    Yields
+    ------
+    offset : int
+        Offset of the frame's first byte in the decompressed stream.
+    data : bytes
+        The frame, from its ``ITEM: TIMESTEP`` line to just before the next one.
+    last : bool
+        True for the final frame of the stream.
+    """
+    buf = _read_into(f, chunk)
+    if not buf:
+        return
+    if not buf.startswith(MARKER):
+        lead = buf.lstrip()
+        if not lead.startswith(MARKER):
+            first = buf.split(b"\n", 1)[0][:80].decode("utf-8", "replace")
+            raise DumpFormatError(
+                path,
+                None if base else 1,
+                f"expected 'ITEM: TIMESTEP', found {first!r}: this is not a LAMMPS/LIGGGHTS "
+                "text dump (dump custom/atom/local)",
+            )
+        skip = len(buf) - len(lead)
+        buf = lead
+        base += skip
+    start = 0
+    search = 1
+    eof = False
+    while True:
+        m = buf.find(_NL_MARKER, search)
+        if m >= 0:
+            yield base + start, buf[start : m + 1], False
+            start = m + 1
+            search = m + 1
+            continue
+        if eof:
+            if start < len(buf):
+                yield base + start, buf[start:], True
+            return
+        more = _read_into(f, chunk)
+        if not more:
+            eof = True
+            continue
+        tail = buf[start:]
+        base += start
+        search = max(len(tail) - len(_NL_MARKER) + 1, 1)
+        buf = tail + more
+        start = 0
+
+
+def line_of(path: str, offset: int) -> int:
+    """1-based line number of byte `offset` of the decompressed stream of `path`."""
+    count = 0
+    with open_bytes(path) as f:
+        remaining = offset
+        while remaining > 0:
+            b = f.read(min(remaining, CHUNK))
+            if not b:
+                break
+            count += b.count(b"\n")
+            remaining -= len(b)
+    return count + 1
+
+
+def read_span(path: str, offset: int, length: int, handle: BinaryIO | None = None) -> bytes:
+    """Bytes ``[offset, offset + length)`` of the decompressed stream of `path`."""
+    f = handle if handle is not None else open_bytes(path)
+    try:
+        f.seek(offset)
+        return _read_into(f, length)
+    finally:
+        if handle is None:
+            f.close()

@@ -1,0 +1,426 @@
+"""Open LIGGGHTS/LAMMPS ``dump custom`` text trajectories: :func:`open_dump`.
+
+Policies for damaged input (each is tested):
+
+- **Restart duplicates.** Files are ordered by their first timestep.  When a
+  file starts at a step that an earlier file already reached (a restart wrote
+  over the same steps), the frames of the earlier file from that step on are
+  dropped and the later file's frames are kept.  One :class:`DumpWarning`
+  per overlapping pair names both files and the step range.
+- **Steps going backwards (or repeating) inside one file** raise a
+  :class:`~collisio.errors.DumpFormatError` at the offending ``ITEM:
+  TIMESTEP``: collisio does not guess which of two histories is right.  Split
+  the file at that line and pass both parts; the restart rule above then keeps
+  the later part.
+- **A truncated last frame** (the file ends inside it, or without a final
+  newline) is dropped with a :class:`DumpWarning`; the complete frames are kept.
+  A short frame *followed* by another frame is an error.
+- **Malformed lines, missing columns, NaN/inf** raise
+  :class:`~collisio.errors.DumpFormatError` with the file and 1-based line.
+"""
+
+from __future__ import annotations
+
+import glob as _glob
+import os
+import warnings
+from collections import deque
+from collections.abc import Iterable, Iterator, Sequence
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
+from typing import BinaryIO, overload
+
+import numpy as np
+
+from collisio.errors import DumpFormatError
+from collisio.readers._build import build_frame, check_columns
+from collisio.readers._header import FrameHeader, HeaderError, parse_header
+from collisio.readers._io import iter_raw_frames, line_of, open_bytes, read_span
+from collisio.readers._parse import BodyError, parse_body
+from collisio.readers.frame import Frame
+
+__all__ = ["DumpTrajectory", "DumpWarning", "expand_paths", "open_dump"]
+
+PathArg = str | os.PathLike[str] | Iterable[str | os.PathLike[str]]
+
+
+class DumpWarning(UserWarning):
+    """A dump was damaged but could be read (restart duplicates, truncated last frame)."""
+
+
+def expand_paths(paths: PathArg) -> list[str]:
+    """Expand a path, a glob or a list of either into a list of existing files.
+
+    Raises
+    ------
+    DumpFormatError
+        When a path does not exist or a glob matches nothing.
+    """
+    items = [paths] if isinstance(paths, str | os.PathLike) else list(paths)
+    out: list[str] = []
+    for item in items:
+        p = os.fspath(item)
+        if _glob.has_magic(p) and not os.path.exists(p):
+            hits = sorted(_glob.glob(p))
+            if not hits:
+                raise DumpFormatError(p, None, "the glob matches no file; check the pattern")
+            out.extend(hits)
+        elif os.path.isfile(p):
+            out.append(p)
+        else:
+            raise DumpFormatError(p, None, "no such file; check the path")
+    if not out:
+        raise DumpFormatError("<none>", None, "no dump file given")
+    return out
+
+
+@dataclass(frozen=True, slots=True)
+class _Raw:
+    """A frame's bytes and where they came from."""
+
+    file: int
+    offset: int
+    data: bytes
+    header: FrameHeader
+    last: bool
+
+
+class DumpTrajectory(Sequence[Frame]):
+    """A lazy, indexable trajectory of dump frames in timestep order.
+
+    Made by :func:`open_dump`.  Iteration streams the files (one pass, memory
+    independent of their length).  ``len()``, ``steps``, ``[i]`` and slices use
+    a byte-offset index built by one header-only pass on first use.  Random
+    access into a compressed file decompresses it up to the frame (forward
+    seeks within one slice iteration reuse the open stream).
+
+    Attributes
+    ----------
+    files : tuple of str
+        The files, in timestep order of their first frames.
+    threads : int
+        Frames parsed concurrently while iterating.
+    """
+
+    def __init__(
+        self,
+        files: Sequence[str],
+        *,
+        require: Iterable[str] = (),
+        threads: int = 1,
+        _parent: DumpTrajectory | None = None,
+        _selection: np.ndarray | None = None,
+    ) -> None:
+        self.require = tuple(require)
+        self.threads = max(1, int(threads))
+        if _parent is not None:
+            self.files = _parent.files
+            self._first = _parent._first
+            self._index = _parent._index_arrays()
+            self._sel = _selection
+            self._warned = _parent._warned
+            return
+        firsts = []
+        for k, p in enumerate(files):
+            firsts.append((self._first_header(p), k, p))
+        firsts.sort(key=lambda t: (t[0].step, t[1]))
+        self.files = tuple(p for _, _, p in firsts)
+        self._first = tuple(h for h, _, _ in firsts)
+        self._index: dict[str, np.ndarray] | None = None
+        self._sel = None
+        self._warned: set[int] = set()
+        self._first_frame: Frame | None = None
+
+    # ------------------------------------------------------------------ headers
+    def _first_header(self, path: str) -> FrameHeader:
+        with open_bytes(path) as f:
+            for off, data, last in iter_raw_frames(f, path, chunk=1 << 16):
+                header = self._header(path, off, data, last)
+                if header is None:
+                    raise DumpFormatError(
+                        path, 1, "the file holds no complete frame (truncated at its first frame)"
+                    )
+                return header
+        raise DumpFormatError(path, None, "the file is empty")
+
+    def _header(self, path: str, off: int, data: bytes, last: bool) -> FrameHeader | None:
+        """Parse and check a header; None for a truncated last frame (warned)."""
+        try:
+            header = parse_header(data)
+        except HeaderError as e:
+            if last and "cut short" in e.message:
+                self._warn_truncated(path, off, None)
+                return None
+            raise DumpFormatError(path, line_of(path, off) + e.rel_line, e.message) from None
+        try:
+            check_columns(header, self.require)
+        except HeaderError as e:
+            raise DumpFormatError(path, line_of(path, off) + e.rel_line, e.message) from None
+        return header
+
+    def _warn_truncated(self, path: str, off: int, step: int | None) -> None:
+        key = hash(("trunc", path))
+        if key in self._warned:
+            return
+        self._warned.add(key)
+        at = f"at step {step} " if step is not None else ""
+        warnings.warn(
+            f"{path}:{line_of(path, off)}: the last frame {at}is truncated (the file ends "
+            "inside it); it is skipped and the complete frames before it are kept",
+            DumpWarning,
+            stacklevel=4,
+        )
+
+    def _warn_superseded(self, k: int, steps: list[int]) -> None:
+        if k in self._warned or not steps:
+            return
+        self._warned.add(k)
+        warnings.warn(
+            f"{self.files[k]}: its frames at steps {steps[0]}..{steps[-1]} ({len(steps)} "
+            f"frames) are repeated by {self.files[k + 1]} (a restart?); keeping the later "
+            f"file's frames",
+            DumpWarning,
+            stacklevel=4,
+        )
+
+    # --------------------------------------------------------------- raw stream
+    def _cut(self, k: int) -> int | None:
+        return self._first[k + 1].step if k + 1 < len(self.files) else None
+
+    def _iter_raw(self, k: int, index_only: bool = False) -> Iterator[_Raw]:
+        """Frames of file `k` kept in the trajectory, with the damage policies applied."""
+        path = self.files[k]
+        cut = self._cut(k)
+        prev: int | None = None
+        dropped: list[int] = []
+        with open_bytes(path) as f:
+            for off, data, last in iter_raw_frames(f, path):
+                header = self._header(path, off, data, last)
+                if header is None:
+                    break
+                if prev is not None and header.step <= prev:
+                    raise DumpFormatError(
+                        path,
+                        line_of(path, off) + 1,
+                        f"step {header.step} follows step {prev}: steps go backwards (or "
+                        "repeat) inside one file; split the file at this line and pass both "
+                        "parts (the later part is then kept for the repeated steps)",
+                    )
+                prev = header.step
+                if last and not self._complete(data, header):
+                    self._warn_truncated(path, off, header.step)
+                    break
+                if cut is not None and header.step >= cut:
+                    dropped.append(header.step)
+                    continue
+                yield _Raw(k, off, b"" if index_only else data, header, last)
+        self._warn_superseded(k, dropped)
+
+    @staticmethod
+    def _complete(data: bytes, header: FrameHeader) -> bool:
+        if not data.endswith(b"\n"):
+            return False
+        return data.count(b"\n", header.body) >= header.count
+
+    def _parse(self, raw: _Raw) -> Frame:
+        path = self.files[raw.file]
+        try:
+            parsed = parse_body(raw.data, raw.header)
+            return build_frame(raw.header, parsed, path)
+        except BodyError as e:
+            line = line_of(path, raw.offset) + raw.data.count(b"\n", 0, e.pos)
+            if e.truncated:
+                msg = e.message + " and the next frame starts: the frame is cut short"
+            else:
+                msg = f"{e.message} (frame at step {raw.header.step})"
+            raise DumpFormatError(path, line, msg) from None
+
+    # -------------------------------------------------------------------- index
+    def _index_arrays(self) -> dict[str, np.ndarray]:
+        if self._index is None:
+            cols: dict[str, list[int]] = {k: [] for k in ("file", "offset", "length", "step", "n")}
+            for k in range(len(self.files)):
+                for raw in self._iter_raw_with_length(k):
+                    cols["file"].append(raw[0])
+                    cols["offset"].append(raw[1])
+                    cols["length"].append(raw[2])
+                    cols["step"].append(raw[3])
+                    cols["n"].append(raw[4])
+            self._index = {k: np.asarray(v, dtype=np.int64) for k, v in cols.items()}
+        return self._index
+
+    def _iter_raw_with_length(self, k: int) -> Iterator[tuple[int, int, int, int, int]]:
+        for raw in self._iter_raw(k):
+            yield (k, raw.offset, len(raw.data), raw.header.step, raw.header.count)
+
+    def _positions(self) -> np.ndarray:
+        idx = self._index_arrays()
+        return self._sel if self._sel is not None else np.arange(idx["step"].shape[0])
+
+    # ------------------------------------------------------------ public API
+    def __len__(self) -> int:
+        return int(self._positions().shape[0])
+
+    @property
+    def steps(self) -> np.ndarray:
+        """Timesteps of the frames, shape (n_frames,), int64, strictly increasing."""
+        return self._index_arrays()["step"][self._positions()]
+
+    @property
+    def natoms(self) -> np.ndarray:
+        """Particles per frame, shape (n_frames,), int64."""
+        return self._index_arrays()["n"][self._positions()]
+
+    @property
+    def step_interval(self) -> int | None:
+        """The dump interval in steps: the most common step difference (the smallest
+        of equally common ones); None for a single frame.  Larger differences are gaps."""
+        d = np.diff(self.steps)
+        if d.size == 0:
+            return None
+        vals, counts = np.unique(d, return_counts=True)
+        return int(vals[np.argmax(counts)])
+
+    @property
+    def columns(self) -> tuple[str, ...]:
+        """Column names of the first frame's ``ITEM: ATOMS`` line."""
+        return self._first[0].columns
+
+    @property
+    def precision(self) -> int | None:
+        """Significant digits of the positions: the largest number of digits printed
+        for a position of the first frame (6 for LIGGGHTS's default ``%g``)."""
+        return self.first().precision
+
+    def first(self) -> Frame:
+        """The first frame (parsed once, cached)."""
+        if self._sel is not None:
+            return self[0]
+        if getattr(self, "_first_frame", None) is None:
+            self._first_frame = next(iter(self._stream(1)))
+        return self._first_frame
+
+    @overload
+    def __getitem__(self, i: int) -> Frame: ...
+    @overload
+    def __getitem__(self, i: slice) -> DumpTrajectory: ...
+    def __getitem__(self, i: int | slice | Sequence[int] | np.ndarray):  # type: ignore[override]
+        pos = self._positions()
+        if isinstance(i, slice):
+            return DumpTrajectory(
+                self.files,
+                require=self.require,
+                threads=self.threads,
+                _parent=self,
+                _selection=pos[i],
+            )
+        if isinstance(i, int | np.integer):
+            n = pos.shape[0]
+            j = int(i) + n if i < 0 else int(i)
+            if not 0 <= j < n:
+                raise IndexError(f"frame {i} out of range for a trajectory of {n} frames")
+            return next(iter(self._records([pos[j]], threads=1)))
+        sel = np.asarray(i)
+        if sel.dtype == bool:
+            sel = np.flatnonzero(sel)
+        return DumpTrajectory(
+            self.files,
+            require=self.require,
+            threads=self.threads,
+            _parent=self,
+            _selection=pos[sel],
+        )
+
+    def __iter__(self) -> Iterator[Frame]:
+        return self.iter_frames()
+
+    def iter_frames(self, threads: int | None = None) -> Iterator[Frame]:
+        """Iterate in timestep order, parsing up to `threads` frames concurrently."""
+        t = self.threads if threads is None else max(1, int(threads))
+        if self._sel is None:
+            return self._stream(t)
+        return self._records(self._sel, threads=t)
+
+    def __repr__(self) -> str:
+        n = len(self) if self._index is not None else "?"
+        return f"<DumpTrajectory {n} frames from {len(self.files)} file(s): {self.files[0]}...>"
+
+    # ------------------------------------------------------------- iteration
+    def _raw_stream(self) -> Iterator[_Raw]:
+        for k in range(len(self.files)):
+            yield from self._iter_raw(k)
+
+    def _stream(self, threads: int) -> Iterator[Frame]:
+        return self._map(self._raw_stream(), threads)
+
+    def _records(self, positions: Iterable[int], threads: int) -> Iterator[Frame]:
+        return self._map(self._raw_records(positions), threads)
+
+    def _raw_records(self, positions: Iterable[int]) -> Iterator[_Raw]:
+        idx = self._index_arrays()
+        handle: BinaryIO | None = None
+        hfile = -1
+        hpos = 0
+        try:
+            for p in positions:
+                k = int(idx["file"][p])
+                off = int(idx["offset"][p])
+                length = int(idx["length"][p])
+                if k != hfile or off < hpos:
+                    if handle is not None:
+                        handle.close()
+                    handle = open_bytes(self.files[k])
+                    hfile = k
+                data = read_span(self.files[k], off, length, handle)
+                hpos = off + length
+                yield _Raw(k, off, data, parse_header(data), False)
+        finally:
+            if handle is not None:
+                handle.close()
+
+    def _map(self, raws: Iterator[_Raw], threads: int) -> Iterator[Frame]:
+        if threads <= 1:
+            for raw in raws:
+                yield self._parse(raw)
+            return
+        with ThreadPoolExecutor(max_workers=threads) as pool:
+            pending: deque = deque()
+            for raw in raws:
+                pending.append(pool.submit(self._parse, raw))
+                if len(pending) >= 2 * threads:
+                    yield pending.popleft().result()
+            while pending:
+                yield pending.popleft().result()
+
+
+def open_dump(paths: PathArg, *, require: Iterable[str] = (), threads: int = 1) -> DumpTrajectory:
+    """Open one or many LIGGGHTS/LAMMPS ``dump custom`` text files as one trajectory.
+
+    Parameters
+    ----------
+    paths : path, glob, or list of paths/globs
+        Multi-frame files and/or a series with one file per step
+        (``dump.*.liggghts``).  Files are ordered by their first timestep, not by
+        name.  Plain text, gz (decompressed with isal), bz2 and xz are recognised
+        by their magic number.
+    require : iterable of str
+        Column names every frame must provide (after derivation: ``x`` from
+        ``xs``/``xu``, ``radius`` from ``diameter``), e.g. ``("x", "y", "z",
+        "radius")``.  ``id`` is always required.
+    threads : int
+        Frames parsed concurrently when iterating (the parse kernel releases the GIL).
+
+    Returns
+    -------
+    DumpTrajectory
+        Frames (:class:`~collisio.readers.frame.Frame`, sorted by id, lengths
+        and times in the dump's units, SI for LIGGGHTS ``units si``) in
+        timestep order.
+
+    Raises
+    ------
+    DumpFormatError
+        For a missing file, a malformed dump, a missing required column, NaN or
+        inf, or steps going backwards within a file.
+    """
+    return DumpTrajectory(expand_paths(paths), require=require, threads=threads)
