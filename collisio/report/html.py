@@ -77,6 +77,8 @@ def format_value(value: float, error: float | None = None) -> str:
 
     >>> format_value(698.734, 12.3)
     '699 ± 12'
+    >>> format_value(52300.0, 1234.0)
+    '52300 ± 1200'
     >>> format_value(0.72512, None)
     '0.7251'
     """
@@ -87,8 +89,9 @@ def format_value(value: float, error: float | None = None) -> str:
     e_err = math.floor(math.log10(error)) - 1  # keep 2 significant digits of the error
     mag = math.floor(math.log10(abs(value))) if value != 0 else e_err
     if -3 <= mag < 5:
-        d = max(0, -e_err)
-        return f"{value:.{d}f} ± {error:.{d}f}"
+        if e_err > 0:  # round both to the error's second significant digit
+            return f"{round(value, -e_err):.0f} ± {round(error, -e_err):.0f}"
+        return f"{value:.{-e_err}f} ± {error:.{-e_err}f}"
     d = max(0, mag - e_err)
     return f"({value / 10**mag:.{d}f} ± {error / 10**mag:.{d}f})e{mag}"
 
@@ -128,7 +131,7 @@ def _summary_table(rows: Sequence[SummaryRow]) -> str:
     for r in rows:
         value = _esc(format_value(r.value, r.error))
         out.append(f'<tr><td class="l">{_esc(r.label)}</td><td>{value}</td>'
-                   f'<td class="l">{_esc(r.units)}</td></tr>')
+                   f'<td class="l">{_esc("–" if r.units == "1" else r.units)}</td></tr>')
     out.append("</table>")
     return "\n".join(out)
 
