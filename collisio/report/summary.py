@@ -72,8 +72,9 @@ def format_summary_table(summary: Mapping[str, Any]) -> str:
     rows = summary_rows(summary)
     texts = []
     for r in rows:
-        if r.units == "1" and r.error is None and math.isfinite(r.value) and r.value == int(r.value):
-            texts.append(str(int(r.value)))  # counts
+        is_count = r.units == "1" and r.error is None and math.isfinite(r.value)
+        if is_count and r.value == int(r.value):
+            texts.append(str(int(r.value)))
         else:
             texts.append(format_value(r.value, r.error))
     wl = max((len(r.label) for r in rows), default=0)
