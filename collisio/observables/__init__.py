@@ -1,1 +1,33 @@
-"""collisio.observables."""
+"""collisio.observables: pure projections of the event tables onto the paper's observables.
+
+Every function takes DataFrames and arrays and returns arrays or an
+``xarray.Dataset`` whose variables carry ``units`` and ``long_name``.  The
+schema is ``docs/observables.md``.
+"""
+
+from collisio.observables.area import disk_rectangle_area
+from collisio.observables.blocking import BlockingResult, block_average
+from collisio.observables.dataset import SUMMARY_KEYS, TABLES, analyze, analyze_tables
+from collisio.observables.flow import FlowIntervals, clog_intervals
+from collisio.observables.janssen import janssen_profile
+from collisio.observables.sweep import combine, summary
+from collisio.observables.window import RunGeometry, Window, WindowBox, resolve_geometry
+
+__all__ = [
+    "SUMMARY_KEYS",
+    "TABLES",
+    "BlockingResult",
+    "FlowIntervals",
+    "RunGeometry",
+    "Window",
+    "WindowBox",
+    "analyze",
+    "analyze_tables",
+    "block_average",
+    "clog_intervals",
+    "combine",
+    "disk_rectangle_area",
+    "janssen_profile",
+    "resolve_geometry",
+    "summary",
+]

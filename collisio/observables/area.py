@@ -1,0 +1,76 @@
+"""Exact area of intersection of disks with an axis-aligned rectangle.
+
+The packing fraction of the paper is an *area* fraction: a sphere of radius
+``r`` whose centre lies in the plane of the window cuts it in a disk of radius
+``r``.  :func:`disk_rectangle_area` gives the exact area of that disk inside the
+window (closed form, vectorized, no sampling).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["disk_rectangle_area"]
+
+
+def _antiderivative(x: np.ndarray, r: np.ndarray) -> np.ndarray:
+    """``G(x) = int_0^x sqrt(r^2 - t^2) dt`` for ``|x| <= r`` (m^2)."""
+    with np.errstate(invalid="ignore", divide="ignore"):
+        ratio = np.where(r > 0, x / np.where(r > 0, r, 1.0), 0.0)
+    ratio = np.clip(ratio, -1.0, 1.0)
+    return 0.5 * (x * np.sqrt(np.maximum(r * r - x * x, 0.0)) + r * r * np.arcsin(ratio))
+
+
+def _quadrant_area(xq: np.ndarray, yq: np.ndarray, r: np.ndarray) -> np.ndarray:
+    """Area of the disk of radius ``r`` at the origin inside ``{x < xq, y < yq}`` (m^2).
+
+    Integrates the chord length over ``x``: for ``|x| < s = sqrt(r^2 - yq^2)``
+    the chord is ``yq + h(x)`` with ``h = sqrt(r^2 - x^2)``; outside it the
+    chord is ``2 h(x)`` when ``yq >= 0`` and zero when ``yq < 0``.
+    """
+    xc = np.clip(xq, -r, r)
+    s = np.sqrt(np.maximum(r * r - yq * yq, 0.0))
+    b1 = np.clip(xc, -r, -s)
+    b2 = np.clip(xc, -s, s)
+    b3 = np.clip(xc, s, r)
+    g = _antiderivative
+    middle = yq * (b2 + s) + (g(b2, r) - g(-s, r))
+    outer = 2.0 * ((g(b1, r) - g(-r, r)) + (g(b3, r) - g(s, r)))
+    return middle + np.where(yq >= 0, outer, 0.0)
+
+
+def disk_rectangle_area(
+    cx: np.ndarray,
+    cy: np.ndarray,
+    r: np.ndarray,
+    xlo: float,
+    xhi: float,
+    ylo: float,
+    yhi: float,
+) -> np.ndarray:
+    """Exact areas of disks inside the rectangle ``[xlo, xhi] x [ylo, yhi]``.
+
+    Parameters
+    ----------
+    cx, cy : array_like, shape (N,)
+        Disk centres (m), in the plane of the rectangle.
+    r : array_like, shape (N,) or scalar
+        Disk radii (m), >= 0.
+    xlo, xhi, ylo, yhi : float
+        Rectangle bounds (m), ``xlo <= xhi`` and ``ylo <= yhi``.
+
+    Returns
+    -------
+    ndarray, shape (N,), float64
+        Area of each disk inside the rectangle (m^2), between 0 and ``pi r^2``.
+    """
+    cx = np.asarray(cx, dtype=np.float64)
+    cy = np.asarray(cy, dtype=np.float64)
+    r = np.broadcast_to(np.asarray(r, dtype=np.float64), np.broadcast_shapes(cx.shape, cy.shape))
+    if np.any(r < 0):
+        raise ValueError("disk radii must be >= 0")
+    x0, x1 = xlo - cx, xhi - cx
+    y0, y1 = ylo - cy, yhi - cy
+    f = _quadrant_area
+    area = f(x1, y1, r) - f(x0, y1, r) - f(x1, y0, r) + f(x0, y0, r)
+    return np.clip(area, 0.0, np.pi * r * r)

@@ -1,0 +1,139 @@
+"""Flowing time, clogs and avalanches, from the ``flow`` table.
+
+A clogged interval runs from a ``clog_start`` to the first following
+``clog_end`` or ``arch_removal`` (of either ``source``), half open:
+``[start, end)`` in steps.  Events of the two sources describing the same clog
+overlap and are merged; a clog that never ends runs to the last frame.  The
+paper counts collisions "between the removal of one clog and the next", that
+is, in the flowing parts only.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+
+from collisio.errors import ParameterError
+
+__all__ = ["FlowIntervals", "clog_intervals"]
+
+_STARTS = {"clog_start"}
+_ENDS = {"clog_end", "arch_removal"}
+
+
+@dataclass(frozen=True)
+class FlowIntervals:
+    """The clogged intervals of one record.
+
+    Attributes
+    ----------
+    first_step, last_step : int
+        First and last frame of the record (steps).
+    starts, ends : ndarray, shape (K,), int64
+        Clog ``k`` covers steps ``[starts[k], ends[k])``, clipped to the record.
+    open_end : bool
+        True when the last clog has no end (it runs to ``last_step``).
+    """
+
+    first_step: int
+    last_step: int
+    starts: np.ndarray
+    ends: np.ndarray
+    open_end: bool
+
+    @property
+    def n_clogs(self) -> int:
+        """Number of clogs."""
+        return int(self.starts.size)
+
+    def flowing_steps(self) -> int:
+        """Steps of flow in ``[first_step, last_step]``: the record minus the clogs."""
+        clogged = int(np.sum(self.ends - self.starts))
+        return int(self.last_step - self.first_step) - clogged
+
+    def is_flowing(self, steps: np.ndarray) -> np.ndarray:
+        """Boolean mask, shape of ``steps``: the step is in the record and in no clog."""
+        s = np.asarray(steps, dtype=np.int64)
+        inside = (s >= self.first_step) & (s <= self.last_step)
+        if not self.starts.size:
+            return inside
+        k = np.searchsorted(self.starts, s, side="right") - 1
+        in_clog = (k >= 0) & (s < self.ends[np.clip(k, 0, None)])
+        if self.open_end:
+            in_clog |= s >= self.starts[-1]
+        return inside & ~in_clog
+
+    def segment(self, steps: np.ndarray) -> np.ndarray:
+        """Index of the flowing interval of each step (shape of ``steps``), int64.
+
+        Flowing interval ``k`` lies between the end of clog ``k - 1`` and the
+        start of clog ``k``; two flowing steps with the same index have no clog
+        between them.
+        """
+        return np.searchsorted(self.starts, np.asarray(steps, dtype=np.int64), side="right")
+
+    def near_removal(self, steps: np.ndarray, margin: int) -> np.ndarray:
+        """Mask of steps inside a clog or within ``margin`` steps after its end.
+
+        Exits there are particles displaced by the arch removal, not flow.
+        """
+        s = np.asarray(steps, dtype=np.int64)
+        if not self.starts.size:
+            return np.zeros(s.shape, dtype=bool)
+        k = np.searchsorted(self.starts, s, side="right") - 1
+        kk = np.clip(k, 0, None)
+        out = (k >= 0) & (s <= self.ends[kk] + margin)
+        if self.open_end:
+            out |= s >= self.starts[-1]
+        return out
+
+
+def clog_intervals(flow: pd.DataFrame | None, first_step: int, last_step: int) -> FlowIntervals:
+    """Merge the ``flow`` events into clogged intervals.
+
+    Parameters
+    ----------
+    flow : DataFrame or None
+        The ``flow`` table (columns ``step``, ``kind``); None or empty means no clog.
+    first_step, last_step : int
+        The record's first and last frame (steps).
+
+    Returns
+    -------
+    FlowIntervals
+    """
+    if last_step < first_step:
+        raise ParameterError(f"last_step {last_step} precedes first_step {first_step}")
+    starts: list[int] = []
+    ends: list[int] = []
+    open_start: int | None = None
+    if flow is not None and len(flow):
+        kinds = set(flow["kind"].astype(str))
+        bad = kinds - _STARTS - _ENDS
+        if bad:
+            raise ParameterError(
+                f"flow table: unknown kind(s) {sorted(bad)}; expected clog_start, clog_end, "
+                "arch_removal"
+            )
+        # Ends sort before starts at the same step, so a clog ending and the next
+        # beginning in the same frame stay two clogs.
+        order = flow.assign(_rank=flow["kind"].map(lambda k: 0 if k in _ENDS else 1))
+        order = order.sort_values(["step", "_rank"], kind="stable")
+        for step, kind in zip(order["step"].to_numpy(np.int64), order["kind"], strict=True):
+            if kind in _STARTS:
+                if open_start is None:
+                    open_start = int(step)
+            elif open_start is not None:
+                starts.append(open_start)
+                ends.append(int(step))
+                open_start = None
+    open_end = open_start is not None
+    if open_end:
+        starts.append(int(open_start))
+        ends.append(int(last_step))
+    s = np.clip(np.asarray(starts, dtype=np.int64), first_step, last_step)
+    e = np.clip(np.asarray(ends, dtype=np.int64), first_step, last_step)
+    keep = (e > s) | (open_end & (np.arange(s.size) == s.size - 1))
+    return FlowIntervals(int(first_step), int(last_step), s[keep], e[keep], bool(open_end))

@@ -1,0 +1,209 @@
+"""Packing fraction, granular temperature and velocity PDFs from ``samples``;
+exit velocities from ``exit``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+
+from collisio.errors import ParameterError
+from collisio.observables.area import disk_rectangle_area
+from collisio.observables.binning import pdf
+from collisio.observables.window import WindowBox
+
+__all__ = [
+    "SampleSeries",
+    "sample_series",
+    "velocity_pdfs",
+    "VelocityPDF",
+    "exit_speed_profile",
+]
+
+
+@dataclass(frozen=True)
+class SampleSeries:
+    """Per sampled frame quantities in the window.
+
+    All arrays have shape (K,), one value per sampled frame, in step order.
+
+    Attributes
+    ----------
+    steps : ndarray, int64
+    phi : ndarray
+        Area packing fraction (1).
+    n_in_window : ndarray, int64
+        Particles whose centre is in the window.
+    vz_mean : ndarray
+        Mean vz of those particles (m/s); NaN when there are none.
+    in_window : DataFrame
+        The centre-in-window sample rows (``step``, ``vx``, ``vy``, ``vz``).
+    """
+
+    steps: np.ndarray
+    phi: np.ndarray
+    n_in_window: np.ndarray
+    vz_mean: np.ndarray
+    in_window: pd.DataFrame
+
+
+def sample_series(
+    samples: pd.DataFrame, box: WindowBox, *, default_radius: float | None = None
+) -> SampleSeries:
+    """Packing fraction and window membership at every sampled frame.
+
+    Parameters
+    ----------
+    samples : DataFrame
+        ``samples`` (``step``, ``x``, ``z``, ``vx``, ``vy``, ``vz``, and ``radius``).
+    box : WindowBox
+        The window.
+    default_radius : float, optional
+        Radius (m) used when ``samples`` has no ``radius`` column.
+
+    Returns
+    -------
+    SampleSeries
+    """
+    need = ["step", "x", "z", "vx", "vy", "vz"]
+    missing = [c for c in need if c not in samples.columns]
+    if missing:
+        raise ParameterError(f"table 'samples' lacks column(s) {missing}")
+    steps_all = samples["step"].to_numpy(np.int64)
+    uniq, inv = np.unique(steps_all, return_inverse=True)
+    if "radius" in samples.columns:
+        r = samples["radius"].to_numpy(np.float64)
+    elif default_radius is not None:
+        r = np.full(len(samples), float(default_radius))
+    else:
+        raise ParameterError("table 'samples' has no radius column; pass diameter=")
+    x = samples["x"].to_numpy(np.float64)
+    z = samples["z"].to_numpy(np.float64)
+    area = disk_rectangle_area(x, z, r, box.xlo, box.xhi, box.zlo, box.zhi)
+    phi = np.bincount(inv, weights=area, minlength=uniq.size) / box.area
+    inside = box.contains(x, z)
+    n_in = np.bincount(inv[inside], minlength=uniq.size).astype(np.int64)
+    vz = samples["vz"].to_numpy(np.float64)
+    sum_vz = np.bincount(inv[inside], weights=vz[inside], minlength=uniq.size)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        vz_mean = np.where(n_in > 0, sum_vz / np.maximum(n_in, 1), np.nan)
+    rows = samples.loc[inside, ["step", "vx", "vy", "vz"]].reset_index(drop=True)
+    return SampleSeries(uniq, phi, n_in, vz_mean, rows)
+
+
+@dataclass(frozen=True)
+class VelocityPDF:
+    """One normalized-velocity PDF and its distance to N(0, 1).
+
+    Attributes
+    ----------
+    density : ndarray, shape (n_bins,)
+    values : ndarray, shape (n,)
+        The normalized values (1).
+    excess_kurtosis, skewness, ks_distance : float
+        NaN for fewer than 4 values.
+    n_outside : int
+        Values beyond the bin edges.
+    """
+
+    density: np.ndarray
+    values: np.ndarray
+    excess_kurtosis: float
+    skewness: float
+    ks_distance: float
+    n_outside: int
+
+
+def _normalized_pdf(values: np.ndarray, edges: np.ndarray) -> VelocityPDF:
+    from scipy import stats
+
+    v = np.asarray(values, dtype=np.float64)
+    v = v[np.isfinite(v)]
+    sd = v.std() if v.size else 0.0
+    if v.size < 4 or sd == 0:
+        dens, _, out = pdf(np.empty(0), edges)
+        return VelocityPDF(dens, v, np.nan, np.nan, np.nan, out)
+    u = (v - v.mean()) / sd
+    dens, _, out = pdf(u, edges)
+    return VelocityPDF(
+        dens,
+        u,
+        float(stats.kurtosis(u, fisher=True)),
+        float(stats.skew(u)),
+        float(stats.kstest(u, "norm").statistic),
+        out,
+    )
+
+
+def velocity_pdfs(
+    series: SampleSeries, flowing: np.ndarray, edges: np.ndarray
+) -> tuple[VelocityPDF, VelocityPDF, VelocityPDF]:
+    """The three PDFs of Fig. 6.
+
+    Parameters
+    ----------
+    series : SampleSeries
+    flowing : ndarray, shape (K,), bool
+        Which sampled frames are in flowing time.
+    edges : ndarray, shape (n_bins + 1,)
+        Bin edges of the normalized velocity (1).
+
+    Returns
+    -------
+    (a, b, c) : VelocityPDF
+        (a) ``vx`` about its mean over its std; (b) ``vz`` minus the window mean
+        of its frame, over its std; (c) the window-mean ``vz`` of each frame
+        minus its stationary (time) mean, over its std.
+    """
+    rows = series.in_window
+    frame_index = np.searchsorted(series.steps, rows["step"].to_numpy(np.int64))
+    use = flowing[frame_index]
+    vx = rows["vx"].to_numpy(np.float64)[use]
+    vz = rows["vz"].to_numpy(np.float64)[use]
+    vz_rel = vz - series.vz_mean[frame_index[use]]
+    mean_series = series.vz_mean[flowing & (series.n_in_window > 0)]
+    return (
+        _normalized_pdf(vx, edges),
+        _normalized_pdf(vz_rel, edges),
+        _normalized_pdf(mean_series, edges),
+    )
+
+
+def exit_speed_profile(
+    x_rel: np.ndarray, vz: np.ndarray, edges: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Mean downward exit speed in bins across the outlet.
+
+    Parameters
+    ----------
+    x_rel : ndarray, shape (n,)
+        ``(x - outlet_center_x) / D`` of each exit (1).
+    vz : ndarray, shape (n,)
+        Vertical exit velocity (m/s, negative downward).
+    edges : ndarray, shape (n_bins + 1,)
+        Bin edges in ``x_rel``.
+
+    Returns
+    -------
+    speed, stderr : ndarray, shape (n_bins,)
+        Mean of ``-vz`` per bin and its standard error ``std / sqrt(n - 1)``
+        (m/s); NaN in bins with fewer than 1 (mean) or 2 (stderr) exits.
+    counts : ndarray, shape (n_bins,), int64
+    """
+    x_rel = np.asarray(x_rel, dtype=np.float64)
+    speed = -np.asarray(vz, dtype=np.float64)
+    nb = len(edges) - 1
+    idx = np.searchsorted(edges, x_rel, side="right") - 1
+    ok = (idx >= 0) & (idx < nb)
+    idx, speed = idx[ok], speed[ok]
+    counts = np.bincount(idx, minlength=nb).astype(np.int64)
+    s1 = np.bincount(idx, weights=speed, minlength=nb)
+    s2 = np.bincount(idx, weights=speed * speed, minlength=nb)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        mean = np.where(counts > 0, s1 / counts, np.nan)
+        var = np.where(counts > 1, (s2 - counts * mean**2) / counts, np.nan)
+        err = np.sqrt(np.maximum(var, 0.0) / np.maximum(counts - 1, 1))
+    err = np.where(counts > 1, err, np.nan)
+    return mean, err, counts

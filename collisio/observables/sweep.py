@@ -1,0 +1,120 @@
+"""One-run summaries and multi-run stacking."""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Iterable
+from typing import Any
+
+import numpy as np
+
+from collisio.errors import ParameterError
+from collisio.observables.dataset import SUMMARY_KEYS
+
+__all__ = ["summary", "combine", "SWEEP_DIMS", "PER_RUN_DIMS"]
+
+#: Dimensions ``combine`` stacks runs along.
+SWEEP_DIMS = ("outlet_width", "friction", "dt")
+#: Per-run dimensions whose length differs between runs (time series, event lists).
+PER_RUN_DIMS = ("frame", "sample", "avalanche", "clog")
+
+_INT_KEYS = {"n_frames", "collisions_in_window", "n_clogs"}
+
+
+def summary(ds: Any) -> dict[str, Any]:
+    """The run's scalar results, keyed as the CLI ``--json`` output.
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        One run, from :func:`collisio.observables.analyze_tables`.
+
+    Returns
+    -------
+    dict
+        Exactly the keys of ``SUMMARY_KEYS`` (SI, with units in the key names)
+        and ``warnings`` (list of str).  NaN is given as None.
+    """
+    out: dict[str, Any] = {}
+    for key in SUMMARY_KEYS:
+        if key not in ds:
+            raise ParameterError(f"dataset has no variable {key!r}: not a collisio run dataset")
+        value = ds[key].values
+        if value.ndim:
+            raise ParameterError(
+                f"{key!r} is not a scalar (dims {ds[key].dims}); summarize one run at a time"
+            )
+        if key in _INT_KEYS:
+            out[key] = int(value)
+        else:
+            f = float(value)
+            out[key] = None if math.isnan(f) else f
+    out["warnings"] = list(json.loads(ds.attrs.get("warnings", "[]")))
+    return out
+
+
+def combine(datasets: Iterable[Any], *, series: bool = False):
+    """Stack runs along outlet width D, friction mu and time step dt.
+
+    Parameters
+    ----------
+    datasets : iterable of xarray.Dataset
+        Runs from :func:`analyze_tables`, each with scalar coords ``outlet_width``,
+        ``friction``, ``dt``; no two runs may share all three.
+    series : bool
+        Keep the per-run series (dims ``frame``, ``sample``, ``avalanche``,
+        ``clog``), padded with NaN to the longest run.  By default they are
+        dropped: only scalars, PDFs and profiles are stacked.
+
+    Returns
+    -------
+    xarray.Dataset
+        Dims ``outlet_width`` (m), ``friction`` (1), ``dt`` (s), plus the bin
+        dims; combinations that were not run are NaN.  The attr ``runs`` holds
+        each run's provenance (JSON list).
+
+    Raises
+    ------
+    ParameterError
+        No datasets, a dataset without the sweep coords, or duplicated runs.
+    """
+    import xarray as xr
+
+    runs = list(datasets)
+    if not runs:
+        raise ParameterError("combine needs at least one dataset")
+    seen: dict[tuple[float, float, float], int] = {}
+    prepared = []
+    provenance = []
+    for n, ds in enumerate(runs):
+        missing = [c for c in SWEEP_DIMS if c not in ds.coords]
+        if missing:
+            raise ParameterError(f"dataset {n} lacks coordinate(s) {missing}")
+        key = tuple(float(ds[c]) for c in SWEEP_DIMS)
+        if key in seen:
+            raise ParameterError(
+                f"datasets {seen[key]} and {n} are the same run point (D={key[0]:g} m, "
+                f"mu={key[1]:g}, dt={key[2]:g} s); combine runs that differ in D, mu or dt"
+            )
+        seen[key] = n
+        provenance.append({k: ds.attrs.get(k) for k in ("collisio_version", "inputs",
+                                                        "parameters", "window")})
+        if not series:
+            ds = ds.drop_dims([d for d in PER_RUN_DIMS if d in ds.dims])
+        else:
+            ds = ds.assign_coords({d: np.arange(ds.sizes[d]) for d in PER_RUN_DIMS if d in ds.dims})
+        attrs = {c: ds[c].attrs for c in SWEEP_DIMS}
+        ds = ds.drop_vars(list(SWEEP_DIMS)).expand_dims({c: [key[i]] for i, c in
+                                                          enumerate(SWEEP_DIMS)})
+        for c in SWEEP_DIMS:
+            ds[c].attrs.update(attrs[c])
+        prepared.append(ds)
+    out = xr.merge(prepared, join="outer", compat="no_conflicts", combine_attrs="drop_conflicts")
+    out = out.sortby(list(SWEEP_DIMS))
+    for c in ("diameter",):
+        if c in out.coords and out[c].dims:
+            out = out.set_coords(c)
+    out.attrs["runs"] = json.dumps(provenance, default=str)
+    out.attrs["title"] = "collisio observables of a sweep of runs"
+    return out
