@@ -1,0 +1,339 @@
+"""Validated parameters of the bundled quasi-2D silo deck.
+
+Lengths that scale with the grain are given in grain diameters (suffix ``_d``);
+everything else is SI.  The defaults follow R. Arevalo, PRE 105, 044901 (2022),
+Sec. II: d = 1 mm, rho = 2500 kg/m^3, Hertz with tangential history,
+Y = 5e6 Pa, nu = 0.45, e = 0.3, mu = 0.5, dt = 1e-5 s, W = 50 d, H = 100 d,
+depth 1.1 d, Ek thresholds 1e-10 J, re-introduction 4 d below the base.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+from typing import Any
+
+from collisio.errors import ParameterError
+
+__all__ = ["SiloParams", "hertz_contact_time"]
+
+
+def hertz_contact_time(params: SiloParams, speed: float = 0.1) -> float:
+    """Hertz contact time of two grains colliding head-on, in s.
+
+    ``t_c = 2.87 (m*^2 / (R* Y*^2 v))^(1/5)`` with ``m* = m/2``, ``R* = d/4``,
+    ``Y* = Y / (2 (1 - nu^2))``.
+
+    Parameters
+    ----------
+    params : SiloParams
+        Material and grain size.
+    speed : float
+        Normal approach speed in m/s.
+    """
+    d = params.diameter
+    m = params.density * math.pi * d**3 / 6.0
+    y_star = params.youngs_modulus / (2.0 * (1.0 - params.poisson_ratio**2))
+    return 2.87 * ((m / 2.0) ** 2 / ((d / 4.0) * y_star**2 * speed)) ** 0.2
+
+
+@dataclass(frozen=True)
+class SiloParams:
+    """Every parameter of the silo deck; validated on construction.
+
+    Attributes
+    ----------
+    outlet_width_d : float
+        Outlet width D in grain diameters (paper: 3 .. 15).
+    friction : float
+        Coulomb friction coefficient mu, grain-grain and grain-wall (paper: 0.25, 0.5, 0.75).
+    dt : float
+        Time step in s (paper: 1e-5, check at 5e-6).
+    silo_width_d, silo_height_d, depth_d : float
+        Silo width W, height H (base to the top of the box) and depth, in d.
+    diameter : float
+        Grain diameter d in m.
+    density, youngs_modulus, poisson_ratio, restitution : float
+        rho (kg/m^3), Y (Pa), nu, e.
+    gravity : float
+        g in m/s^2, along -z.
+    n_particles : int or None
+        Grains to insert; None fills to about ``fill_fraction`` of H.
+    fill_fraction : float
+        Used only when ``n_particles`` is None: target pile height / H.
+    fill_batch_size : int or None
+        Grains per filling batch; None chooses an area fraction of 0.3 of the
+        insertion slab (``fill_slab_d`` tall, at the top of the box).
+    fill_slab_d : float
+        Height of the insertion slab in d.
+    fill_batch_steps : int
+        Steps run after each batch is inserted (the slab must empty in that time).
+    fill_speed : float
+        Mean downward speed of inserted grains, m/s; each component also gets a
+        uniform random part of +-``fill_speed``/2 (x, z).
+    settle_kinetic_energy : float
+        Ek threshold (J) the settled packing must reach before the outlet opens.
+    settle_chunk_steps, settle_max_steps : int
+        Ek is checked every ``settle_chunk_steps``; give up after ``settle_max_steps``.
+    flow_steps : int
+        Steps of discharge before the recording starts (reaching a steady state).
+    record_steps : int
+        Steps of the recorded stretch; every step is dumped in the record region.
+    check_every : int
+        Ek is checked for a clog every this many steps during flow and record.
+        It must exceed ~300 steps at dt = 1e-5 s so that a single displaced
+        grain in free fall is not mistaken for a persisting clog.
+    clog_kinetic_energy : float
+        Ek (J, translational + rotational) below which the flow counts as clogged.
+    arch_height_d : float
+        Grains whose centre lies inside the outlet and between 0.5 d below and
+        this height above the base are displaced below the base on a clog.
+        When none is there, the zone grows to 2 d.
+    removal_depth_d : float
+        Depth below the base at which a grain wraps to the top (paper: 4 d).
+    sparse_every : int
+        Interval (steps) of the sparse whole-silo dump and of the wall-force dump.
+    energy_every : int
+        Interval (steps) of the kinetic-energy series.
+    thermo_every : int
+        Interval (steps) of LIGGGHTS's thermo lines (the progress source).
+    record_margin_x_d, record_below_d, record_above_d : float
+        The record region: ``|x - W/2| < D/2 + margin_x``, ``base_z - below <=
+        z <= base_z + D + above`` (in d).
+    contacts : bool
+        Also dump LIGGGHTS's own contact list (compute pair/gran/local).
+    contact_steps : int or None
+        Dump contacts for the first this many steps of the recorded stretch
+        (a multiple of ``check_every``); None means the whole stretch.
+    position_digits, other_digits : int
+        Significant digits printed for positions (>= 12) and for the other floats.
+    seed : int
+        Seed of the random insertion (any positive integer; mapped to primes).
+    skin_d : float
+        Neighbour-list skin in d.
+    """
+
+    outlet_width_d: float = 5.0
+    friction: float = 0.5
+    dt: float = 1e-5
+    silo_width_d: float = 50.0
+    silo_height_d: float = 100.0
+    depth_d: float = 1.1
+    diameter: float = 1e-3
+    density: float = 2500.0
+    youngs_modulus: float = 5e6
+    poisson_ratio: float = 0.45
+    restitution: float = 0.3
+    gravity: float = 9.81
+    n_particles: int | None = None
+    fill_fraction: float = 0.75
+    fill_batch_size: int | None = None
+    fill_slab_d: float = 8.0
+    fill_batch_steps: int = 4000
+    fill_speed: float = 0.5
+    settle_kinetic_energy: float = 1e-10
+    settle_chunk_steps: int = 1000
+    settle_max_steps: int = 1_000_000
+    flow_steps: int = 300_000
+    record_steps: int = 20_000
+    check_every: int = 500
+    clog_kinetic_energy: float = 1e-10
+    arch_height_d: float = 1.0
+    removal_depth_d: float = 4.0
+    sparse_every: int = 10_000
+    energy_every: int = 100
+    thermo_every: int = 1000
+    record_margin_x_d: float = 1.5
+    record_below_d: float = 2.0
+    record_above_d: float = 1.5
+    contacts: bool = True
+    contact_steps: int | None = None
+    position_digits: int = 15
+    other_digits: int = 10
+    seed: int = 1
+    skin_d: float = 0.2
+
+    def __post_init__(self) -> None:
+        self._validate()
+
+    # ------------------------------------------------------------------ validation
+    def _fail(self, name: str, value: Any, why: str) -> None:
+        raise ParameterError(f"parameter {name}={value!r}: {why}")
+
+    def _validate(self) -> None:  # noqa: C901 - a flat list of checks reads best
+        pos_float = ("silo_width_d", "silo_height_d", "depth_d", "diameter", "density",
+                     "youngs_modulus", "dt", "gravity", "settle_kinetic_energy",
+                     "clog_kinetic_energy", "fill_slab_d", "arch_height_d", "removal_depth_d",
+                     "skin_d", "outlet_width_d")
+        for name in pos_float:
+            v = getattr(self, name)
+            if not isinstance(v, int | float) or isinstance(v, bool) or not math.isfinite(v) \
+                    or v <= 0:
+                self._fail(name, v, "must be a finite number > 0")
+        pos_int = ("fill_batch_steps", "settle_chunk_steps", "settle_max_steps", "record_steps",
+                   "check_every", "sparse_every", "energy_every", "thermo_every", "seed")
+        for name in pos_int:
+            v = getattr(self, name)
+            if not isinstance(v, int) or isinstance(v, bool) or v <= 0:
+                self._fail(name, v, "must be an integer > 0")
+        if not isinstance(self.flow_steps, int) or isinstance(self.flow_steps, bool) \
+                or self.flow_steps < 0:
+            self._fail("flow_steps", self.flow_steps, "must be an integer >= 0")
+        if not math.isfinite(self.friction) or self.friction < 0:
+            self._fail("friction", self.friction, "friction must be >= 0 (paper: 0.25-0.75)")
+        if not 0.0 < self.restitution <= 1.0:
+            self._fail("restitution", self.restitution, "must lie in (0, 1]")
+        if not -1.0 < self.poisson_ratio < 0.5:
+            self._fail("poisson_ratio", self.poisson_ratio, "must lie in (-1, 0.5)")
+        if self.outlet_width_d <= 1.0:
+            self._fail("outlet_width_d", self.outlet_width_d,
+                       "the outlet must be wider than one grain (D/d > 1)")
+        if self.outlet_width_d >= self.silo_width_d - 2.0:
+            self._fail("outlet_width_d", self.outlet_width_d,
+                       f"D must be < W - 2 d = {self.silo_width_d - 2.0:g} d; widen the silo "
+                       "(silo_width_d) or shrink the outlet")
+        if not 1.0 < self.depth_d < 2.0:
+            self._fail("depth_d", self.depth_d, "a quasi-2D cell needs 1 < depth/d < 2 "
+                       "(paper: 1.1)")
+        if self.position_digits < 12 or self.position_digits > 17:
+            self._fail("position_digits", self.position_digits,
+                       "positions need 12..17 significant digits (%g's 6 fakes collisions)")
+        if not 6 <= self.other_digits <= 17:
+            self._fail("other_digits", self.other_digits, "must lie in 6..17")
+        if self.record_steps % self.check_every:
+            self._fail("record_steps", self.record_steps,
+                       f"must be a multiple of check_every={self.check_every}")
+        if self.flow_steps % self.check_every:
+            self._fail("flow_steps", self.flow_steps,
+                       f"must be a multiple of check_every={self.check_every}")
+        if self.contact_steps is not None:
+            if (not isinstance(self.contact_steps, int) or self.contact_steps <= 0
+                    or self.contact_steps > self.record_steps
+                    or self.contact_steps % self.check_every):
+                self._fail("contact_steps", self.contact_steps,
+                           f"must be a multiple of check_every={self.check_every} in "
+                           f"(0, record_steps={self.record_steps}] or None")
+        if self.removal_depth_d < self.record_below_d + 0.5 or self.removal_depth_d < 3.0:
+            self._fail("removal_depth_d", self.removal_depth_d,
+                       "must be >= 3 d (the arch is displaced to 3.5 d below the base) and "
+                       "exceed record_below_d")
+        if self.arch_height_d > 2.0:
+            self._fail("arch_height_d", self.arch_height_d,
+                       "must be <= 2 d (displaced grains must land above the wrap depth)")
+        for name in ("record_margin_x_d", "record_below_d", "record_above_d"):
+            if getattr(self, name) < 0:
+                self._fail(name, getattr(self, name), "must be >= 0")
+        if self.outlet_width_d / 2 + self.record_margin_x_d > self.silo_width_d / 2:
+            self._fail("record_margin_x_d", self.record_margin_x_d,
+                       "the record region is wider than the silo")
+        if self.fill_speed < 0:
+            self._fail("fill_speed", self.fill_speed, "must be >= 0")
+        if not 0.05 <= self.fill_fraction <= 0.9:
+            self._fail("fill_fraction", self.fill_fraction, "must lie in [0.05, 0.9]")
+        n = self.n_total
+        if n < 1:
+            self._fail("n_particles", self.n_particles, "must be >= 1")
+        # ~1.05 grains per d^2 in a random monolayer: the pile must stay below the slab.
+        pile_d = n / (1.05 * self.silo_width_d)
+        if pile_d > self.silo_height_d - self.fill_slab_d - 2.0:
+            self._fail("n_particles", n,
+                       f"the pile (~{pile_d:.0f} d) would reach the insertion slab; raise "
+                       f"silo_height_d (now {self.silo_height_d:g}) or insert fewer grains")
+        if self.batch_size > self.max_batch_size:
+            self._fail("fill_batch_size", self.fill_batch_size,
+                       f"at most {self.max_batch_size} grains fit in the insertion slab")
+        t_c = hertz_contact_time(self, 1.0)
+        if self.dt > t_c / 8.0:
+            self._fail("dt", self.dt, f"must resolve the Hertz contact (t_c at 1 m/s = "
+                       f"{t_c:.2e} s); use dt <= t_c/8")
+
+    # ------------------------------------------------------------------ derived, SI
+    @property
+    def radius(self) -> float:
+        """Grain radius in m."""
+        return self.diameter / 2.0
+
+    @property
+    def outlet_width(self) -> float:
+        """D in m."""
+        return self.outlet_width_d * self.diameter
+
+    @property
+    def silo_width(self) -> float:
+        """W in m."""
+        return self.silo_width_d * self.diameter
+
+    @property
+    def silo_height(self) -> float:
+        """H in m (base to the top of the periodic box)."""
+        return self.silo_height_d * self.diameter
+
+    @property
+    def depth(self) -> float:
+        """Cell depth in m."""
+        return self.depth_d * self.diameter
+
+    @property
+    def outlet_center_x(self) -> float:
+        """x of the outlet centre in m (W/2)."""
+        return self.silo_width / 2.0
+
+    @property
+    def base_z(self) -> float:
+        """z of the base in m (0)."""
+        return 0.0
+
+    @property
+    def mass(self) -> float:
+        """Grain mass in kg."""
+        return self.density * math.pi * self.diameter**3 / 6.0
+
+    @property
+    def max_batch_size(self) -> int:
+        """Most grains one batch may insert (area fraction 0.45 of the slab)."""
+        slab_area = (self.silo_width_d - 1.0) * (self.fill_slab_d - 1.0)
+        return max(1, int(0.45 * slab_area / (math.pi / 4.0)))
+
+    @property
+    def batch_size(self) -> int:
+        """Grains per filling batch."""
+        if self.fill_batch_size is not None:
+            return int(self.fill_batch_size)
+        slab_area = (self.silo_width_d - 1.0) * (self.fill_slab_d - 1.0)
+        return max(1, min(self.n_total, int(0.3 * slab_area / (math.pi / 4.0))))
+
+    @property
+    def n_total(self) -> int:
+        """Grains inserted in total (requested)."""
+        if self.n_particles is not None:
+            return int(self.n_particles)
+        return max(1, int(round(1.05 * self.silo_width_d * self.silo_height_d
+                                * self.fill_fraction)))
+
+    @property
+    def batches(self) -> list[int]:
+        """Grains in each filling batch, in order."""
+        n, b = self.n_total, self.batch_size
+        out = [b] * (n // b)
+        if n % b:
+            out.append(n % b)
+        return out
+
+    def to_dict(self) -> dict[str, Any]:
+        """All parameters as a JSON-friendly dict (the sidecar's ``parameters``)."""
+        return {f.name: getattr(self, f.name) for f in dataclasses.fields(self) if f.init}
+
+    @classmethod
+    def from_dict(cls, values: dict[str, Any]) -> SiloParams:
+        """Build from a dict, rejecting unknown names with a :class:`ParameterError`."""
+        known = {f.name for f in dataclasses.fields(cls) if f.init}
+        unknown = sorted(set(values) - known)
+        if unknown:
+            raise ParameterError(f"unknown silo parameter(s): {', '.join(unknown)}; known: "
+                                 f"{', '.join(sorted(known))}")
+        return cls(**values)
+
+    def replace(self, **changes: Any) -> SiloParams:
+        """A validated copy with some parameters changed."""
+        return dataclasses.replace(self, **changes)
