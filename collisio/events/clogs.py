@@ -1,0 +1,91 @@
+"""Flow arrest (clog) detection from the trajectory, and the sidecar's clog log.
+
+Rules (the paper's protocol, Sec. II: "a clog is Ek < 1e-10 J", and the arch
+is removed by moving the lowest particles in the outlet below the base):
+
+* **clog_start** at the first frame whose kinetic energy of the dumped
+  particles is below ``clog_energy`` (default 1e-10 J, the paper's threshold)
+  while no particle exits at that frame;
+* while clogged, the first frame with an exit gives **arch_removal** and
+  **clog_end** (a particle leaving an arrested silo is the removed arch);
+* while clogged, a frame with kinetic energy above ``resume_energy``
+  (default ``100 * clog_energy``) without an exit gives **clog_end** alone
+  (flow resumed by itself, or the outlet was opened after settling).
+
+The kinetic energy is that of the dumped particles: with a dump restricted to
+a region the thresholds apply to that subset (pass ``clog_energy`` to adapt).
+The sidecar's ``clogs`` entries (``detected_step``, ``removed_step``) become
+``clog_start`` and ``arch_removal`` + ``clog_end`` rows with source
+``sidecar``, emitted at the first frame at or after their step.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+__all__ = ["CLOG_ENERGY", "ClogDetector", "sidecar_flow_events"]
+
+#: The paper's clog threshold, J.
+CLOG_ENERGY = 1e-10
+
+_START, _END, _ARCH = 0, 1, 2
+
+
+def sidecar_flow_events(clogs: list[dict] | None) -> np.ndarray:
+    """Flow events from a sidecar ``clogs`` log.
+
+    Returns
+    -------
+    ndarray, shape (K, 2), int64
+        ``(step, kind)`` rows sorted by step then kind (kind codes as in
+        :data:`collisio.events.schema.FLOW_KINDS`).
+    """
+    rows: list[tuple[int, int]] = []
+    for c in clogs or []:
+        if c.get("detected_step") is not None:
+            rows.append((int(c["detected_step"]), _START))
+        if c.get("removed_step") is not None:
+            rows.append((int(c["removed_step"]), _ARCH))
+            rows.append((int(c["removed_step"]), _END))
+    rows.sort(key=lambda r: (r[0], 0 if r[1] == _START else (1 if r[1] == _ARCH else 2)))
+    return np.array(rows, dtype=np.int64).reshape(-1, 2)
+
+
+class ClogDetector:
+    """State machine over (kinetic energy, exits) per frame; see the module docstring.
+
+    Parameters
+    ----------
+    clog_energy : float
+        Threshold below which the flow is arrested, J.
+    resume_energy : float or None
+        Threshold above which an arrested flow has resumed without exits, J
+        (default ``100 * clog_energy``).
+    clogged : bool
+        Initial state (restored from a checkpoint).
+    """
+
+    def __init__(self, clog_energy: float = CLOG_ENERGY, resume_energy: float | None = None,
+                 clogged: bool = False) -> None:
+        self.clog_energy = float(clog_energy)
+        self.resume_energy = float(100 * clog_energy if resume_energy is None else resume_energy)
+        self.clogged = bool(clogged)
+
+    def update(self, kinetic_energy: float, n_exits: int) -> list[int]:
+        """Advance by one frame; return the kind codes of the flow events at this frame."""
+        if not math.isfinite(kinetic_energy):
+            return []
+        if not self.clogged:
+            if kinetic_energy < self.clog_energy and n_exits == 0:
+                self.clogged = True
+                return [_START]
+            return []
+        if n_exits > 0:
+            self.clogged = False
+            return [_ARCH, _END]
+        if kinetic_energy > self.resume_energy:
+            self.clogged = False
+            return [_END]
+        return []

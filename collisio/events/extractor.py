@@ -1,0 +1,380 @@
+"""Per-frame event extraction: contacts -> begins/ends, exits, flow, frames, samples.
+
+:class:`EventExtractor` consumes :class:`~collisio.readers.frame.Frame` objects
+one at a time, in increasing step order, and keeps only what the next frame
+needs (the previous frame's ids and heights, the open contacts, the clog
+state).  That state is its checkpoint (:meth:`EventExtractor.state`), from
+which :meth:`EventExtractor.from_state` continues exactly where it stopped.
+
+Definitions
+-----------
+* A **collision** (``contact_begin``) is a pair in contact at frame t and not
+  at frame t-1 (the paper's definition).  Contacts open at the first frame are
+  not collisions; they end with ``begin_step = -1`` and flag 4.
+* In contact means ``overlap = r_i + r_j - |x_j - x_i| > 0`` (minimum image on
+  periodic axes).  With ``correction="hysteresis"`` the threshold is
+  ``+k tol`` to begin and ``-k tol`` to continue, ``tol`` being the rounding
+  bound of the pair's printed distance (:mod:`collisio.events.precision`).
+* An **exit** is a particle present in two consecutive frames, at or above the
+  outlet plane (``z >= base_z``) in the first and below it in the second.
+* ``duration`` of a contact is ``(end step - begin step) * dt`` where the end
+  step is the first frame without the contact.
+"""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from collisio.errors import DumpFormatError, ParameterError
+from collisio.events.clogs import CLOG_ENERGY, ClogDetector, sidecar_flow_events
+from collisio.events.guards import DataQualityWarning
+from collisio.events.kernels import find_contacts, match_sorted, pair_keys
+from collisio.events.precision import DEFAULT_WIDTH, max_quantum, pair_tolerance
+from collisio.events.schema import (
+    FLAG_GAP,
+    FLAG_MEMBERSHIP,
+    FLAG_OPEN_AT_START,
+    TABLES,
+    empty_table,
+)
+
+__all__ = ["EventExtractor", "ExtractorConfig"]
+
+_SOURCE_TRAJ, _SOURCE_SIDECAR = 0, 1
+
+
+@dataclass(frozen=True)
+class ExtractorConfig:
+    """Everything that determines the events (stored in the store's attrs).
+
+    Attributes
+    ----------
+    dt : float
+        Time step, s.
+    dump_interval : int
+        Steps between consecutive frames; a larger difference is a gap.
+    base_z : float or None
+        Height of the outlet plane, m (None: no exits).
+    correction : str
+        ``"hysteresis"`` or ``"none"`` (already resolved from ``"auto"``).
+    precision : int or None
+        Significant digits of the printed positions.
+    width : float
+        Hysteresis half-width in units of the pair's rounding bound.
+    sample_every : int
+        Store particle states every this many frames (0: never).
+    radius : float or None
+        Radius for dumps without a radius column, m.
+    density : float or None
+        Particle density for the kinetic energy when the dump has no ``mass``, kg/m^3.
+    clog_energy : float
+        Clog threshold, J.
+    sidecar_clogs : list of dict
+        The sidecar's clog log.
+    """
+
+    dt: float
+    dump_interval: int
+    base_z: float | None = None
+    correction: str = "none"
+    precision: int | None = None
+    width: float = DEFAULT_WIDTH
+    sample_every: int = 100
+    radius: float | None = None
+    density: float | None = None
+    clog_energy: float = CLOG_ENERGY
+    sidecar_clogs: list[dict] = field(default_factory=list)
+
+    def __post_init__(self) -> None:
+        if not (self.dt > 0):
+            raise ParameterError(f"dt must be > 0 s, got {self.dt}")
+        if int(self.dump_interval) < 1:
+            raise ParameterError(f"dump_interval must be >= 1 step, got {self.dump_interval}")
+        if self.sample_every < 0:
+            raise ParameterError(f"sample_every must be >= 0, got {self.sample_every}")
+        if self.correction not in ("none", "hysteresis"):
+            raise ParameterError(f"correction must be resolved, got {self.correction!r}")
+        if self.correction == "hysteresis" and self.precision is None:
+            raise ParameterError("hysteresis needs the printed precision (digits)")
+        if not (self.width >= 1.0):
+            raise ParameterError(
+                f"hysteresis width must be >= 1 rounding bound, got {self.width}")
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-able form."""
+        return {
+            "dt": self.dt, "dump_interval": int(self.dump_interval), "base_z": self.base_z,
+            "correction": self.correction, "precision": self.precision, "width": self.width,
+            "sample_every": int(self.sample_every), "radius": self.radius,
+            "density": self.density, "clog_energy": self.clog_energy,
+            "sidecar_clogs": list(self.sidecar_clogs),
+        }
+
+
+def _empty_i8() -> np.ndarray:
+    return np.empty(0, dtype=np.int64)
+
+
+class EventExtractor:
+    """Streaming event extraction; see the module docstring.
+
+    Parameters
+    ----------
+    config : ExtractorConfig
+        Parameters of the extraction.
+    """
+
+    def __init__(self, config: ExtractorConfig) -> None:
+        self.config = config
+        self.n_frames = 0
+        self.last_step: int | None = None
+        self.prev_ids = _empty_i8()
+        self.prev_z = np.empty(0)
+        self.open_keys = _empty_i8()
+        self.open_begin = _empty_i8()
+        self.open_peak = np.empty(0)
+        self.open_flags = np.empty(0, dtype=np.int8)
+        self.clogs = ClogDetector(config.clog_energy)
+        self._sidecar = sidecar_flow_events(config.sidecar_clogs)
+        self.sidecar_next = 0
+        self._warned_precision = False
+        self._reset_buffers()
+
+    # ---------------------------------------------------------------- state
+    def state(self) -> dict[str, Any]:
+        """Checkpoint: arrays and scalars enough to continue (see :meth:`from_state`)."""
+        return {
+            "n_frames": self.n_frames,
+            "last_step": -1 if self.last_step is None else self.last_step,
+            "clogged": int(self.clogs.clogged),
+            "sidecar_next": self.sidecar_next,
+            "prev_ids": self.prev_ids, "prev_z": self.prev_z,
+            "open_keys": self.open_keys, "open_begin": self.open_begin,
+            "open_peak": self.open_peak, "open_flags": self.open_flags,
+        }
+
+    @classmethod
+    def from_state(cls, config: ExtractorConfig, state: dict[str, Any]) -> EventExtractor:
+        """An extractor that continues after the checkpoint ``state``."""
+        ex = cls(config)
+        ex.n_frames = int(state["n_frames"])
+        ls = int(state["last_step"])
+        ex.last_step = None if ls < 0 else ls
+        ex.clogs.clogged = bool(int(state["clogged"]))
+        ex.sidecar_next = int(state["sidecar_next"])
+        ex.prev_ids = np.asarray(state["prev_ids"], dtype=np.int64)
+        ex.prev_z = np.asarray(state["prev_z"], dtype=np.float64)
+        ex.open_keys = np.asarray(state["open_keys"], dtype=np.int64)
+        ex.open_begin = np.asarray(state["open_begin"], dtype=np.int64)
+        ex.open_peak = np.asarray(state["open_peak"], dtype=np.float64)
+        ex.open_flags = np.asarray(state["open_flags"], dtype=np.int8)
+        return ex
+
+    # -------------------------------------------------------------- buffers
+    def _reset_buffers(self) -> None:
+        self._buf: dict[str, list[dict[str, np.ndarray]]] = {t: [] for t in TABLES}
+        self.buffered_frames = 0
+
+    def _emit(self, table: str, **cols: Any) -> None:
+        n = None
+        out = {}
+        for col, dt, _, _ in TABLES[table]:
+            a = np.asarray(cols[col], dtype=dt)
+            if n is None:
+                n = a.shape[0] if a.ndim else None
+            out[col] = a
+        n = max((a.shape[0] for a in out.values() if a.ndim), default=1)
+        for col in out:
+            if out[col].ndim == 0:
+                out[col] = np.full(n, out[col], dtype=out[col].dtype)
+        self._buf[table].append(out)
+
+    def flush(self) -> dict[str, dict[str, np.ndarray]]:
+        """Return the tables of the frames processed since the last flush, and clear them."""
+        tables = {}
+        for t, parts in self._buf.items():
+            if parts:
+                tables[t] = {c: np.concatenate([p[c] for p in parts]) for c in parts[0]}
+            else:
+                tables[t] = empty_table(t)
+        self._reset_buffers()
+        return tables
+
+    # ---------------------------------------------------------------- frame
+    def _radius(self, frame) -> np.ndarray:
+        if "radius" in frame.columns:
+            return np.asarray(frame.columns["radius"], dtype=np.float64)
+        if self.config.radius is None:
+            raise ParameterError(
+                f"{frame.source or '<memory>'}: frame at step {frame.step} has no radius or "
+                "diameter column; pass radius= (or a sidecar with material.diameter)")
+        return np.full(frame.natoms, float(self.config.radius))
+
+    def _velocities(self, frame) -> np.ndarray:
+        if all(c in frame.columns for c in ("vx", "vy", "vz")):
+            return frame.velocities
+        return np.full((frame.natoms, 3), np.nan)
+
+    def _kinetic_energy(self, frame, rad: np.ndarray, vel: np.ndarray) -> float:
+        if "mass" in frame.columns:
+            m = np.asarray(frame.columns["mass"], dtype=np.float64)
+        elif self.config.density is not None:
+            m = self.config.density * (4.0 / 3.0) * np.pi * rad**3
+        else:
+            return float("nan")
+        return float(0.5 * np.sum(m * np.einsum("ij,ij->i", vel, vel)))
+
+    def process(self, frame) -> None:
+        """Consume one frame; its events go to the buffers (see :meth:`flush`).
+
+        Raises
+        ------
+        DumpFormatError
+            If the frame's step is not above the previous one, or its ids are
+            not strictly increasing.
+        """
+        cfg = self.config
+        step = int(frame.step)
+        where = frame.source or "<memory>"
+        if self.last_step is not None and step <= self.last_step:
+            raise DumpFormatError(
+                where, None,
+                f"frame at step {step} follows step {self.last_step}: frames must come in "
+                "increasing step order; sort the files or remove the duplicated frames")
+        ids = np.asarray(frame.ids, dtype=np.int64)
+        if ids.size > 1 and not np.all(ids[1:] > ids[:-1]):
+            raise DumpFormatError(where, None,
+                                  f"frame at step {step}: ids are not strictly increasing")
+        pos = frame.positions
+        rad = self._radius(frame)
+        vel = self._velocities(frame)
+        time = step * cfg.dt
+        first = self.last_step is None
+        gap = (not first) and (step - self.last_step) > cfg.dump_interval
+        gap_flag = np.int8(FLAG_GAP if gap else 0)
+
+        digits = cfg.precision
+        if cfg.correction == "hysteresis":
+            fp = frame.precision
+            if fp is not None and fp < digits and not self._warned_precision:
+                self._warned_precision = True
+                warnings.warn(
+                    f"{where}: frame at step {step} has positions printed with {fp} significant "
+                    f"digits, fewer than the {digits} the precision correction assumes; "
+                    "re-run with precision set to the lowest precision of the dumps",
+                    DataQualityWarning, stacklevel=3)
+            margin = cfg.width * 2.0 * max_quantum(pos, frame.box, digits)
+        else:
+            margin = 0.0
+        ci, cj, ov, cp, nv = find_contacts(pos, rad, frame.box, frame.periodic, margin)
+        keys = pair_keys(ids[ci], ids[cj])
+        cand_to_prev, _ = match_sorted(self.open_keys, keys)
+        if cfg.correction == "hysteresis":
+            tol = cfg.width * pair_tolerance(pos, ci, cj, digits)
+            keep = (ov > tol) | ((cand_to_prev >= 0) & (ov > -tol))
+        else:
+            keep = ov > 0.0
+        if not keep.all():
+            ci, cj, ov, cp, nv = ci[keep], cj[keep], ov[keep], cp[keep], nv[keep]
+            keys, cand_to_prev = keys[keep], cand_to_prev[keep]
+        prev_kept = np.zeros(self.open_keys.shape[0], dtype=bool)
+        prev_kept[cand_to_prev[cand_to_prev >= 0]] = True
+
+        # Membership changes against the previous frame.
+        if first:
+            entered = np.zeros(ids.shape[0], dtype=bool)
+        else:
+            entered = ~_isin_sorted(ids, self.prev_ids)
+        new = cand_to_prev < 0
+        # -- begins
+        if first:
+            begin_flags = np.zeros(0, dtype=np.int8)
+        else:
+            b = np.flatnonzero(new)
+            bi, bj = ci[b], cj[b]
+            begin_flags = np.where(entered[bi] | entered[bj], FLAG_MEMBERSHIP, 0).astype(np.int8)
+            begin_flags |= gap_flag
+            vn = np.einsum("ij,ij->i", vel[bi] - vel[bj], nv[b])
+            self._emit("contact_begin", step=step, time=time, i=ids[bi], j=ids[bj],
+                       cx=cp[b, 0], cy=cp[b, 1], cz=cp[b, 2], overlap=ov[b], vn=vn,
+                       flags=begin_flags)
+        # -- ends
+        e = np.flatnonzero(~prev_kept)
+        if e.size:
+            ek = self.open_keys[e]
+            ei, ej = ek >> 32, ek & 0xFFFFFFFF
+            left = ~(_isin_sorted(ei, ids) & _isin_sorted(ej, ids))
+            eflags = self.open_flags[e] | gap_flag
+            eflags = eflags | np.where(left, FLAG_MEMBERSHIP, 0).astype(np.int8)
+            eb = self.open_begin[e]
+            dur = np.where(eb >= 0, (step - eb) * cfg.dt, np.nan)
+            self._emit("contact_end", step=step, time=time, i=ei, j=ej, begin_step=eb,
+                       duration=dur, peak_overlap=self.open_peak[e], flags=eflags)
+        # -- open contacts after this frame
+        old = np.maximum(cand_to_prev, 0)
+        if first:
+            self.open_begin = np.full(keys.shape[0], -1, dtype=np.int64)
+            self.open_peak = ov.copy()
+            self.open_flags = np.full(keys.shape[0], FLAG_OPEN_AT_START, dtype=np.int8)
+        else:
+            has_old = self.open_keys.shape[0] > 0
+            ob = self.open_begin[old] if has_old else np.zeros(keys.shape[0], np.int64)
+            op = self.open_peak[old] if has_old else np.zeros(keys.shape[0])
+            of = self.open_flags[old] if has_old else np.zeros(keys.shape[0], np.int8)
+            self.open_begin = np.where(new, step, ob)
+            self.open_peak = np.where(new, ov, np.maximum(op, ov))
+            # Only "open at start" travels from a contact's begin to its end.
+            self.open_flags = np.where(new, 0, of).astype(np.int8)
+        self.open_keys = keys
+
+        # -- exits
+        n_exits = 0
+        z = pos[:, 2]
+        if cfg.base_z is not None and not first and ids.size and self.prev_ids.size:
+            loc = np.searchsorted(self.prev_ids, ids)
+            loc = np.minimum(loc, self.prev_ids.shape[0] - 1)
+            both = self.prev_ids[loc] == ids
+            crossed = both & (self.prev_z[loc] >= cfg.base_z) & (z < cfg.base_z)
+            x = np.flatnonzero(crossed)
+            n_exits = int(x.size)
+            if n_exits:
+                self._emit("exit", step=step, time=time, id=ids[x], x=pos[x, 0], y=pos[x, 1],
+                           z=pos[x, 2], vx=vel[x, 0], vy=vel[x, 1], vz=vel[x, 2])
+        # -- flow
+        ke = self._kinetic_energy(frame, rad, vel)
+        kinds = self.clogs.update(ke, n_exits)
+        if kinds:
+            self._emit("flow", step=step, time=time, kind=np.array(kinds),
+                       source=_SOURCE_TRAJ)
+        sc = self._sidecar
+        k0 = self.sidecar_next
+        k1 = k0
+        while k1 < sc.shape[0] and sc[k1, 0] <= step:
+            k1 += 1
+        if k1 > k0:
+            self._emit("flow", step=sc[k0:k1, 0], time=sc[k0:k1, 0] * cfg.dt,
+                       kind=sc[k0:k1, 1], source=_SOURCE_SIDECAR)
+            self.sidecar_next = k1
+        # -- frames and samples
+        self._emit("frames", step=np.array([step]), time=time, natoms=ids.shape[0],
+                   ncontacts=keys.shape[0], kinetic_energy=ke, gap=int(gap))
+        if cfg.sample_every and self.n_frames % cfg.sample_every == 0:
+            self._emit("samples", step=step, time=time, id=ids, x=pos[:, 0], y=pos[:, 1],
+                       z=pos[:, 2], vx=vel[:, 0], vy=vel[:, 1], vz=vel[:, 2], radius=rad)
+        self.prev_ids = ids
+        self.prev_z = np.ascontiguousarray(z)
+        self.last_step = step
+        self.n_frames += 1
+        self.buffered_frames += 1
+
+
+def _isin_sorted(values: np.ndarray, sorted_ref: np.ndarray) -> np.ndarray:
+    """``np.isin(values, sorted_ref)`` for a sorted reference, shape of ``values``."""
+    if sorted_ref.size == 0:
+        return np.zeros(values.shape, dtype=bool)
+    loc = np.minimum(np.searchsorted(sorted_ref, values), sorted_ref.shape[0] - 1)
+    return sorted_ref[loc] == values

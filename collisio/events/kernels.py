@@ -1,0 +1,450 @@
+"""numba kernels: contact search with a cell list, and a sorted-merge diff of contact sets.
+
+Both kernels take arrays and return arrays.  They are decorated with
+``@njit(cache=True)`` and therefore compile on their first call (never at
+import); the compiled code is cached on disk beside this module.  The public
+wrappers (:func:`find_contacts`, :func:`match_sorted`) validate their input and
+carry the documentation; the ``_*_kernel`` functions are the compiled tier.
+
+A contact is a pair of spheres with ``|x_i - x_j| < r_i + r_j``; along a
+periodic axis the displacement is the minimum image.  Pairs are identified by
+an int64 *key* ``id_i * 2**32 + id_j`` with ``id_i < id_j``, so that sorting by
+key is sorting by ``(id_i, id_j)``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from collisio.errors import ParameterError
+
+__all__ = ["KEY_SHIFT", "find_contacts", "match_sorted", "pair_keys", "split_keys"]
+
+#: Pair keys are ``id_i << KEY_SHIFT | id_j``; ids must be below ``2**31``.
+KEY_SHIFT = 32
+_MAX_ID = 2**31 - 1
+
+
+@njit(cache=True)
+def _grow(a, n):  # pragma: no cover - compiled
+    out = np.empty((n,) + a.shape[1:], dtype=a.dtype)
+    out[: a.shape[0]] = a
+    return out
+
+
+@njit(cache=True)
+def _contacts_kernel(pos, radius, lo, hi, periodic, margin):  # pragma: no cover - compiled
+    """Cell-list contact search; see :func:`find_contacts` for the contract."""
+    n = pos.shape[0]
+    rmax = 0.0
+    for i in range(n):
+        if radius[i] > rmax:
+            rmax = radius[i]
+    cutmax = 2.0 * rmax + margin
+    if cutmax <= 0.0:
+        cutmax = 1.0
+    # Cell grid: periodic axes use the box, the others the extent of the particles.
+    origin = np.zeros(3)
+    length = np.zeros(3)
+    ncell = np.ones(3, dtype=np.int64)
+    wrap = np.zeros(3, dtype=np.bool_)  # periodic and >= 3 cells: neighbour cells wrap
+    for a in range(3):
+        if periodic[a]:
+            origin[a] = lo[a]
+            length[a] = hi[a] - lo[a]
+        elif n > 0:
+            mn = pos[0, a]
+            mx = pos[0, a]
+            for i in range(n):
+                v = pos[i, a]
+                mn = min(mn, v)
+                mx = max(mx, v)
+            origin[a] = mn
+            length[a] = mx - mn
+        ncell[a] = max(int(np.floor(length[a] / cutmax)), 1)
+    while ncell[0] * ncell[1] * ncell[2] > 2 * n + 64:  # keep memory O(N)
+        for a in range(3):
+            ncell[a] = max(ncell[a] // 2, 1)
+    for a in range(3):
+        if periodic[a]:
+            if ncell[a] >= 3:
+                wrap[a] = True
+            else:
+                ncell[a] = 1
+    csize = np.ones(3)
+    for a in range(3):
+        if length[a] > 0.0:
+            csize[a] = length[a] / ncell[a]
+    # Axis order of the grid: the last (contiguous) axis is the one with the most
+    # cells, preferring one that does not wrap, so neighbour cells form strips.
+    last = -1
+    for a in range(3):
+        if not wrap[a] and ncell[a] > 1 and (last < 0 or ncell[a] > ncell[last]):
+            last = a
+    if last < 0:
+        last = 0
+        for a in range(3):
+            if ncell[a] > ncell[last]:
+                last = a
+    perm = np.empty(3, dtype=np.int64)
+    q = 0
+    for a in range(3):
+        if a != last:
+            perm[q] = a
+            q += 1
+    perm[2] = last
+    # Wrapped coordinates, cell of each particle, counting sort by cell.
+    w = np.empty((n, 3))
+    cell = np.empty(n, dtype=np.int64)
+    for i in range(n):
+        for a in range(3):
+            v = pos[i, a]
+            if periodic[a]:
+                v = v - np.floor((v - lo[a]) / length[a]) * length[a]
+            w[i, a] = v
+        c = 0
+        for q in range(3):
+            a = perm[q]
+            k = int((w[i, a] - origin[a]) / csize[a])
+            k = min(max(k, 0), ncell[a] - 1)
+            c = c * ncell[a] + k
+        cell[i] = c
+    n0 = ncell[perm[0]]
+    n1 = ncell[perm[1]]
+    n2 = ncell[perm[2]]
+    L0 = length[perm[0]]
+    L1 = length[perm[1]]
+    L2 = length[perm[2]]
+    w0 = wrap[perm[0]]
+    w1 = wrap[perm[1]]
+    w2 = wrap[perm[2]]
+    nc = n0 * n1 * n2
+    start = np.zeros(nc + 1, dtype=np.int64)
+    for i in range(n):
+        start[cell[i] + 1] += 1
+    for c in range(nc):
+        start[c + 1] += start[c]
+    fill = start[:-1].copy()
+    order = np.empty(n, dtype=np.int64)
+    for i in range(n):
+        order[fill[cell[i]]] = i
+        fill[cell[i]] += 1
+    s0 = np.empty(n)
+    s1 = np.empty(n)
+    s2 = np.empty(n)
+    sr = np.empty(n)
+    for t in range(n):
+        o = order[t]
+        s0[t] = w[o, perm[0]]
+        s1[t] = w[o, perm[1]]
+        s2[t] = w[o, perm[2]]
+        sr[t] = radius[o] + 0.5 * margin
+    # 1/L on periodic axes with a single cell: minimum image per pair.
+    m0 = 1.0 / L0 if (periodic[perm[0]] and not w0) else 0.0
+    m1 = 1.0 / L1 if (periodic[perm[1]] and not w1) else 0.0
+    m2 = 1.0 / L2 if (periodic[perm[2]] and not w2) else 0.0
+    # Half shell of strips: (d0, d1) = (0, 0) forward, then (0, 1), (1, -1), (1, 0), (1, 1).
+    sd0 = (0, 0, 1, 1, 1)
+    sd1 = (0, 1, -1, 0, 1)
+    # Sub-ranges of a strip along the last axis: (first cell, last cell, shift).
+    rlo = np.empty(3, dtype=np.int64)
+    rhi = np.empty(3, dtype=np.int64)
+    rsh = np.empty(3)
+    cap = max(16, 4 * n)
+    pi = np.empty(cap, dtype=np.int64)
+    pj = np.empty(cap, dtype=np.int64)
+    k = 0
+    for ta in range(n):
+        c = cell[order[ta]]
+        c0 = c // (n1 * n2)
+        c1 = (c // n2) % n1
+        c2 = c - (c0 * n1 + c1) * n2
+        xa = s0[ta]
+        ya = s1[ta]
+        za = s2[ta]
+        ra = sr[ta]
+        for st in range(5):
+            e0 = c0 + sd0[st]
+            e1 = c1 + sd1[st]
+            h0 = 0.0
+            h1 = 0.0
+            if e0 >= n0:
+                if not w0:
+                    continue
+                e0 -= n0
+                h0 = -L0
+            if e1 < 0 or e1 >= n1:
+                if not w1:
+                    continue
+                if e1 < 0:
+                    e1 += n1
+                    h1 = L1
+                else:
+                    e1 -= n1
+                    h1 = -L1
+            if n0 < 2 and sd0[st] != 0:
+                continue
+            if n1 < 2 and sd1[st] != 0:
+                continue
+            if n1 == 2 and w1 and sd1[st] == -1:
+                continue
+            # Cells along the last axis: forward strip covers c2..c2+1, others c2-1..c2+1.
+            g0 = c2 if st == 0 else c2 - 1
+            g1 = c2 + 1
+            nr = 0
+            if not w2:
+                g0 = max(g0, 0)
+                g1 = min(g1, n2 - 1)
+                rlo[0] = g0
+                rhi[0] = g1
+                rsh[0] = 0.0
+                nr = 1
+            else:
+                if g0 < 0:
+                    rlo[nr] = n2 - 1
+                    rhi[nr] = n2 - 1
+                    rsh[nr] = L2
+                    nr += 1
+                    g0 = 0
+                if g1 >= n2:
+                    rlo[nr] = 0
+                    rhi[nr] = 0
+                    rsh[nr] = -L2
+                    nr += 1
+                    g1 = n2 - 1
+                rlo[nr] = g0
+                rhi[nr] = g1
+                rsh[nr] = 0.0
+                nr += 1
+            base = (e0 * n1 + e1) * n2
+            for rr in range(nr):
+                tb0 = start[base + rlo[rr]]
+                tb1 = start[base + rhi[rr] + 1]
+                if st == 0 and rsh[rr] == 0.0:
+                    tb0 = max(tb0, ta + 1)
+                xs = xa + h0
+                ys = ya + h1
+                zs = za + rsh[rr]
+                for tb in range(tb0, tb1):
+                    dx = s0[tb] - xs
+                    dy = s1[tb] - ys
+                    dz = s2[tb] - zs
+                    if m0 != 0.0:
+                        dx -= np.rint(dx * m0) * L0
+                    if m1 != 0.0:
+                        dy -= np.rint(dy * m1) * L1
+                    if m2 != 0.0:
+                        dz -= np.rint(dz * m2) * L2
+                    cut = ra + sr[tb]
+                    if dx * dx + dy * dy + dz * dz < cut * cut:
+                        if k == cap:
+                            cap *= 2
+                            pi = _grow(pi, cap)
+                            pj = _grow(pj, cap)
+                        oa = order[ta]
+                        ob = order[tb]
+                        if oa < ob:
+                            pi[k] = oa
+                            pj[k] = ob
+                        else:
+                            pi[k] = ob
+                            pj[k] = oa
+                        k += 1
+    # Counting sort by i, then insertion sort of j within each row.
+    rs = np.zeros(n + 1, dtype=np.int64)
+    for p in range(k):
+        rs[pi[p] + 1] += 1
+    for i in range(n):
+        rs[i + 1] += rs[i]
+    fill = rs[:-1].copy()
+    ii = np.empty(k, dtype=np.int64)
+    jj = np.empty(k, dtype=np.int64)
+    for p in range(k):
+        t = fill[pi[p]]
+        ii[t] = pi[p]
+        jj[t] = pj[p]
+        fill[pi[p]] += 1
+    for i in range(n):
+        for p in range(rs[i] + 1, rs[i + 1]):
+            tj = jj[p]
+            q = p - 1
+            while q >= rs[i] and jj[q] > tj:
+                jj[q + 1] = jj[q]
+                q -= 1
+            jj[q + 1] = tj
+    ov = np.empty(k)
+    cp = np.empty((k, 3))
+    nv = np.empty((k, 3))
+    d = np.empty(3)
+    for p in range(k):
+        i = ii[p]
+        j = jj[p]
+        d2 = 0.0
+        for a in range(3):
+            dd = w[j, a] - w[i, a]
+            if periodic[a]:
+                dd -= np.rint(dd / length[a]) * length[a]
+            d[a] = dd
+            d2 += dd * dd
+        dist = np.sqrt(d2)
+        ov[p] = radius[i] + radius[j] - dist
+        inv = 1.0 / dist if dist > 0.0 else 0.0
+        s = 0.5 * (radius[i] - radius[j] + dist)  # midpoint between the surfaces
+        for a in range(3):
+            na = d[a] * inv
+            nv[p, a] = na
+            v = w[i, a] + s * na
+            if periodic[a]:
+                v = v - np.floor((v - lo[a]) / length[a]) * length[a]
+            cp[p, a] = v
+    return ii, jj, ov, cp, nv
+
+
+@njit(cache=True)
+def _match_kernel(prev, cur):  # pragma: no cover - compiled
+    """Sorted merge; see :func:`match_sorted`."""
+    n = prev.shape[0]
+    m = cur.shape[0]
+    cur_to_prev = np.full(m, -1, dtype=np.int64)
+    prev_kept = np.zeros(n, dtype=np.bool_)
+    a = 0
+    b = 0
+    while a < n and b < m:
+        pa = prev[a]
+        cb = cur[b]
+        if pa < cb:
+            a += 1
+        elif pa > cb:
+            b += 1
+        else:
+            cur_to_prev[b] = a
+            prev_kept[a] = True
+            a += 1
+            b += 1
+    return cur_to_prev, prev_kept
+
+
+def _as3(a: np.ndarray | tuple, name: str, dtype) -> np.ndarray:
+    arr = np.ascontiguousarray(a, dtype=dtype)
+    if arr.shape != (3,):
+        raise ParameterError(f"{name} must have 3 entries (x, y, z), got shape {arr.shape}")
+    return arr
+
+
+def find_contacts(
+    positions: np.ndarray,
+    radius: np.ndarray,
+    box: np.ndarray,
+    periodic: tuple[bool, bool, bool] | np.ndarray = (False, False, False),
+    margin: float = 0.0,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Find every pair of spheres closer than ``r_i + r_j + margin``.
+
+    Parameters
+    ----------
+    positions : ndarray, shape (N, 3), float64
+        Centres, m.  Along periodic axes they may lie outside the box (they
+        are wrapped); along other axes the grid covers the particles' extent.
+    radius : ndarray, shape (N,), float64
+        Radii, m.
+    box : ndarray, shape (3, 2), float64
+        Box bounds ``[[xlo, xhi], [ylo, yhi], [zlo, zhi]]``, m.  Only the
+        periodic axes use them.
+    periodic : sequence of 3 bool
+        Periodic axes; displacements along them are minimum images.
+    margin : float, optional
+        Extra distance added to the radius sum, m (>= 0).  0 gives exactly the
+        contacts ``|x_i - x_j| < r_i + r_j``.
+
+    Returns
+    -------
+    i, j : ndarray, shape (M,), int64
+        Row indices of the pairs, ``i < j``, sorted by ``(i, j)``.  Rows sorted
+        by id (as in :class:`~collisio.readers.frame.Frame`) make this the
+        order of the pair keys.
+    overlap : ndarray, shape (M,), float64
+        ``r_i + r_j - |x_j - x_i|``, m (>= -margin).
+    contact_point : ndarray, shape (M, 3), float64
+        Midpoint between the two surfaces on the line of centres, m, wrapped
+        into the box along periodic axes.
+    normal : ndarray, shape (M, 3), float64
+        Unit vector from i to j (minimum image).
+
+    Raises
+    ------
+    ParameterError
+        On inconsistent shapes, a negative margin or radius, or a periodic box
+        shorter than two cut-offs (a pair would touch through two images).
+    """
+    pos = np.ascontiguousarray(positions, dtype=np.float64)
+    rad = np.ascontiguousarray(radius, dtype=np.float64)
+    if pos.ndim != 2 or pos.shape[1] != 3:
+        raise ParameterError(f"positions must have shape (N, 3), got {pos.shape}")
+    if rad.shape != (pos.shape[0],):
+        raise ParameterError(f"radius must have shape ({pos.shape[0]},), got {rad.shape}")
+    if margin < 0 or not np.isfinite(margin):
+        raise ParameterError(f"margin must be finite and >= 0, got {margin}")
+    if rad.size and (rad.min() < 0 or not np.all(np.isfinite(rad))):
+        raise ParameterError("radius must be finite and >= 0")
+    if pos.size and not np.all(np.isfinite(pos)):
+        raise ParameterError("positions contain NaN or inf")
+    b = np.asarray(box, dtype=np.float64)
+    if b.shape != (3, 2):
+        raise ParameterError(f"box must have shape (3, 2), got {b.shape}")
+    per = _as3(np.asarray(periodic, dtype=bool), "periodic", np.bool_)
+    lo = np.ascontiguousarray(b[:, 0])
+    hi = np.ascontiguousarray(b[:, 1])
+    cut = 2.0 * (float(rad.max()) if rad.size else 0.0) + margin
+    for a in range(3):
+        if per[a] and (hi[a] - lo[a]) < 2.0 * cut:
+            raise ParameterError(
+                f"periodic axis {'xyz'[a]} is {hi[a] - lo[a]:.6g} m long, less than twice the "
+                f"contact cut-off {cut:.6g} m; a pair could touch through two images"
+            )
+    return _contacts_kernel(pos, rad, lo, hi, per, float(margin))
+
+
+def match_sorted(prev: np.ndarray, cur: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Diff two strictly increasing int64 key arrays with one sorted merge.
+
+    Parameters
+    ----------
+    prev : ndarray, shape (n,), int64
+        Keys at the previous frame, strictly increasing.
+    cur : ndarray, shape (m,), int64
+        Keys at the current frame, strictly increasing.
+
+    Returns
+    -------
+    cur_to_prev : ndarray, shape (m,), int64
+        Index in ``prev`` of each current key, or -1 when it is new (a begin).
+    prev_kept : ndarray, shape (n,), bool
+        Whether each previous key is still present (False: it ended).
+    """
+    p = np.ascontiguousarray(prev, dtype=np.int64)
+    c = np.ascontiguousarray(cur, dtype=np.int64)
+    if p.ndim != 1 or c.ndim != 1:
+        raise ParameterError("keys must be 1-D arrays")
+    return _match_kernel(p, c)
+
+
+def pair_keys(ids_i: np.ndarray, ids_j: np.ndarray) -> np.ndarray:
+    """Pair keys ``id_i * 2**32 + id_j``, shape (M,), int64.
+
+    Raises
+    ------
+    ParameterError
+        If an id is negative or not below ``2**31``.
+    """
+    a = np.asarray(ids_i, dtype=np.int64)
+    b = np.asarray(ids_j, dtype=np.int64)
+    if a.size and (min(a.min(), b.min()) < 0 or max(a.max(), b.max()) > _MAX_ID):
+        raise ParameterError(f"particle ids must lie in 0..{_MAX_ID} to form pair keys")
+    return (a << KEY_SHIFT) | b
+
+
+def split_keys(keys: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Inverse of :func:`pair_keys`: ``(id_i, id_j)``, each shape (M,), int64."""
+    k = np.asarray(keys, dtype=np.int64)
+    return k >> KEY_SHIFT, k & ((1 << KEY_SHIFT) - 1)

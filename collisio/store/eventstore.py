@@ -1,0 +1,380 @@
+"""The append-only, resumable, crash-safe event store.
+
+Layout of a store folder::
+
+    manifest.json        attrs + the list of committed segments (the commit point)
+    seg-000000.nc        immutable netCDF4 segments, one per commit
+    seg-000001.nc        (groups: one per table, plus "checkpoint")
+    lock                 fcntl lock held by the one writer
+
+A commit writes the segment to a temporary file, fsyncs it, renames it into
+place, then does the same for the manifest.  The manifest rename is the commit
+point: a segment that the manifest does not list (a crash between the two
+renames) is an orphan, deleted when the store is next opened for writing and
+rewritten identically by the resumed run.  Each segment's ``checkpoint`` group
+holds the extractor state after its last frame, so the last listed segment is
+always enough to continue.
+
+Only one writer at a time: opening with ``mode="a"`` takes an exclusive
+``fcntl.flock`` on ``lock`` and a second writer gets :class:`StoreError`.
+Readers (``mode="r"``) take no lock; they see the manifest as of ``open``.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import fcntl
+import json
+import os
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from collisio.errors import StoreError
+from collisio.events.schema import FLOW_KINDS, FLOW_SOURCES, TABLES
+
+__all__ = ["MANIFEST", "STORE_VERSION", "EventStore"]
+
+MANIFEST = "manifest.json"
+STORE_VERSION = 1
+_LOCK = "lock"
+#: attrs that may change when a store is resumed (the inputs grow).
+_MUTABLE_ATTRS = frozenset({"inputs", "collisio_version"})
+
+
+def _fsync_dir(path: Path) -> None:
+    fd = os.open(path, os.O_RDONLY)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
+def _atomic_write_bytes(path: Path, data: bytes) -> None:
+    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
+    with open(tmp, "wb") as fh:
+        fh.write(data)
+        fh.flush()
+        os.fsync(fh.fileno())
+    os.replace(tmp, path)
+    _fsync_dir(path.parent)
+
+
+class EventStore:
+    """A folder of event tables; open it with :meth:`open`.
+
+    Attributes
+    ----------
+    path : Path
+        The store folder.
+    mode : str
+        ``"r"`` or ``"a"``.
+    """
+
+    def __init__(self, path: Path, mode: str, manifest: dict[str, Any],
+                 lock_fd: int | None) -> None:
+        self.path = path
+        self.mode = mode
+        self._manifest = manifest
+        self._lock_fd = lock_fd
+
+    # ------------------------------------------------------------ open/close
+    @classmethod
+    def open(cls, path: str | os.PathLike[str], mode: str = "r") -> EventStore:
+        """Open a store.
+
+        Parameters
+        ----------
+        path : path-like
+            The store folder (created by ``mode="a"`` when missing).
+        mode : {"r", "a"}
+            Read only, or append (exclusive writer).
+
+        Raises
+        ------
+        StoreError
+            When the folder is not a store (``"r"``), is locked by another
+            writer (``"a"``), or its manifest is unreadable.
+        """
+        p = Path(path)
+        if mode not in ("r", "a"):
+            raise StoreError(f"{p}: mode must be 'r' or 'a', got {mode!r}")
+        if mode == "r":
+            if not (p / MANIFEST).is_file():
+                raise StoreError(
+                    f"{p}: not an event store (no {MANIFEST}); run `collisio analyze` first")
+            return cls(p, mode, cls._read_manifest(p), None)
+        if p.exists() and not p.is_dir():
+            raise StoreError(f"{p}: exists and is not a folder; choose another store path")
+        if p.is_dir() and not (p / MANIFEST).exists() and any(
+                not f.name.startswith(".") and f.name != _LOCK for f in p.iterdir()):
+            raise StoreError(f"{p}: folder is not empty and is not an event store; "
+                             "choose an empty or new folder")
+        p.mkdir(parents=True, exist_ok=True)
+        fd = os.open(p / _LOCK, os.O_RDWR | os.O_CREAT, 0o644)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            try:
+                holder = os.pread(fd, 64, 0).decode(errors="replace").strip() or "?"
+            finally:
+                os.close(fd)
+            raise StoreError(
+                f"{p}: the store is being written by another process (pid {holder}); wait for it "
+                "to finish, or write to another store") from None
+        os.ftruncate(fd, 0)
+        os.pwrite(fd, str(os.getpid()).encode(), 0)
+        try:
+            manifest = (cls._read_manifest(p) if (p / MANIFEST).exists()
+                        else {"store_version": STORE_VERSION, "attrs": None, "segments": []})
+            store = cls(p, mode, manifest, fd)
+            store._remove_orphans()
+        except BaseException:
+            os.close(fd)
+            raise
+        return store
+
+    @staticmethod
+    def _read_manifest(p: Path) -> dict[str, Any]:
+        try:
+            m = json.loads((p / MANIFEST).read_text())
+        except (OSError, json.JSONDecodeError) as exc:
+            raise StoreError(f"{p / MANIFEST}: unreadable manifest ({exc}); delete the store "
+                             "and analyze again") from None
+        if m.get("store_version", 0) > STORE_VERSION:
+            raise StoreError(f"{p}: store_version {m['store_version']} is newer than this "
+                             f"collisio understands ({STORE_VERSION}); upgrade collisio")
+        return m
+
+    def _remove_orphans(self) -> None:
+        listed = {s["file"] for s in self._manifest["segments"]}
+        for f in self.path.iterdir():
+            if f.name.startswith(".") and ".tmp-" in f.name:
+                f.unlink(missing_ok=True)
+            elif f.name.startswith("seg-") and f.name not in listed:
+                f.unlink(missing_ok=True)
+
+    def close(self) -> None:
+        """Release the writer lock (if any)."""
+        if self._lock_fd is not None:
+            with contextlib.suppress(OSError):
+                fcntl.flock(self._lock_fd, fcntl.LOCK_UN)
+            os.close(self._lock_fd)
+            self._lock_fd = None
+
+    def __enter__(self) -> EventStore:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    # ---------------------------------------------------------------- reading
+    @property
+    def attrs(self) -> dict[str, Any]:
+        """Store attributes (dt, dump_interval, precision, correction, geometry, ...).
+
+        ``first_step``, ``last_step`` and ``n_frames`` cover the committed frames.
+        """
+        a = dict(self._manifest.get("attrs") or {})
+        segs = self._manifest["segments"]
+        a["n_frames"] = int(sum(s["n_frames"] for s in segs))
+        a["first_step"] = segs[0]["first_step"] if segs else None
+        a["last_step"] = segs[-1]["last_step"] if segs else None
+        a["n_segments"] = len(segs)
+        return a
+
+    @property
+    def segments(self) -> list[dict[str, Any]]:
+        """The committed segments (file, first/last step, frame and row counts)."""
+        return [dict(s) for s in self._manifest["segments"]]
+
+    @property
+    def is_empty(self) -> bool:
+        """True when nothing has been committed."""
+        return not self._manifest["segments"]
+
+    def _columns(self, name: str) -> dict[str, np.ndarray]:
+        import netCDF4
+
+        if name not in TABLES:
+            raise StoreError(f"{self.path}: no table {name!r}; tables are {', '.join(TABLES)}")
+        parts: dict[str, list[np.ndarray]] = {c: [] for c, *_ in TABLES[name]}
+        for seg in self._manifest["segments"]:
+            if not seg["rows"].get(name):
+                continue
+            f = self.path / seg["file"]
+            try:
+                with netCDF4.Dataset(f, "r") as ds:
+                    g = ds.groups[name]
+                    for c in parts:
+                        v = g.variables[c]
+                        v.set_auto_mask(False)
+                        parts[c].append(np.asarray(v[:]))
+            except (OSError, KeyError) as exc:
+                raise StoreError(f"{f}: segment listed in the manifest is missing or corrupt "
+                                 f"({exc}); delete the store and analyze again") from None
+        return {c: (np.concatenate(v) if v else np.empty(0, dtype=dt))
+                for (c, dt, _, _), v in zip(TABLES[name], parts.values(), strict=True)}
+
+    def table(self, name: str):
+        """One table as a :class:`pandas.DataFrame` (columns and units as in the schema).
+
+        ``flow.kind`` and ``flow.source`` are returned as strings.
+        """
+        import pandas as pd
+
+        cols = self._columns(name)
+        df = pd.DataFrame(cols)
+        if name == "flow":
+            df["kind"] = np.asarray(FLOW_KINDS, dtype=object)[cols["kind"].astype(np.int64)]
+            df["source"] = np.asarray(FLOW_SOURCES, dtype=object)[
+                cols["source"].astype(np.int64)]
+        df.attrs["units"] = {c: u for c, _, u, _ in TABLES[name]}
+        return df
+
+    def to_xarray(self):
+        """All tables in one :class:`xarray.Dataset`.
+
+        Each table is a dimension of the same name; its columns are variables
+        ``<table>_<column>`` carrying ``units`` and ``long_name``.  The store's
+        attrs are the dataset attrs (nested dicts as JSON strings).
+        """
+        import xarray as xr
+
+        data = {}
+        for name, schema in TABLES.items():
+            cols = self._columns(name)
+            for c, _, units, long_name in schema:
+                data[f"{name}_{c}"] = xr.Variable(
+                    (name,), cols[c], attrs={"units": units, "long_name": long_name})
+        attrs = {k: (json.dumps(v) if isinstance(v, dict | list) else v)
+                 for k, v in self.attrs.items() if v is not None}
+        return xr.Dataset(data, attrs=attrs)
+
+    def checkpoint(self) -> dict[str, Any] | None:
+        """The extractor state after the last committed frame, or None when empty."""
+        import netCDF4
+
+        if not self._manifest["segments"]:
+            return None
+        f = self.path / self._manifest["segments"][-1]["file"]
+        try:
+            with netCDF4.Dataset(f, "r") as ds:
+                g = ds.groups["checkpoint"]
+                state: dict[str, Any] = json.loads(g.getncattr("scalars"))
+                for k, v in g.variables.items():
+                    v.set_auto_mask(False)
+                    state[k] = np.asarray(v[:])
+        except (OSError, KeyError) as exc:
+            raise StoreError(f"{f}: checkpoint unreadable ({exc}); delete the store and "
+                             "analyze again") from None
+        return state
+
+    # ---------------------------------------------------------------- writing
+    def _need_writer(self) -> None:
+        if self.mode != "a" or self._lock_fd is None:
+            raise StoreError(f"{self.path}: store is open read-only; open it with mode='a'")
+
+    def set_attrs(self, attrs: dict[str, Any]) -> None:
+        """Record the attrs of an empty store (written with the first commit).
+
+        Raises
+        ------
+        StoreError
+            If the store already holds segments with different attrs.
+        """
+        self._need_writer()
+        clean = json.loads(json.dumps(attrs))
+        old = self._manifest.get("attrs") or {}
+        if self._manifest["segments"]:
+            diff = sorted(k for k in set(old) | set(clean)
+                          if k not in _MUTABLE_ATTRS and old.get(k) != clean.get(k))
+            if diff:
+                raise StoreError(
+                    f"{self.path}: store was built with other parameters ({', '.join(diff)} "
+                    "differ); analyze into a new store, or rebuild this one")
+        self._manifest["attrs"] = clean
+        if self._manifest["segments"]:
+            self._write_manifest(self._manifest)
+
+    def _write_manifest(self, manifest: dict[str, Any]) -> None:
+        _atomic_write_bytes(self.path / MANIFEST,
+                            (json.dumps(manifest, indent=1, sort_keys=True) + "\n").encode())
+        self._manifest = manifest
+
+    def commit(self, tables: dict[str, dict[str, np.ndarray]], checkpoint: dict[str, Any],
+               *, first_step: int, last_step: int, n_frames: int) -> None:
+        """Append one immutable segment and move the manifest to it (atomically).
+
+        Parameters
+        ----------
+        tables : dict
+            table name -> column name -> 1-D array (the schema's columns).
+        checkpoint : dict
+            Extractor state after ``last_step``: ndarrays and JSON scalars.
+        first_step, last_step : int
+            Steps of the segment's first and last frame.
+        n_frames : int
+            Frames in the segment.
+        """
+        import netCDF4
+
+        self._need_writer()
+        if self._manifest.get("attrs") is None:
+            raise StoreError(f"{self.path}: set_attrs() must come before the first commit")
+        k = len(self._manifest["segments"])
+        name = f"seg-{k:06d}.nc"
+        final = self.path / name
+        tmp = self.path / f".{name}.tmp-{os.getpid()}"
+        rows = {}
+        with netCDF4.Dataset(tmp, "w", format="NETCDF4") as ds:
+            ds.setncattr("segment", k)
+            ds.setncattr("first_step", int(first_step))
+            ds.setncattr("last_step", int(last_step))
+            for tname, schema in TABLES.items():
+                cols = tables.get(tname, {})
+                n = int(len(cols[schema[0][0]])) if cols else 0
+                rows[tname] = n
+                g = ds.createGroup(tname)
+                g.createDimension("row", n if n else None)
+                for c, dt, units, long_name in schema:
+                    v = g.createVariable(c, dt, ("row",), fill_value=False)
+                    v.setncattr("units", units)
+                    v.setncattr("long_name", long_name)
+                    if n:
+                        a = np.asarray(cols[c], dtype=dt)
+                        if a.shape != (n,):
+                            raise StoreError(f"table {tname}: column {c} has {a.shape[0]} rows, "
+                                             f"expected {n}")
+                        v[:] = a
+            g = ds.createGroup("checkpoint")
+            scalars = {}
+            for key, val in checkpoint.items():
+                if isinstance(val, np.ndarray):
+                    g.createDimension(key, val.shape[0] if val.shape[0] else None)
+                    v = g.createVariable(key, val.dtype, (key,), fill_value=False)
+                    if val.shape[0]:
+                        v[:] = val
+                else:
+                    scalars[key] = val
+            g.setncattr("scalars", json.dumps(scalars, sort_keys=True))
+        with open(tmp, "rb+") as fh:
+            os.fsync(fh.fileno())
+        os.replace(tmp, final)
+        _fsync_dir(self.path)
+        seg = {"file": name, "first_step": int(first_step), "last_step": int(last_step),
+               "n_frames": int(n_frames), "rows": rows}
+        manifest = dict(self._manifest)
+        manifest["segments"] = [*self._manifest["segments"], seg]
+        self._write_manifest(manifest)
+
+    def clear(self) -> None:
+        """Delete every segment and the manifest (a rebuild); keeps the lock."""
+        self._need_writer()
+        (self.path / MANIFEST).unlink(missing_ok=True)
+        _fsync_dir(self.path)
+        for f in self.path.iterdir():
+            if f.name.startswith("seg-") or ".tmp-" in f.name:
+                f.unlink(missing_ok=True)
+        self._manifest = {"store_version": STORE_VERSION, "attrs": None, "segments": []}
