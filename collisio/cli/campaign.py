@@ -1,0 +1,330 @@
+"""``collisio campaign``: run the paper's grid with the bundled decks, resumably.
+
+Each case (outlet width D/d, friction mu, time step dt) is simulated with the
+real LIGGGHTS, analyzed, and reduced to one small netCDF dataset of
+observables, ``ROOT/results/<case>.nc``.  That file is the only thing a case
+leaves behind by default (the bulky dumps are deleted unless ``--keep-dumps``);
+it is written last and atomically, so its presence is what "done" means.
+
+Resuming:
+
+- a case whose ``results/<case>.nc`` exists is skipped;
+- a case that was killed part-way (its ``work/<case>/`` folder exists but no
+  result) is wiped and restarted cleanly from the fill stage, so a kill can
+  never leave half a trajectory mixed into a result;
+- the campaign can therefore be stopped at any moment and started again, in
+  the same or a later session; committing ``results/`` carries it across
+  machines.
+
+Parallelism: cases run as tasks on dask.distributed, a ``LocalCluster`` of
+``--workers`` single-threaded processes by default, or an existing cluster
+given by ``--scheduler ADDRESS``.  Each LIGGGHTS runs serially, or with
+``mpirun -np`` ranks (``--np``).
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import os
+import shutil
+import time
+from collections.abc import Callable, Iterable
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+import click
+
+from collisio.errors import ParameterError
+
+__all__ = ["Case", "paper_grid", "quick_grid", "case_params", "run_case", "run_campaign",
+           "command"]
+
+log = logging.getLogger(__name__)
+
+#: The paper's outlet widths D/d (Sec. II, Figs. 4-7).
+PAPER_D: tuple[float, ...] = (3, 3.5, 4, 4.5, 5, 6, 7, 8, 10, 12, 15)
+#: The paper's friction coefficients.
+PAPER_MU: tuple[float, ...] = (0.25, 0.5, 0.75)
+#: D/d of the dt = 5e-6 s check at mu = 0.5 (the paper shows "a few D").
+PAPER_SMALL_DT_D: tuple[float, ...] = (4, 6, 10)
+
+
+@dataclass(frozen=True, order=True)
+class Case:
+    """One cell of the grid.
+
+    Attributes
+    ----------
+    outlet_width_d : float
+        D in grain diameters.
+    friction : float
+        mu.
+    dt : float
+        Time step, s.
+    """
+
+    outlet_width_d: float
+    friction: float
+    dt: float = 1e-5
+
+    @property
+    def name(self) -> str:
+        """Folder-safe name, e.g. ``D4.5_mu0.5_dt1e-05``."""
+        return f"D{self.outlet_width_d:g}_mu{self.friction:g}_dt{self.dt:g}"
+
+
+def paper_grid() -> list[Case]:
+    """The paper's grid: 11 D x 3 mu at dt = 1e-5 s, plus dt = 5e-6 s for a few D at mu = 0.5."""
+    cases = [Case(d, mu, 1e-5) for mu in PAPER_MU for d in PAPER_D]
+    cases += [Case(d, 0.5, 5e-6) for d in PAPER_SMALL_DT_D]
+    return cases
+
+
+def quick_grid() -> list[Case]:
+    """A small grid (3 D at mu = 0.5) for trying the machinery on a small silo."""
+    return [Case(d, 0.5, 1e-5) for d in (3, 5, 8)]
+
+
+def silo_height_d(outlet_width_d: float) -> float:
+    """Silo height H/d used by the paper: 100 d, 200 d for large outlets, 220 d for 15 d.
+
+    The paper does not say where "large" starts; collisio uses 200 d from D = 10 d.
+    """
+    if outlet_width_d >= 15:
+        return 220.0
+    if outlet_width_d >= 10:
+        return 200.0
+    return 100.0
+
+
+def case_params(case: Case, *, size: str = "paper", seed: int = 1,
+                overrides: dict[str, Any] | None = None):
+    """The deck parameters of a case.
+
+    Parameters
+    ----------
+    case : Case
+    size : {"paper", "small"}
+        ``paper``: W = 50 d, H as :func:`silo_height_d`, 300,000 flow steps,
+        20,000 recorded steps (scaled by 1e-5 s / dt, so that the recorded
+        *time* is the same at dt = 5e-6 s, as in the paper).  ``small``:
+        W = 20 d, H = 40 d, 20,000 flow steps, 2,000 recorded steps, for tests
+        and trials of the machinery (not for physics).
+    seed : int
+        Insertion seed.
+    overrides : dict, optional
+        Any further :class:`~collisio.decks.params.SiloParams` fields.
+
+    Returns
+    -------
+    SiloParams
+    """
+    from collisio.decks.params import SiloParams
+
+    scale = max(1, round(1e-5 / case.dt))
+    if size == "paper":
+        kw: dict[str, Any] = dict(silo_width_d=50.0, silo_height_d=silo_height_d(
+            case.outlet_width_d), flow_steps=300_000 * scale, record_steps=20_000 * scale,
+            sparse_every=10_000 * scale)
+    elif size == "small":
+        kw = dict(silo_width_d=20.0, silo_height_d=40.0, flow_steps=20_000 * scale,
+                  record_steps=2_000 * scale, sparse_every=1_000 * scale)
+    else:
+        raise ParameterError(f"--size must be 'paper' or 'small', not {size!r}")
+    kw.update(outlet_width_d=float(case.outlet_width_d), friction=float(case.friction),
+              dt=float(case.dt), seed=seed, contacts=False)
+    if overrides:
+        kw.update(overrides)
+    return SiloParams(**kw)
+
+
+def _atomic_copy(src: Path, dst: Path) -> None:
+    tmp = dst.with_name(dst.name + ".tmp")
+    shutil.copyfile(src, tmp)
+    os.replace(tmp, dst)
+
+
+def run_case(case: Case, root: str | os.PathLike[str], *, size: str = "paper", np: int = 1,
+             keep_dumps: bool = False, seed: int = 1,
+             overrides: dict[str, Any] | None = None) -> dict[str, Any]:
+    """Simulate, analyze and reduce one case; skip it when its result exists.
+
+    Parameters
+    ----------
+    case : Case
+    root : path-like
+        Campaign folder: ``results/`` (kept) and ``work/`` (scratch).
+    size, seed, overrides
+        See :func:`case_params`.
+    np : int
+        MPI ranks per LIGGGHTS run.
+    keep_dumps : bool
+        Keep ``work/<case>/`` (dumps, event store) instead of deleting it.
+
+    Returns
+    -------
+    dict
+        ``{"case", "status" ("done" | "skipped"), "result", "seconds", "summary"}``.
+    """
+    from collisio.cli.pipeline import analyze_run
+    from collisio.cli.runparams import resolve_run_parameters
+    from collisio.decks.simulate import simulate
+    from collisio.sidecar import load_sidecar
+
+    root = Path(root)
+    result = root / "results" / f"{case.name}.nc"
+    if result.is_file():
+        return {"case": case.name, "status": "skipped", "result": str(result)}
+    result.parent.mkdir(parents=True, exist_ok=True)
+    work = root / "work" / case.name
+    if work.exists():
+        log.warning("%s: a previous attempt was interrupted; restarting it cleanly", case.name)
+        shutil.rmtree(work)
+    work.mkdir(parents=True)
+    t0 = time.perf_counter()
+    params = case_params(case, size=size, seed=seed, overrides=overrides)
+    side_path = simulate(params, work / "run", np=np)
+    side = load_sidecar(side_path)
+    dumps = [str(Path(side["_dir"]) / f) for f in side["dumps"]["trajectory"]["files"]]
+    rp = resolve_run_parameters(dumps, sidecar=side_path)
+    res = analyze_run(dumps, work / "analysis", rp)
+    ds = res.dataset
+    ds.attrs["campaign_case"] = case.name
+    ds.attrs["campaign_size"] = size
+    _atomic_copy(res.dataset_path, result)
+    summ_path = root / "results" / f"{case.name}.json"
+    summ_path.write_text(json.dumps({"case": asdict(case), "size": size, "seed": seed,
+                                     "summary": res.summary,
+                                     "wall_seconds": time.perf_counter() - t0,
+                                     "liggghts": side.get("liggghts", {})}, indent=2,
+                                    default=str) + "\n")
+    if not keep_dumps:
+        shutil.rmtree(work)
+    return {"case": case.name, "status": "done", "result": str(result),
+            "seconds": time.perf_counter() - t0, "summary": res.summary}
+
+
+def run_campaign(cases: Iterable[Case], root: str | os.PathLike[str], *, size: str = "paper",
+                 workers: int = 2, scheduler: str | None = None, np: int = 1,
+                 keep_dumps: bool = False, seed: int = 1,
+                 on_result: Callable[[dict[str, Any]], None] | None = None
+                 ) -> list[dict[str, Any]]:
+    """Run every case not yet done, in parallel on dask.distributed.
+
+    Parameters
+    ----------
+    cases : iterable of Case
+    root : path-like
+        Campaign folder.
+    workers : int
+        Processes of the LocalCluster (ignored with ``scheduler``).
+    scheduler : str, optional
+        Address of an existing dask scheduler.
+    np, keep_dumps, size, seed
+        See :func:`run_case`.
+    on_result : callable, optional
+        Called with each case's record as it finishes.
+
+    Returns
+    -------
+    list of dict
+        One record per case, in completion order.  A failing case is reported
+        as ``{"status": "failed", "error": ...}`` and does not stop the others.
+    """
+    from dask.distributed import Client, LocalCluster, as_completed
+
+    todo = sorted(set(cases))
+    root = Path(root)
+    done = [c for c in todo if (root / "results" / f"{c.name}.nc").is_file()]
+    records: list[dict[str, Any]] = [
+        {"case": c.name, "status": "skipped", "result": str(root / "results" / f"{c.name}.nc")}
+        for c in done]
+    for r in records:
+        if on_result:
+            on_result(r)
+    pending = [c for c in todo if c not in done]
+    if not pending:
+        return records
+    if workers < 1:
+        raise ParameterError(f"--workers must be >= 1, got {workers}")
+    cluster = None
+    if scheduler is None:
+        cluster = LocalCluster(n_workers=min(workers, len(pending)), threads_per_worker=1,
+                               processes=True, dashboard_address=None)
+        client = Client(cluster)
+    else:
+        client = Client(scheduler)
+    try:
+        futs = {client.submit(run_case, c, str(root), size=size, np=np, keep_dumps=keep_dumps,
+                              seed=seed, pure=False, key=f"case-{c.name}"): c for c in pending}
+        for fut in as_completed(futs):
+            case = futs[fut]
+            try:
+                rec = fut.result()
+            except Exception as exc:  # one failed case must not stop the campaign
+                rec = {"case": case.name, "status": "failed", "error": f"{exc}"}
+            records.append(rec)
+            if on_result:
+                on_result(rec)
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+    return records
+
+
+@click.command("campaign")
+@click.argument("root", type=click.Path(file_okay=False), default="results/campaign")
+@click.option("--grid", type=click.Choice(["paper", "quick"]), default="paper", show_default=True,
+              help="paper: 11 D x 3 mu at 1e-5 s + dt = 5e-6 s checks; quick: 3 D at mu 0.5.")
+@click.option("--size", type=click.Choice(["paper", "small"]), default="paper",
+              show_default=True, help="Silo size and run lengths (small: machinery trials).")
+@click.option("--only", multiple=True, metavar="CASE",
+              help="Run only these cases (names like D4.5_mu0.5_dt1e-05). Repeatable.")
+@click.option("--workers", type=int, default=2, show_default=True,
+              help="Processes of the local dask cluster.")
+@click.option("--scheduler", default=None, metavar="ADDRESS",
+              help="Address of an existing dask scheduler instead of a local cluster.")
+@click.option("--np", "np_", type=int, default=1, show_default=True,
+              help="MPI ranks per LIGGGHTS run.")
+@click.option("--keep-dumps", is_flag=True, help="Keep each case's dumps and event store.")
+@click.option("--seed", type=int, default=1, show_default=True)
+@click.option("--list", "list_only", is_flag=True, help="List the cases and their state.")
+def command(root: str, grid: str, size: str, only: tuple[str, ...], workers: int,
+            scheduler: str | None, np_: int, keep_dumps: bool, seed: int,
+            list_only: bool) -> None:
+    """Run the paper's simulation grid into ROOT (default results/campaign), resumably.
+
+    Finished cases (ROOT/results/CASE.nc) are skipped; interrupted ones restart
+    cleanly.  Run the same command again to continue.
+    """
+    cases = paper_grid() if grid == "paper" else quick_grid()
+    if only:
+        names = {c.name: c for c in cases}
+        unknown = [n for n in only if n not in names]
+        if unknown:
+            raise ParameterError(f"--only: unknown case(s) {', '.join(unknown)}; "
+                                 f"see `collisio campaign --list`")
+        cases = [names[n] for n in only]
+    rootp = Path(root)
+    if list_only:
+        for c in cases:
+            state = "done" if (rootp / "results" / f"{c.name}.nc").is_file() else (
+                "interrupted" if (rootp / "work" / c.name).exists() else "todo")
+            click.echo(f"{c.name}\t{state}")
+        return
+
+    def report(rec: dict[str, Any]) -> None:
+        extra = f" in {rec['seconds']:.0f} s" if "seconds" in rec else ""
+        err = f": {rec['error']}" if rec.get("error") else ""
+        click.echo(f"{rec['case']}: {rec['status']}{extra}{err}", err=True)
+
+    recs = run_campaign(cases, rootp, size=size, workers=workers, scheduler=scheduler, np=np_,
+                        keep_dumps=keep_dumps, seed=seed, on_result=report)
+    n_failed = sum(r["status"] == "failed" for r in recs)
+    click.echo(f"campaign: {sum(r['status'] != 'failed' for r in recs)}/{len(recs)} cases "
+               f"done in {rootp / 'results'}" + (f"; {n_failed} failed" if n_failed else ""))
+    if n_failed:
+        raise SystemExit(1)
