@@ -61,12 +61,14 @@ def build_frame(header: FrameHeader, parsed: ParsedTable, source: str) -> Frame:
         is the frame's first data line: the row is not tracked after sorting).
     """
     names = header.columns
-    table, dup = K.sort_columns_by_id(parsed.table, names.index("id"))
-    if dup >= 0:
+    table, has_dup, dup = K.sort_columns_by_id(
+        parsed.rows, parsed.nrows, parsed.ncols, names.index("id")
+    )
+    if has_dup:
         raise BodyError(
             header.body,
-            f"id {int(table[names.index('id'), dup])} appears twice in the frame at step "
-            f"{header.step}; every particle must be dumped once per frame",
+            f"id {dup:.17g} appears twice in the frame at step {header.step}; every "
+            "particle must be dumped once per frame",
         )
     cols: dict[str, np.ndarray] = {}
     for name, row in zip(names, table, strict=True):

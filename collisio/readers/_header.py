@@ -87,8 +87,8 @@ def parse_header(data: bytes) -> FrameHeader:
         if pos >= n:
             raise HeaderError(rel, "the frame's header is cut short (truncated file?)")
         e = data.find(b"\n", pos)
-        if e < 0:
-            e = n
+        if e < 0:  # a header line must end with a newline
+            raise HeaderError(rel, "the frame's header is cut short (truncated file?)")
         out = data[pos:e]
         pos = e + 1
         rel += 1

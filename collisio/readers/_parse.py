@@ -9,7 +9,15 @@ import numpy as np
 from collisio.readers import _kernels as K
 from collisio.readers._header import FrameHeader
 
-__all__ = ["BodyError", "ParsedTable", "parse_body"]
+__all__ = [
+    "BodyError",
+    "ParsedTable",
+    "digits_of",
+    "new_buffers",
+    "parse_body",
+    "raise_body",
+    "resolve_fallbacks",
+]
 
 
 class BodyError(Exception):
@@ -27,19 +35,24 @@ class BodyError(Exception):
 
 @dataclass(frozen=True, slots=True)
 class ParsedTable:
-    """Numbers of a frame.
+    """Numbers of a frame, in file order.
 
     Attributes
     ----------
-    table : ndarray, shape (ncols, N), float64
-        ``table[c]`` is column ``c`` of the header, in file row order.
+    rows : ndarray, shape (nrows * ncols,), float64
+        Row-major: ``rows[r * ncols + c]`` is column ``c`` of data line ``r``.
+    nrows, ncols : int
+        Its shape.
     digits : ndarray, shape (ncols,), int64
-        Largest count of significant digits printed in each column.
+        Largest count of significant digits printed in each column (``%g``
+        gives 6; 0 for a column of zeros).
     n_fallback : int
         Tokens converted by the general (slow) path.
     """
 
-    table: np.ndarray
+    rows: np.ndarray
+    nrows: int
+    ncols: int
     digits: np.ndarray
     n_fallback: int
 
@@ -51,13 +64,19 @@ def _token(data: bytes, pos: int) -> bytes:
     return data[pos:end][:40]
 
 
+def _significant(token: bytes) -> int:
+    mant = token.lstrip(b"+-").split(b"e")[0].split(b"E")[0].replace(b".", b"")
+    return len(mant.lstrip(b"0"))
+
+
 def parse_body(data: bytes, header: FrameHeader) -> ParsedTable:
     """Parse the ``header.count`` data lines of a frame.
 
     Parameters
     ----------
     data : bytes
-        The frame's bytes (from ``ITEM: TIMESTEP`` to the next frame).
+        The frame's bytes (from ``ITEM: TIMESTEP`` to the next frame); must end
+        with a newline (a frame that does not is truncated).
     header : FrameHeader
         Its parsed header.
 
@@ -72,16 +91,12 @@ def parse_body(data: bytes, header: FrameHeader) -> ParsedTable:
     """
     nrows = header.count
     ncols = len(header.columns)
+    if not data.endswith(b"\n"):
+        raise BodyError(len(data), "the frame does not end with a newline", truncated=True)
     buf = np.frombuffer(data, dtype=np.uint8)
-    out = np.empty((ncols, nrows), dtype=np.float64)
-    digits = np.zeros(ncols, dtype=np.int64)
-    cap = nrows * ncols
-    # np.empty does not touch the pages: only the fallbacks actually used cost memory.
-    fb_start = np.empty(cap, dtype=np.int64)
-    fb_end = np.empty(cap, dtype=np.int64)
-    fb_flat = np.empty(cap, dtype=np.int64)
+    out, maxmant, fb_start, fb_end, fb_flat = new_buffers(nrows, ncols)
     status, rows, pos, nfb = K.parse_table(
-        buf, header.body, nrows, ncols, out, digits, fb_start, fb_end, fb_flat
+        buf, header.body, 0, nrows, ncols, out, maxmant, fb_start, fb_end, fb_flat, 0
     )
     if status != K.OK:
         _raise(status, rows, pos, data, header)
@@ -89,21 +104,64 @@ def parse_body(data: bytes, header: FrameHeader) -> ParsedTable:
     if rest.strip():
         raise BodyError(
             pos,
-            f"more data lines than {header.kind.lower()} count {nrows} of NUMBER OF "
-            f"{header.kind} (line starts {rest.lstrip()[:40]!r})",
+            f"more data lines than the {nrows} of NUMBER OF {header.kind} "
+            f"(line starts {rest.lstrip()[:40]!r})",
         )
-    if nfb:
-        flat = out.reshape(-1)
-        for k in range(nfb):
-            v = float(data[fb_start[k] : fb_end[k]])
-            if not np.isfinite(v):
-                raise BodyError(
-                    int(fb_start[k]),
-                    f"value {data[fb_start[k] : fb_end[k]].decode('ascii', 'replace')!r} "
-                    "overflows binary64 (inf): the dump is damaged",
-                )
-            flat[fb_flat[k]] = v
-    return ParsedTable(out, digits, int(nfb))
+    digits = digits_of(maxmant)
+    resolve_fallbacks(data, 0, out, digits, ncols, fb_start[:nfb], fb_end[:nfb], fb_flat[:nfb])
+    return ParsedTable(out, nrows, ncols, digits, int(nfb))
+
+
+def digits_of(maxmant: np.ndarray) -> np.ndarray:
+    """Significant digits, shape (ncols,), int64, of the largest significands, shape (ncols,)."""
+    return np.array([len(str(int(m))) if m else 0 for m in maxmant], dtype=np.int64)
+
+
+def resolve_fallbacks(
+    data: bytes,
+    base: int,
+    out: np.ndarray,
+    digits: np.ndarray,
+    ncols: int,
+    fb_start: np.ndarray,
+    fb_end: np.ndarray,
+    fb_flat: np.ndarray,
+) -> None:
+    """Convert the tokens the kernel left over with Python's correctly rounded ``float``.
+
+    Updates `out` (flat) and `digits` in place.  `base` is added to byte
+    offsets reported in errors.
+    """
+    for s, e, k in zip(fb_start.tolist(), fb_end.tolist(), fb_flat.tolist(), strict=True):
+        tok = bytes(data[s:e])
+        v = float(tok)
+        if not np.isfinite(v):
+            raise BodyError(
+                base + s,
+                f"value {tok.decode('ascii', 'replace')!r} overflows binary64 (inf): the "
+                "dump is damaged",
+            )
+        out[k] = v
+        c = k % ncols
+        digits[c] = max(digits[c], _significant(tok))
+
+
+def new_buffers(nrows: int, ncols: int) -> tuple[np.ndarray, ...]:
+    """Output and scratch arrays of :func:`~collisio.readers._kernels.parse_table`."""
+    cap = nrows * ncols
+    # np.empty does not touch the pages: only the fallbacks actually used cost memory.
+    return (
+        np.empty(cap, dtype=np.float64),
+        np.zeros(ncols, dtype=np.uint64),
+        np.empty(cap, dtype=np.int64),
+        np.empty(cap, dtype=np.int64),
+        np.empty(cap, dtype=np.int64),
+    )
+
+
+def raise_body(status: int, rows: int, pos: int, data: bytes, header: FrameHeader) -> None:
+    """Raise the :class:`BodyError` of a kernel status (offsets relative to `data`)."""
+    _raise(status, rows, pos, data, header)
 
 
 def _raise(status: int, rows: int, pos: int, data: bytes, header: FrameHeader) -> None:

@@ -36,7 +36,8 @@ from collisio.errors import DumpFormatError
 from collisio.readers._build import build_frame, check_columns
 from collisio.readers._header import FrameHeader, HeaderError, parse_header
 from collisio.readers._io import iter_raw_frames, line_of, open_bytes, read_span
-from collisio.readers._parse import BodyError, parse_body
+from collisio.readers._parse import BodyError, ParsedTable, parse_body
+from collisio.readers._stream import HeaderAt, stream_parsed
 from collisio.readers.frame import Frame
 
 __all__ = ["DumpTrajectory", "DumpWarning", "expand_paths", "open_dump"]
@@ -183,21 +184,61 @@ class DumpTrajectory(Sequence[Frame]):
             stacklevel=4,
         )
 
-    # --------------------------------------------------------------- raw stream
+    # --------------------------------------------------------------- file items
     def _cut(self, k: int) -> int | None:
         return self._first[k + 1].step if k + 1 < len(self.files) else None
 
-    def _iter_raw(self, k: int, index_only: bool = False) -> Iterator[_Raw]:
-        """Frames of file `k` kept in the trajectory, with the damage policies applied."""
+    def _raw_items(self, f: BinaryIO, path: str) -> Iterator[tuple]:
+        """(offset, header, bytes, truncated) from marker-based splitting."""
+        for off, data, last in iter_raw_frames(f, path):
+            try:
+                header = parse_header(data)
+            except HeaderError as e:
+                if last and "cut short" in e.message:
+                    yield off, None, None, True
+                    return
+                raise DumpFormatError(path, line_of(path, off) + e.rel_line, e.message) from None
+            if last and not self._complete(data, header):
+                yield off, header, None, True
+                return
+            yield off, header, data, False
+
+    def _parsed_items(self, f: BinaryIO, path: str) -> Iterator[tuple]:
+        """(offset, header, ParsedTable, truncated) from the single-pass parser."""
+        it = stream_parsed(f)
+        while True:
+            try:
+                item = next(it)
+            except StopIteration:
+                return
+            except HeaderAt as e:
+                line = line_of(path, e.offset) + e.error.rel_line
+                raise DumpFormatError(path, line, e.error.message) from None
+            except BodyError as e:
+                raise DumpFormatError(path, line_of(path, e.pos), e.message) from None
+            yield item.offset, item.header, item.table, item.truncated
+
+    def _iter_file(self, k: int, parsed: bool) -> Iterator[tuple[int, FrameHeader, object]]:
+        """Frames of file `k` kept in the trajectory, with the damage policies applied.
+
+        Yields (offset, header, payload): a ParsedTable when `parsed`, else the
+        frame's bytes.
+        """
         path = self.files[k]
         cut = self._cut(k)
         prev: int | None = None
         dropped: list[int] = []
         with open_bytes(path) as f:
-            for off, data, last in iter_raw_frames(f, path):
-                header = self._header(path, off, data, last)
-                if header is None:
+            items = self._parsed_items(f, path) if parsed else self._raw_items(f, path)
+            for off, header, payload, truncated in items:
+                if truncated:
+                    self._warn_truncated(path, off, header.step if header else None)
                     break
+                try:
+                    check_columns(header, self.require)
+                except HeaderError as e:
+                    line = line_of(path, off) + e.rel_line
+                    raise DumpFormatError(path, line, e.message) from None
                 if prev is not None and header.step <= prev:
                     raise DumpFormatError(
                         path,
@@ -207,13 +248,10 @@ class DumpTrajectory(Sequence[Frame]):
                         "parts (the later part is then kept for the repeated steps)",
                     )
                 prev = header.step
-                if last and not self._complete(data, header):
-                    self._warn_truncated(path, off, header.step)
-                    break
                 if cut is not None and header.step >= cut:
                     dropped.append(header.step)
                     continue
-                yield _Raw(k, off, b"" if index_only else data, header, last)
+                yield off, header, payload
         self._warn_superseded(k, dropped)
 
     @staticmethod
@@ -228,12 +266,19 @@ class DumpTrajectory(Sequence[Frame]):
             parsed = parse_body(raw.data, raw.header)
             return build_frame(raw.header, parsed, path)
         except BodyError as e:
-            line = line_of(path, raw.offset) + raw.data.count(b"\n", 0, e.pos)
             if e.truncated:
                 msg = e.message + " and the next frame starts: the frame is cut short"
             else:
                 msg = f"{e.message} (frame at step {raw.header.step})"
-            raise DumpFormatError(path, line, msg) from None
+            raise DumpFormatError(path, line_of(path, raw.offset + e.pos), msg) from None
+
+    def _build(self, k: int, off: int, header: FrameHeader, parsed: ParsedTable) -> Frame:
+        path = self.files[k]
+        try:
+            return build_frame(header, parsed, path)
+        except BodyError as e:
+            msg = f"{e.message} (frame at step {header.step})"
+            raise DumpFormatError(path, line_of(path, off + e.pos), msg) from None
 
     # -------------------------------------------------------------------- index
     def _index_arrays(self) -> dict[str, np.ndarray]:
@@ -250,8 +295,8 @@ class DumpTrajectory(Sequence[Frame]):
         return self._index
 
     def _iter_raw_with_length(self, k: int) -> Iterator[tuple[int, int, int, int, int]]:
-        for raw in self._iter_raw(k):
-            yield (k, raw.offset, len(raw.data), raw.header.step, raw.header.count)
+        for off, header, data in self._iter_file(k, parsed=False):
+            yield (k, off, len(data), header.step, header.count)
 
     def _positions(self) -> np.ndarray:
         idx = self._index_arrays()
@@ -348,10 +393,18 @@ class DumpTrajectory(Sequence[Frame]):
     # ------------------------------------------------------------- iteration
     def _raw_stream(self) -> Iterator[_Raw]:
         for k in range(len(self.files)):
-            yield from self._iter_raw(k)
+            for off, header, data in self._iter_file(k, parsed=False):
+                yield _Raw(k, off, data, header, False)
 
     def _stream(self, threads: int) -> Iterator[Frame]:
-        return self._map(self._raw_stream(), threads)
+        if threads > 1:
+            return self._map(self._raw_stream(), threads)
+        return self._stream_serial()
+
+    def _stream_serial(self) -> Iterator[Frame]:
+        for k in range(len(self.files)):
+            for off, header, parsed in self._iter_file(k, parsed=True):
+                yield self._build(k, off, header, parsed)
 
     def _records(self, positions: Iterable[int], threads: int) -> Iterator[Frame]:
         return self._map(self._raw_records(positions), threads)

@@ -1,0 +1,153 @@
+"""Single-pass streaming parse: the kernel reads the frames straight out of the read chunks.
+
+The frame ends where its ``NUMBER OF ATOMS`` lines end, so no separate pass
+looks for the next ``ITEM: TIMESTEP`` and no frame is copied: a chunk is read,
+cut after its last newline, and the kernel parses as many lines as it holds,
+then resumes on the next chunk.  Memory is one chunk plus one frame's arrays,
+whatever the length of the file or the size of the frame.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from dataclasses import dataclass
+from typing import BinaryIO
+
+import numpy as np
+
+from collisio.readers import _kernels as K
+from collisio.readers._header import FrameHeader, HeaderError, parse_header
+from collisio.readers._io import CHUNK, MARKER, _read_into
+from collisio.readers._parse import (
+    BodyError,
+    ParsedTable,
+    digits_of,
+    new_buffers,
+    raise_body,
+    resolve_fallbacks,
+)
+
+__all__ = ["Parsed", "stream_parsed"]
+
+_HEADER_WINDOW = 1 << 16
+_WS = b" \t\r\n"
+
+
+@dataclass(frozen=True, slots=True)
+class Parsed:
+    """One frame out of :func:`stream_parsed`.
+
+    ``table`` is None when the stream ended inside the frame (``truncated``);
+    ``header`` is then None too if the header itself was cut.
+    """
+
+    offset: int
+    header: FrameHeader | None
+    table: ParsedTable | None
+    truncated: bool = False
+
+
+class HeaderAt(Exception):
+    """Internal: a :class:`HeaderError` at an absolute frame offset."""
+
+    def __init__(self, offset: int, error: HeaderError) -> None:
+        super().__init__(error.message)
+        self.offset = offset
+        self.error = error
+
+
+def stream_parsed(f: BinaryIO, *, chunk: int = CHUNK) -> Iterator[Parsed]:
+    """Parse every frame of a byte stream in one pass.
+
+    Raises
+    ------
+    BodyError
+        With an *absolute* byte offset of the stream.
+    HeaderAt
+        For a malformed header, with the frame's absolute offset.
+    """
+    data = _read_into(f, chunk)
+    eof = not data
+    base = 0  # absolute offset of data[0]
+    pos = 0
+
+    def refill(keep: int) -> None:
+        nonlocal data, base, pos, eof
+        more = _read_into(f, chunk)
+        if not more:
+            eof = True
+        data = data[keep:] + more
+        base += keep
+        pos -= keep
+
+    while True:
+        # ---- skip blank space between frames
+        while True:
+            n = len(data)
+            while pos < n and data[pos] in _WS:
+                pos += 1
+            if pos < n or eof:
+                break
+            refill(pos)
+        if pos >= len(data):
+            return
+        # ---- header
+        while True:
+            if len(data) - pos < len(MARKER) and not eof:
+                refill(pos)
+                continue
+            if not data.startswith(MARKER, pos):
+                line = data[pos : data.find(b"\n", pos)][:60] if b"\n" in data[pos:] else b""
+                raise BodyError(
+                    base + pos,
+                    f"expected 'ITEM: TIMESTEP', found {line!r}: more data lines than NUMBER "
+                    "OF ATOMS in the frame before, or a damaged file",
+                )
+            try:
+                header = parse_header(data[pos : pos + _HEADER_WINDOW])
+                break
+            except HeaderError as e:
+                if "cut short" not in e.message:
+                    raise HeaderAt(base + pos, e) from None
+                if eof:
+                    yield Parsed(base + pos, None, None, truncated=True)
+                    return
+                refill(pos)
+        frame_offset = base + pos
+        nrows, ncols = header.count, len(header.columns)
+        out, maxmant, fb_start, fb_end, fb_flat = new_buffers(nrows, ncols)
+        digits = np.zeros(ncols, dtype=np.int64)
+        row = 0
+        nfb = 0
+        p = pos + header.body
+        while True:
+            end = data.rfind(b"\n") + 1
+            if end > p:
+                buf = np.frombuffer(data, dtype=np.uint8, count=end)
+                status, row, p, nfb2 = K.parse_table(
+                    buf, p, row, nrows, ncols, out, maxmant, fb_start, fb_end, fb_flat, nfb
+                )
+                if nfb2 > nfb:
+                    resolve_fallbacks(
+                        data, base, out, digits, ncols,
+                        fb_start[nfb:nfb2], fb_end[nfb:nfb2], fb_flat[nfb:nfb2],
+                    )  # fmt: skip
+                    nfb = nfb2
+            else:
+                status = K.ERR_EOF
+            if status == K.OK:
+                break
+            if status != K.ERR_EOF:
+                try:
+                    raise_body(status, row, p, data, header)
+                except BodyError as e:
+                    raise BodyError(base + e.pos, e.message) from None
+            if eof:
+                yield Parsed(frame_offset, header, None, truncated=True)
+                return
+            keep = p  # the start of the first line not parsed yet
+            refill(keep)
+            p -= keep
+        digits = np.maximum(digits, digits_of(maxmant))
+        yield Parsed(frame_offset, header, ParsedTable(out, nrows, ncols, digits, int(nfb)))
+        pos = p
