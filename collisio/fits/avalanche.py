@@ -1,0 +1,157 @@
+"""Mean avalanche size against outlet width: critical divergence or exponential growth?
+
+Janda et al. (2008) fit ``<s> = A (D_c - D)^-gamma`` and find D_c ≈ 8.5 d in
+2-D; the alternative (Thomas & Durian 2015, and the paper's conclusion) is
+growth without a divergence.  Both are fitted in log space and compared by AIC
+(lower is better; a difference below about 2 does not discriminate).  On data
+that grow exponentially the critical law degenerates towards it (``D_c`` and
+``gamma`` run away together, with huge standard errors): its AIC is then about
+2 above the exponential's, the price of the extra parameter, and ``D_c`` lies
+far beyond the data.  That is the paper's point that both forms fit.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+import numpy as np
+
+from collisio.errors import ParameterError
+from collisio.fits.least_squares import clean_xy, fit_curve
+from collisio.fits.result import FitResult
+
+__all__ = ["AvalancheComparison", "fit_avalanche_growth", "critical_growth",
+           "exponential_growth", "gaussian_growth"]
+
+
+def critical_growth(x: np.ndarray, amp: float, gamma: float, x_c: float) -> np.ndarray:
+    """``amp (x_c - x)^-gamma`` (NaN for ``x >= x_c``)."""
+    gap = x_c - x
+    return np.where(gap > 0, amp * np.abs(gap) ** (-gamma), np.nan)
+
+
+def exponential_growth(x: np.ndarray, amp: float, length: float) -> np.ndarray:
+    """``amp exp(x / length)``."""
+    return amp * np.exp(x / length)
+
+
+def gaussian_growth(x: np.ndarray, amp: float, c: float) -> np.ndarray:
+    """``amp exp(c x^2)``: the inverse of Thomas & Durian's clogging probability."""
+    return amp * np.exp(c * x * x)
+
+
+@dataclass(frozen=True)
+class AvalancheComparison:
+    """Fits of ``<s>(D)`` and their AIC ranking.
+
+    Attributes
+    ----------
+    fits : dict of str to FitResult
+        ``"critical"``, ``"exponential"``, ``"gaussian"`` (whichever converged).
+    aic : dict of str to float
+    best : str
+        Model with the lowest AIC.
+    delta_aic : dict of str to float
+        AIC minus the best AIC.
+    weights : dict of str to float
+        Akaike weights ``exp(-delta/2)``, normalized.
+    """
+
+    fits: dict[str, FitResult]
+    aic: dict[str, float]
+    best: str
+    delta_aic: dict[str, float]
+    weights: dict[str, float]
+
+
+def fit_avalanche_growth(
+    outlet_width: np.ndarray, mean_size: np.ndarray, sigma: np.ndarray | None = None
+) -> AvalancheComparison:
+    """Fit the critical and the exponential laws to mean avalanche sizes.
+
+    Parameters
+    ----------
+    outlet_width : array_like, shape (n,)
+        D (any unit, e.g. d), at least 4 points.
+    mean_size : array_like, shape (n,)
+        Mean avalanche size (particles), > 0.
+    sigma : array_like, shape (n,), optional
+        Standard errors of ``mean_size``; used as relative errors in log space.
+
+    Returns
+    -------
+    AvalancheComparison
+    """
+    x, y, sigma = clean_xy(outlet_width, mean_size, sigma, k=3, what="avalanche-size fit")
+    if np.any(y <= 0):
+        raise ParameterError("avalanche-size fit: mean sizes must be > 0")
+    ly = np.log(y)
+    ls = None if sigma is None else sigma / y
+    fits: dict[str, FitResult] = {}
+    span = float(np.ptp(x)) or 1.0
+
+    def log_exp(xx, log_amp, length):
+        return log_amp + xx / length
+
+    def log_gauss(xx, log_amp, c):
+        return log_amp + c * xx * xx
+
+    slope = np.polyfit(x, ly, 1)
+    try:
+        r = fit_curve(log_exp, x, ly, (slope[1], 1.0 / slope[0] if slope[0] else span),
+                      ("log_amp", "length"), sigma=ls, model="amp*exp(D/length)", space="log")
+        fits["exponential"] = _to_linear(r, exponential_growth, ("amp", "length"))
+    except ParameterError:
+        pass
+    q = np.polyfit(x * x, ly, 1)
+    try:
+        r = fit_curve(log_gauss, x, ly, (q[1], q[0]), ("log_amp", "c"), sigma=ls,
+                      model="amp*exp(c*D^2)", space="log")
+        fits["gaussian"] = _to_linear(r, gaussian_growth, ("amp", "c"))
+    except ParameterError:
+        pass
+
+    def log_crit(xx, log_amp, gamma, x_c):
+        return log_amp - gamma * np.log(np.clip(x_c - xx, 1e-300, None))
+
+    xmax = float(x.max())
+    best_crit: FitResult | None = None
+    for gap in span * np.array([0.05, 0.2, 0.5, 1.0, 3.0]):
+        xc0 = xmax + gap
+        g0 = max(np.polyfit(-np.log(xc0 - x), ly, 1)[0], 0.1)
+        try:
+            r = fit_curve(log_crit, x, ly, (float(np.mean(ly + g0 * np.log(xc0 - x))), g0, xc0),
+                          ("log_amp", "gamma", "x_c"), sigma=ls,
+                          bounds=([-np.inf, 0.0, xmax * (1 + 1e-9) + 1e-12],
+                                  [np.inf, np.inf, np.inf]),
+                          model="amp*(D_c - D)^-gamma", space="log")
+        except ParameterError:
+            continue
+        if best_crit is None or r.chi2 < best_crit.chi2:
+            best_crit = r
+    if best_crit is not None:
+        fits["critical"] = _to_linear(best_crit, critical_growth, ("amp", "gamma", "x_c"))
+    if not fits:
+        raise ParameterError("avalanche-size fit: no model converged")
+    aic = {k: f.aic for k, f in fits.items()}
+    best = min(aic, key=aic.get)
+    delta = {k: a - aic[best] for k, a in aic.items()}
+    w = {k: float(np.exp(-d / 2)) for k, d in delta.items()}
+    total = sum(w.values())
+    return AvalancheComparison(fits, aic, best, delta, {k: v / total for k, v in w.items()})
+
+
+def _to_linear(res: FitResult, function, names: tuple[str, ...]) -> FitResult:
+    """Turn ``log_amp`` into ``amp`` (with its stderr) and attach the linear-space curve."""
+    p = dict(res.params)
+    e = dict(res.stderr)
+    log_amp, log_amp_err = p.pop("log_amp"), e.pop("log_amp")
+    with np.errstate(over="ignore"):
+        amp = float(np.exp(log_amp))
+    amp_err = amp * log_amp_err if np.isfinite(amp) else np.inf
+    params = {"amp": amp, **p}
+    stderr = {"amp": amp_err, **e}
+    return dataclasses.replace(res, params={k: params[k] for k in names},
+                               stderr={k: stderr[k] for k in names}, function=function,
+                               extra={"log_amp": log_amp, "log_amp_stderr": log_amp_err})
