@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 import xarray as xr
 from matplotlib.figure import Figure
-from matplotlib.ticker import ScalarFormatter
+from matplotlib.ticker import NullFormatter, ScalarFormatter
 
 __all__ = ["as_stacked", "fig4", "fig5", "fig6", "fig7", "FIGURES", "make_figures",
            "save_figures", "figure_png"]
@@ -107,6 +107,14 @@ def _errorbar(ax: Any, x: np.ndarray, y: np.ndarray, e: np.ndarray, **kw: Any) -
     ax.errorbar(x, y, yerr=yerr, capsize=2, linestyle="none", **kw)
 
 
+def _d_ticks(ax: Any, ds: xr.Dataset) -> None:
+    """Label a log D/d axis at the outlet widths that were run."""
+    widths = np.unique(np.asarray(ds["outlet_width"].values, dtype=float)) / _diameter(ds)
+    ax.set_xticks(widths)
+    ax.xaxis.set_major_formatter(ScalarFormatter())
+    ax.xaxis.set_minor_formatter(NullFormatter())
+
+
 _MARKERS = ("o", "s", "^", "D", "v")
 
 
@@ -123,13 +131,14 @@ def _by_friction(ax: Any, ds: xr.Dataset, var: str, fits: Mapping[Any, Any] | No
             x, y, e = x[keep][order], y[keep][order], e[keep][order]
         if not x.size:
             continue
-        _errorbar(ax, x, y, e, marker=_MARKERS[k % len(_MARKERS)], mfc="none",
+        color = f"C{k % 10}"
+        _errorbar(ax, x, y, e, marker=_MARKERS[k % len(_MARKERS)], mfc="none", color=color,
                   label=f"μ = {mu:g}")
         fit = (fits or {}).get((fit_key, mu)) if fit_key else None
         if fit is not None and x.size >= 2:
             xs = np.linspace(x.min(), x.max(), 200)
             ax.plot(xs, fit.predict(xs * (_diameter(ds) if x_var is None else 1.0)),
-                    linewidth=1)
+                    linewidth=1, color=color)
     for dt in np.asarray(ds["dt"].values, dtype=float):
         if dt == main_dt:
             continue
@@ -165,8 +174,7 @@ def fig4(ds: xr.Dataset, fits: Mapping[Any, Any] | None = None) -> Figure:
     _by_friction(ax, ds, "gamma_per_s")
     ax.set_xscale("log")
     ax.set_yscale("log")
-    ax.xaxis.set_major_formatter(ScalarFormatter())
-    ax.xaxis.set_minor_formatter(ScalarFormatter())
+    _d_ticks(ax, ds)
     ax.set_xlabel(LABELS["D"])
     ax.set_ylabel(LABELS["gamma"])
     ax.set_title("Fig. 4 analogue: collision frequency")

@@ -1,0 +1,69 @@
+"""``collisio analyze DUMPS... [-o OUT]``: events, observables and a summary of one run.
+
+The first run extracts the collision events into ``OUT/events/`` (the slow
+part, with a progress bar on a terminal).  A second run on the same dumps finds
+the store up to date and only replays the events, so another window or binning
+costs a fraction of the first run and gives the same numbers as a fresh run
+with those settings.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import os
+
+import click
+
+from collisio.cli.options import analysis_options, geometry_options, settings_from_kwargs
+from collisio.cli.pipeline import analyze_run
+from collisio.cli.progress import ExtractionProgress, progress_enabled
+from collisio.cli.runparams import resolve_run_parameters
+
+__all__ = ["command"]
+
+log = logging.getLogger(__name__)
+
+
+@click.command("analyze", short_help="Extract events and observables from dumps.")
+@click.argument("dumps", nargs=-1, required=True)
+@click.option("-o", "--out", "out_dir", default="collisio-out", show_default=True,
+              type=click.Path(file_okay=False), help="Output folder (event store + netCDF).")
+@click.option("--sidecar", type=click.Path(exists=True), default=None,
+              help="run.json to use (default: beside, or one folder above, the dumps).")
+@geometry_options
+@analysis_options
+@click.option("--json", "json_output", is_flag=True,
+              help="Print the summary as one JSON object (SI keys) and nothing else.")
+@click.pass_context
+def command(ctx: click.Context, dumps: tuple[str, ...], out_dir: str, sidecar: str | None,
+            dt: float | None, outlet_width: float | None, outlet_center: float | None,
+            base_z: float | None, json_output: bool, **kwargs: object) -> None:
+    """Analyze the trajectory dump files DUMPS (files or globs) of one run."""
+    from collisio.readers.dump import expand_paths
+    from collisio.report.summary import format_summary_table
+
+    settings = settings_from_kwargs(kwargs)
+    paths = expand_paths(list(dumps))
+    params = resolve_run_parameters(paths, dt=dt, outlet_width=outlet_width,
+                                    outlet_center=outlet_center, base_z=base_z, sidecar=sidecar)
+    for name, source in params.sources.items():
+        log.info("%s from %s", name, source)
+    quiet = bool((ctx.obj or {}).get("quiet"))
+    show = progress_enabled(quiet=quiet, json_output=json_output)
+    total_frames = None
+    if show:
+        from collisio.readers import open_dump
+
+        total_frames = len(open_dump(paths))
+    total_bytes = sum(os.path.getsize(p) for p in paths)
+    with ExtractionProgress(total_frames, total_bytes, enabled=show) as bar:
+        result = analyze_run(paths, out_dir, params, settings, progress=bar)
+    if json_output:
+        click.echo(json.dumps(result.summary))
+        return
+    click.echo(format_summary_table(result.summary))
+    if not quiet:
+        click.echo(f"wrote {result.dataset_path} and the event store {result.store_dir} "
+                   f"(events {result.extract_seconds:.2f} s, observables "
+                   f"{result.analyze_seconds:.2f} s)", err=True)

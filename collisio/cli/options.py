@@ -1,0 +1,64 @@
+"""Options shared by ``analyze`` and ``sweep``: geometry flags (SI) and window/binning."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+import click
+
+from collisio.cli.pipeline import AnalysisSettings
+
+__all__ = ["geometry_options", "analysis_options", "settings_from_kwargs"]
+
+F = Callable[..., Any]
+
+
+def _stack(*decorators: F) -> F:
+    def apply(func: F) -> F:
+        for dec in reversed(decorators):
+            func = dec(func)
+        return func
+    return apply
+
+
+#: Flags for dumps without a sidecar; each overrides the sidecar when given.
+geometry_options = _stack(
+    click.option("--dt", type=float, default=None,
+                 help="Time step, s (default: the sidecar, else the log's 'timestep')."),
+    click.option("--outlet-width", type=float, default=None, help="Outlet width D, m."),
+    click.option("--outlet-center", type=float, default=None, help="x of the outlet centre, m."),
+    click.option("--base-z", type=float, default=None, help="z of the silo base, m."),
+)
+
+#: Window and binning: changing them replays the stored events (no dump is parsed).
+analysis_options = _stack(
+    click.option("--window-width", type=float, default=None,
+                 help="Window width, m (default D)."),
+    click.option("--window-height", type=float, default=None,
+                 help="Window height, m (default D)."),
+    click.option("--window-offset-x", type=float, default=0.0, show_default=True,
+                 help="Shift of the window centre from the outlet centre, m."),
+    click.option("--window-offset-z", type=float, default=0.0, show_default=True,
+                 help="Height of the window bottom above the base, m."),
+    click.option("--window-rule", type=click.Choice(["contact", "centre"]), default="contact",
+                 show_default=True,
+                 help="A collision is in the window by its contact point, or by either centre."),
+    click.option("--vc-band", type=float, default=None,
+                 help="Band about the outlet centre for V_c, m (default one diameter)."),
+    click.option("--lag-bins-per-decade", type=int, default=10, show_default=True,
+                 help="Log bins per decade of the time-lag PDFs (1e-6..1e2 s)."),
+    click.option("--u-bin-width", type=float, default=0.25, show_default=True,
+                 help="Bin width of the normalized velocity PDFs."),
+    click.option("--include-flagged", is_flag=True,
+                 help="Also count collisions of particles entering/leaving the dumped set."),
+)
+
+_SETTING_KEYS = ("window_width", "window_height", "window_offset_x", "window_offset_z",
+                 "window_rule", "vc_band", "lag_bins_per_decade", "u_bin_width",
+                 "include_flagged")
+
+
+def settings_from_kwargs(kwargs: dict[str, Any]) -> AnalysisSettings:
+    """Pop the analysis options out of a command's keyword arguments."""
+    return AnalysisSettings(**{k: kwargs.pop(k) for k in _SETTING_KEYS})

@@ -1,0 +1,223 @@
+"""One run from dumps to results: extract events into a store, project observables, write.
+
+This is the library function behind ``collisio analyze`` and each task of
+``collisio sweep``.  An output folder ``OUT/`` holds
+
+- ``OUT/events/``: the event store (resumable; re-running on the same dumps
+  processes no frame again, so another window or binning only replays events);
+- ``OUT/observables.nc``: the observables dataset (netCDF4, plain xarray opens it);
+- ``OUT/summary.json``: the ``--json`` summary, the settings and the inputs.
+
+``summary.json`` is written last: its presence with the same settings and
+inputs marks the run as done (the sweep's resume test).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import logging
+import os
+import time
+import warnings
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from collisio.cli.runparams import RunParameters
+from collisio.errors import ParameterError
+
+__all__ = ["AnalysisSettings", "AnalysisResult", "STORE_DIR", "DATASET_NAME", "SUMMARY_NAME",
+           "analyze_run", "input_fingerprint", "is_done"]
+
+log = logging.getLogger(__name__)
+
+STORE_DIR = "events"
+DATASET_NAME = "observables.nc"
+SUMMARY_NAME = "summary.json"
+
+
+@dataclass(frozen=True)
+class AnalysisSettings:
+    """How observables are projected from the events (none of it needs the dumps again).
+
+    Attributes
+    ----------
+    window_width, window_height : float or None
+        Window size, m (None: the outlet width D, the paper's D × D).
+    window_offset_x, window_offset_z : float
+        Shift of the window centre from the outlet centre along x, and of its
+        bottom above the base, m.
+    window_rule : {"contact", "centre"}
+        A collision is in the window by its contact point, or by a centre.
+    vc_band : float or None
+        Width of the band about the outlet centre for V_c, m (None: one d).
+    lag_bins_per_decade : int
+        Log bins per decade of the time-lag and contact-duration PDFs (1e-6..1e2 s).
+    u_bin_width : float
+        Bin width of the normalized velocity PDFs (1), over -5..5.
+    include_flagged : bool
+        Count collisions of particles entering/leaving the dumped set.
+    """
+
+    window_width: float | None = None
+    window_height: float | None = None
+    window_offset_x: float = 0.0
+    window_offset_z: float = 0.0
+    window_rule: str = "contact"
+    vc_band: float | None = None
+    lag_bins_per_decade: int = 10
+    u_bin_width: float = 0.25
+    include_flagged: bool = False
+
+    def __post_init__(self) -> None:
+        if self.lag_bins_per_decade < 1:
+            raise ParameterError(
+                f"--lag-bins-per-decade must be >= 1, got {self.lag_bins_per_decade}")
+        if not 0 < self.u_bin_width <= 5:
+            raise ParameterError(f"--u-bin-width must be in (0, 5], got {self.u_bin_width}")
+
+    def lag_edges(self) -> np.ndarray:
+        """Log-bin edges of the lag PDFs, s: 1e-6 .. 1e2 with this many bins per decade."""
+        n = 8 * self.lag_bins_per_decade
+        return np.logspace(-6.0, 2.0, n + 1)
+
+    def u_edges(self) -> np.ndarray:
+        """Edges of the normalized-velocity bins (1), symmetric about 0 within ±5."""
+        half = int(np.floor(5.0 / self.u_bin_width + 1e-9))
+        return np.arange(-half, half + 1) * self.u_bin_width
+
+    def to_dict(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)
+
+
+@dataclass
+class AnalysisResult:
+    """What :func:`analyze_run` produced."""
+
+    out_dir: Path
+    dataset: Any
+    summary: dict[str, Any]
+    extract_seconds: float
+    analyze_seconds: float
+    warnings: list[str] = field(default_factory=list)
+
+    @property
+    def store_dir(self) -> Path:
+        return self.out_dir / STORE_DIR
+
+    @property
+    def dataset_path(self) -> Path:
+        return self.out_dir / DATASET_NAME
+
+
+def input_fingerprint(dump_paths: list[str]) -> list[dict[str, Any]]:
+    """The inputs as ``[{"path", "size", "mtime_ns"}]`` (absolute paths, sorted)."""
+    out = []
+    for p in sorted({str(Path(p).resolve()) for p in dump_paths}):
+        st = os.stat(p)
+        out.append({"path": p, "size": st.st_size, "mtime_ns": st.st_mtime_ns})
+    return out
+
+
+def _record(dump_paths: list[str], params: RunParameters, settings: AnalysisSettings) -> dict:
+    return {"inputs": input_fingerprint(dump_paths),
+            "parameters": {"dt": params.dt, **params.geometry()},
+            "settings": settings.to_dict()}
+
+
+def is_done(out_dir: str | os.PathLike[str], dump_paths: list[str], params: RunParameters,
+            settings: AnalysisSettings) -> bool:
+    """True when ``out_dir`` holds results of these inputs, parameters and settings."""
+    p = Path(out_dir) / SUMMARY_NAME
+    if not (p.is_file() and (Path(out_dir) / DATASET_NAME).is_file()):
+        return False
+    try:
+        done = json.loads(p.read_text())
+    except (OSError, json.JSONDecodeError):
+        return False
+    return done.get("record") == json.loads(json.dumps(_record(dump_paths, params, settings)))
+
+
+def _atomic_write_text(path: Path, text: str) -> None:
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(text)
+    os.replace(tmp, path)
+
+
+def _extract(dump_paths: list[str], store_dir: Path, params: RunParameters,
+             progress: Callable[..., None] | None) -> None:
+    """Bring the event store up to date with the dumps (only new frames are processed)."""
+    from collisio import events
+
+    events.run(dump_paths, store_dir, dt=params.dt, geometry=params.geometry(),
+               sidecar=params.sidecar, progress=progress)
+
+
+def analyze_run(
+    dump_paths: list[str],
+    out_dir: str | os.PathLike[str],
+    params: RunParameters,
+    settings: AnalysisSettings | None = None,
+    *,
+    progress: Callable[..., None] | None = None,
+) -> AnalysisResult:
+    """Extract (or resume) the events of one run and write its observables.
+
+    Parameters
+    ----------
+    dump_paths : list of str
+        The run's trajectory dump files.
+    out_dir : path-like
+        Output folder (created): ``events/``, ``observables.nc``, ``summary.json``.
+    params : RunParameters
+        dt and geometry (see :func:`collisio.cli.runparams.resolve_run_parameters`).
+    settings : AnalysisSettings, optional
+        Window and binning; default the paper's.
+    progress : callable, optional
+        ``progress(frames_done, bytes_done)``, called by the extraction.
+
+    Returns
+    -------
+    AnalysisResult
+        The dataset, the summary (the ``--json`` object, with Python warnings
+        raised during the run appended to ``"warnings"``) and timings (s).
+    """
+    from collisio.observables import Window, analyze, summary
+    from collisio.store import EventStore
+
+    settings = AnalysisSettings() if settings is None else settings
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    caught: list[str] = []
+    with warnings.catch_warnings(record=True) as record:
+        warnings.simplefilter("always")
+        t0 = time.perf_counter()
+        _extract(dump_paths, out / STORE_DIR, params, progress)
+        t1 = time.perf_counter()
+        store = EventStore.open(out / STORE_DIR)
+        window = Window(width=settings.window_width, height=settings.window_height,
+                        offset_x=settings.window_offset_x, offset_z=settings.window_offset_z,
+                        rule=settings.window_rule)  # type: ignore[arg-type]
+        ds = analyze(store, window=window, vc_band=settings.vc_band,
+                     include_flagged=settings.include_flagged,
+                     lag_edges=settings.lag_edges(), duration_edges=settings.lag_edges(),
+                     u_edges=settings.u_edges(), dt=params.dt, **params.geometry())
+        t2 = time.perf_counter()
+    for w in record:
+        text = f"{w.category.__name__}: {w.message}"
+        if text not in caught:
+            caught.append(text)
+    summ = summary(ds)
+    summ["warnings"] = list(dict.fromkeys([*summ.get("warnings", []), *caught]))
+    tmp = out / (DATASET_NAME + ".tmp")
+    ds.to_netcdf(tmp, engine="netcdf4")
+    os.replace(tmp, out / DATASET_NAME)
+    record_ = _record(dump_paths, params, settings)
+    _atomic_write_text(out / SUMMARY_NAME, json.dumps(
+        {"summary": summ, "record": record_,
+         "timings_s": {"extract": t1 - t0, "analyze": t2 - t1}}, indent=2) + "\n")
+    return AnalysisResult(out, ds, summ, t1 - t0, t2 - t1, caught)
