@@ -6,7 +6,7 @@ For each friction μ of a combined dataset (main time step only), this fits
   Γ*(V_c) with V_c in m/s (Figs. 4 inset, 5a, 5b);
 - ``V_c = sqrt(γ g D)`` (Fig. 5c),
 
-with :mod:`collisio.fits`, weighting by the runs' standard errors.  A fit that
+with :func:`collisio.fits.table_one`, weighting by the runs' standard errors.  A fit that
 cannot be made (fewer points than it needs) gives a row with ``value`` None
 and the reason; nothing is extrapolated.
 """
@@ -18,7 +18,6 @@ from typing import Any
 
 import numpy as np
 
-from collisio.errors import CollisioError
 from collisio.report.paper import FRICTIONS, TABLE_I
 
 __all__ = ["fit_sweep", "table1_rows", "plot_fits", "format_table1", "SICurve"]
@@ -41,56 +40,34 @@ def _main_dt(ds: Any) -> float:
     return main_dt(ds)
 
 
-def _gravity(ds: Any) -> float:
-    for where in (ds.coords, ds.attrs):
-        if "gravity" in where:
-            return float(np.asarray(where["gravity"]).ravel()[0])
-    return 9.81
+#: collisio.fits.table_one's fit names -> the fit keys of :data:`collisio.report.paper.TABLE_I`.
+_TABLE_ONE_KEYS = {"phi": "phi_D", "gamma_star_d": "gamma_star_D",
+                   "gamma_star_vc": "gamma_star_vc", "v_c": "vc_D"}
 
 
 def fit_sweep(ds: Any) -> dict[tuple[str, float], Any]:
-    """Fit every Table-I relation for each friction; ``{(fit key, μ): FitResult or str}``.
+    """Table I's fits for each friction: ``{(fit key, μ): FitResult or str}``.
 
-    A value that is a ``str`` is why the fit was not made.  Fits are in the
-    paper's units: x = D in mm for ``phi_D`` / ``gamma_star_D``, V_c in m/s
-    for ``gamma_star_vc``, and D in m for ``vc_D``.
+    Delegates to :func:`collisio.fits.table_one` at the main time step (the
+    one the figures use).  A ``str`` value says why there is no fit.  Fits are
+    in the paper's units: x = D in mm for ``phi_D`` / ``gamma_star_D``, V_c in
+    m/s for ``gamma_star_vc``, and D in m for ``vc_D``.
     """
-    from collisio.fits.models import fit_eq12, fit_exit_velocity
+    from collisio.fits import table_one
     from collisio.report.plots import as_stacked
 
     ds = as_stacked(ds)
-    dt = _main_dt(ds)
-    g = _gravity(ds)
+    _, fits = table_one(ds, dt=_main_dt(ds))
     out: dict[tuple[str, float], Any] = {}
-    for mu in np.asarray(ds["friction"].values, dtype=float):
-        sel = ds.sel(friction=mu, dt=dt)
-        d_mm = np.asarray(sel["outlet_width"].values, dtype=float) * 1e3
-        v_c = _column(sel, "v_c_m_per_s")
-        phi = _column(sel, "phi")
-        gstar = _column(sel, "gamma_star_per_s_mm2")
-        jobs = {
-            "phi_D": (fit_eq12, (d_mm, *phi), {}),
-            "gamma_star_D": (fit_eq12, (d_mm, *gstar), {}),
-            "gamma_star_vc": (fit_eq12, (v_c[0], *gstar), {}),
-            "vc_D": (fit_exit_velocity, (d_mm * 1e-3, *v_c), {"g": g}),
-        }
-        for key, (func, args, kw) in jobs.items():
-            try:
-                out[(key, float(mu))] = func(*args, **kw)
-            except (CollisioError, RuntimeError, ValueError) as exc:
-                out[(key, float(mu))] = f"{type(exc).__name__}: {exc}"
+    for mu, by_name in fits.items():
+        n = int(np.isfinite(np.asarray(ds["phi"].sel(friction=mu, dt=_main_dt(ds)).values,
+                                       dtype=float)).sum())
+        for name, key in _TABLE_ONE_KEYS.items():
+            fit = by_name.get(name)
+            out[(key, float(mu))] = fit if fit is not None else (
+                f"no fit from {n} run(s): Eq. 12 needs at least 4 outlet widths, "
+                "V_c(D) at least 2, each with finite values")
     return out
-
-
-def _column(sel: Any, name: str) -> tuple[np.ndarray, np.ndarray | None]:
-    """(values, stderr or None); the errors are used only if every point has a positive one."""
-    y = np.asarray(sel[name].values, dtype=float)
-    err = f"{name}_stderr"
-    e = np.asarray(sel[err].values, dtype=float) if err in sel else None
-    ok = np.isfinite(y)
-    if e is not None and not np.all(np.isfinite(e[ok]) & (e[ok] > 0)):
-        e = None
-    return y, e
 
 
 def table1_rows(ds: Any) -> list[dict[str, Any]]:

@@ -34,7 +34,7 @@ def test_table1_recovers_generating_parameters():
 def test_table1_too_few_runs_says_why():
     rows = table1_rows(sweep_dataset(widths=(3e-3, 6e-3), frictions=(0.5,)))
     phi_a = next(r for r in rows if r["key"] == "phi_D.a")
-    assert phi_a["value"] is None and "need at least 4" in phi_a["reason"]
+    assert phi_a["value"] is None and "needs at least 4" in phi_a["reason"]
     gamma = next(r for r in rows if r["key"] == "vc_D.gamma")
     assert gamma["value"] == pytest.approx(1.0, rel=1e-9) and gamma["n"] == 2
     text = format_table1(rows)
