@@ -166,7 +166,7 @@ def _extract(frames, st, *, dt, geometry, material, sidecar, correction, precisi
         dump_interval = (sc.get("dumps", {}).get("trajectory", {}) or {}).get("interval")
     if dump_interval is None and state is None:
         dump_interval = getattr(frames, "step_interval", None)
-        if dump_interval is None and len(head) == 2:
+        if dump_interval is None and len(head) == 2 and head[1].step > head[0].step:
             dump_interval = int(head[1].step) - int(head[0].step)
     if dump_interval is None and state is not None:
         dump_interval = (st.attrs.get("config") or {}).get("dump_interval")

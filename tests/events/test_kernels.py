@@ -1,0 +1,125 @@
+"""The numba kernels against their brute-force NumPy twins (tests/events/naive.py)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from collisio.errors import ParameterError
+from collisio.events.kernels import find_contacts, match_sorted, pair_keys, split_keys
+
+from . import naive
+
+
+def _random_system(seed, n, periodic, poly):
+    rng = np.random.default_rng(seed)
+    length = np.array([0.012, 0.004, 0.02]) * rng.uniform(0.8, 1.2, 3)
+    box = np.column_stack([-0.003 * np.ones(3), -0.003 + length])
+    pos = box[:, 0] + rng.random((n, 3)) * length
+    # along periodic axes, also put some positions outside the box (wrapped by the kernel)
+    for a in range(3):
+        if periodic[a]:
+            pos[: n // 5, a] += length[a] * rng.choice([-1, 1], n // 5)
+    r = 0.0005 * (rng.uniform(0.6, 1.4, n) if poly else np.ones(n))
+    return pos, r, box
+
+
+@pytest.mark.parametrize("periodic", [(False, False, False), (False, False, True),
+                                      (True, True, True), (True, False, False)])
+@pytest.mark.parametrize("poly", [False, True])
+@pytest.mark.parametrize("margin", [0.0, 2e-5])
+def test_contacts_equal_brute_force(periodic, poly, margin):
+    for seed in range(3):
+        pos, r, box = _random_system(seed, 600, periodic, poly)
+        got = find_contacts(pos, r, box, periodic, margin)
+        want = naive.contacts(pos, r, box, periodic, margin)
+        assert len(want[0]) > 50  # the case has contacts to compare
+        np.testing.assert_array_equal(got[0], want[0])
+        np.testing.assert_array_equal(got[1], want[1])
+        np.testing.assert_allclose(got[2], want[2], rtol=0, atol=1e-15)
+        np.testing.assert_allclose(got[3], want[3], rtol=0, atol=1e-15)
+        np.testing.assert_allclose(got[4], want[4], rtol=0, atol=1e-12)
+
+
+def test_thin_periodic_axis_single_cell():
+    # a periodic axis shorter than 3 cells falls back to a per-pair minimum image
+    rng = np.random.default_rng(5)
+    box = np.array([[0.0, 0.03], [0.0, 0.0023], [0.0, 0.03]])
+    pos = box[:, 0] + rng.random((800, 3)) * (box[:, 1] - box[:, 0])
+    r = np.full(800, 0.0005)
+    per = (False, True, False)
+    got = find_contacts(pos, r, box, per)
+    want = naive.contacts(pos, r, box, per)
+    np.testing.assert_array_equal(got[0], want[0])
+    np.testing.assert_array_equal(got[1], want[1])
+    np.testing.assert_allclose(got[2], want[2], atol=1e-15)
+
+
+def test_two_spheres_exact_values():
+    pos = np.array([[0.0, 0.0, 0.0], [0.0009, 0.0, 0.0]])
+    r = np.array([0.0005, 0.0005])
+    i, j, ov, cp, nv = find_contacts(pos, r, np.zeros((3, 2)) + [0, 1])
+    assert i.tolist() == [0] and j.tolist() == [1]
+    assert ov[0] == pytest.approx(1e-4, abs=1e-18)
+    # surfaces at 0.0005 (of 0) and 0.0004 (of 1): midpoint 0.00045
+    assert cp[0].tolist() == pytest.approx([0.00045, 0.0, 0.0], abs=1e-18)
+    assert nv[0].tolist() == [1.0, 0.0, 0.0]
+
+
+def test_touching_exactly_is_not_contact():
+    pos = np.array([[0.0, 0.0, 0.0], [0.001, 0.0, 0.0]])
+    out = find_contacts(pos, np.full(2, 0.0005), np.array([[0, 1], [0, 1], [0, 1.0]]))
+    assert out[0].size == 0
+
+
+def test_contact_across_periodic_wrap():
+    box = np.array([[0.0, 0.01], [0.0, 0.01], [0.0, 0.01]])
+    pos = np.array([[0.005, 0.005, 0.0002], [0.005, 0.005, 0.0094]])  # 0.0008 apart via z
+    r = np.full(2, 0.0005)
+    i, j, ov, cp, nv = find_contacts(pos, r, box, (False, False, True))
+    assert (i.tolist(), j.tolist()) == ([0], [1])
+    assert ov[0] == pytest.approx(0.0002, abs=1e-15)
+    assert nv[0, 2] == -1.0  # from 0 to 1 through the bottom face
+    assert cp[0, 2] == pytest.approx(0.01 - 0.0002, abs=1e-15)  # wrapped into the box
+    assert find_contacts(pos, r, box, (False, False, False))[0].size == 0
+
+
+def test_contacts_bad_input():
+    with pytest.raises(ParameterError, match="shape"):
+        find_contacts(np.zeros((3, 2)), np.zeros(3), np.zeros((3, 2)))
+    with pytest.raises(ParameterError, match="twice the contact cut-off"):
+        find_contacts(np.zeros((2, 3)), np.full(2, 0.0005),
+                      np.array([[0, 0.0015], [0, 1], [0, 1]]), (True, False, False))
+    with pytest.raises(ParameterError, match="NaN"):
+        find_contacts(np.full((2, 3), np.nan), np.full(2, 0.0005), np.zeros((3, 2)))
+
+
+def test_empty_and_single():
+    for n in (0, 1):
+        out = find_contacts(np.zeros((n, 3)), np.full(n, 0.0005), np.zeros((3, 2)))
+        assert all(a.shape[0] == 0 for a in out)
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.lists(st.integers(0, 200), max_size=60, unique=True),
+       st.lists(st.integers(0, 200), max_size=60, unique=True))
+def test_match_equals_naive(a, b):
+    prev = np.array(sorted(a), dtype=np.int64)
+    cur = np.array(sorted(b), dtype=np.int64)
+    got = match_sorted(prev, cur)
+    want = naive.match(prev, cur)
+    np.testing.assert_array_equal(got[0], want[0])
+    np.testing.assert_array_equal(got[1], want[1])
+
+
+def test_pair_keys_roundtrip_and_order():
+    i = np.array([1, 1, 2, 7, 2**31 - 2])
+    j = np.array([2, 9, 3, 8, 2**31 - 1])
+    k = pair_keys(i, j)
+    assert np.all(np.diff(k) > 0)
+    ii, jj = split_keys(k)
+    assert ii.tolist() == i.tolist() and jj.tolist() == j.tolist()
+    with pytest.raises(ParameterError):
+        pair_keys(np.array([2**31]), np.array([2**31 + 1]))
