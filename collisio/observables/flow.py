@@ -3,7 +3,10 @@
 A clogged interval runs from a ``clog_start`` to the first following
 ``clog_end`` or ``arch_removal`` (of either ``source``), half open:
 ``[start, end)`` in steps.  Events of the two sources describing the same clog
-overlap and are merged; a clog that never ends runs to the last frame.  The
+overlap and are merged; a clog that never ends runs to the last frame.  A clog
+whose start and end share a step (the sidecar logs detection and removal at the
+same check) is a zero-length clog: it adds no clogged time but counts as a clog
+and separates two avalanches.  Only clogs that touch the record count.  The
 paper counts collisions "between the removal of one clog and the next", that
 is, in the flowing parts only.
 """
@@ -21,6 +24,7 @@ __all__ = ["FlowIntervals", "clog_intervals"]
 
 _STARTS = {"clog_start"}
 _ENDS = {"clog_end", "arch_removal"}
+_CODES = ("clog_start", "clog_end", "arch_removal")
 
 
 @dataclass(frozen=True)
@@ -110,30 +114,50 @@ def clog_intervals(flow: pd.DataFrame | None, first_step: int, last_step: int) -
     ends: list[int] = []
     open_start: int | None = None
     if flow is not None and len(flow):
-        kinds = set(flow["kind"].astype(str))
+        kind = flow["kind"]
+        if pd.api.types.is_integer_dtype(kind):
+            # The store's int8 codes (collisio.events.schema.FLOW_KINDS order).
+            codes = np.asarray(_CODES, dtype=object)
+            if kind.min() < 0 or kind.max() >= len(_CODES):
+                raise ParameterError(f"flow table: kind codes must be 0..{len(_CODES) - 1}")
+            kind = pd.Series(codes[kind.to_numpy(np.int64)], index=flow.index)
+        kinds = set(kind.astype(str))
         bad = kinds - _STARTS - _ENDS
         if bad:
             raise ParameterError(
                 f"flow table: unknown kind(s) {sorted(bad)}; expected clog_start, clog_end, "
                 "arch_removal"
             )
-        # Ends sort before starts at the same step, so a clog ending and the next
-        # beginning in the same frame stay two clogs.
-        order = flow.assign(_rank=flow["kind"].map(lambda k: 0 if k in _ENDS else 1))
-        order = order.sort_values(["step", "_rank"], kind="stable")
-        for step, kind in zip(order["step"].to_numpy(np.int64), order["kind"], strict=True):
-            if kind in _STARTS:
-                if open_start is None:
-                    open_start = int(step)
-            elif open_start is not None:
-                starts.append(open_start)
-                ends.append(int(step))
-                open_start = None
+        by_step: dict[int, set[str]] = {}
+        for step, k in zip(flow["step"].to_numpy(np.int64), kind.astype(str), strict=True):
+            by_step.setdefault(int(step), set()).add(k)
+        for step in sorted(by_step):
+            here = by_step[step]
+            has_start, has_end = bool(here & _STARTS), bool(here & _ENDS)
+            if open_start is not None:
+                if has_end:
+                    # The open clog ends here.  A start at the same step is the other
+                    # source's record of this clog (the sidecar logs detection and
+                    # removal at one step), not a new clog.
+                    starts.append(open_start)
+                    ends.append(step)
+                    open_start = None
+            elif has_start and has_end:
+                # Detected and removed at the same step (the sidecar's log): a clog of
+                # unknown, zero-length duration. It still separates two avalanches.
+                starts.append(step)
+                ends.append(step)
+            elif has_start:
+                open_start = step
     open_end = open_start is not None
     if open_end:
         starts.append(int(open_start))
-        ends.append(int(last_step))
-    s = np.clip(np.asarray(starts, dtype=np.int64), first_step, last_step)
-    e = np.clip(np.asarray(ends, dtype=np.int64), first_step, last_step)
-    keep = (e > s) | (open_end & (np.arange(s.size) == s.size - 1))
-    return FlowIntervals(int(first_step), int(last_step), s[keep], e[keep], bool(open_end))
+        ends.append(max(int(open_start), int(last_step)))
+    s_raw = np.asarray(starts, dtype=np.int64)
+    e_raw = np.asarray(ends, dtype=np.int64)
+    # Only clogs that touch the record count.
+    keep = (e_raw >= first_step) & (s_raw <= last_step)
+    s = np.clip(s_raw[keep], first_step, last_step)
+    e = np.clip(e_raw[keep], first_step, last_step)
+    open_end = bool(open_end and keep.size and keep[-1])
+    return FlowIntervals(int(first_step), int(last_step), s, e, open_end)

@@ -58,6 +58,37 @@ def test_clog_intervals_merge_sources_and_open_end():
     assert mask.tolist() == [True, True, False, False, True, True, False, False, False]
 
 
+def test_zero_length_sidecar_clogs_and_clogs_outside_the_record():
+    # The sidecar logs detection and removal at the same step; the store gives int8 codes
+    # (0 clog_start, 1 clog_end, 2 arch_removal).
+    flow = pd.DataFrame({"step": [500, 500, 500, 2000, 2000, 2000, 4000, 4000, 4000, 9000],
+                         "kind": np.array([0, 2, 1, 0, 2, 1, 0, 2, 1, 0], dtype=np.int8),
+                         "source": np.int8(1)})
+    iv = clog_intervals(flow, 1000, 10000)
+    assert iv.starts.tolist() == [2000, 4000, 9000]  # the clog at 500 precedes the record
+    assert iv.ends.tolist() == [2000, 4000, 10000]
+    assert iv.n_clogs == 3 and iv.open_end
+    assert iv.flowing_steps() == 9000 - 1000
+    assert iv.is_flowing(np.array([2000, 8999, 9000])).tolist() == [True, True, False]
+    # Trajectory start, then the sidecar's same-step record, then the trajectory end: one clog.
+    flow = flow_table([(3000, "clog_start", "trajectory"), (3010, "clog_start", "sidecar"),
+                       (3010, "arch_removal", "sidecar"), (3010, "clog_end", "sidecar"),
+                       (3020, "arch_removal", "trajectory"), (3020, "clog_end", "trajectory")])
+    iv = clog_intervals(flow, 0, 10000)
+    assert iv.starts.tolist() == [3000] and iv.ends.tolist() == [3010]
+
+
+def test_avalanches_between_zero_length_clogs():
+    flow = flow_table([(s, k, "sidecar") for s in (2000, 5000)
+                       for k in ("clog_start", "arch_removal", "clog_end")])
+    exits = exit_table([(1000, 1, XC, -0.2), (3000, 2, XC, -0.2), (4000, 3, XC, -0.2),
+                        (6000, 4, XC, -0.2)])
+    ds = analyze_tables({"frames": frames_table(), "flow": flow, "exit": exits}, make_attrs())
+    assert ds.avalanche_size.values.tolist() == [2]
+    assert float(ds.flowing_time_s) == pytest.approx(0.1)
+    assert int(ds.n_clogs) == 2
+
+
 def test_unknown_flow_kind_is_a_user_error():
     with pytest.raises(ParameterError, match="unknown kind"):
         clog_intervals(flow_table([(10, "jam", "trajectory")]), 0, 100)
