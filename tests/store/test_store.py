@@ -1,0 +1,164 @@
+"""The event store: round trips, one writer, resume and crash safety."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+from events.gas import gas_frames
+
+from collisio.errors import StoreError
+from collisio.events import extract
+from collisio.events.schema import TABLES
+from collisio.store import EventStore
+from store._writer import GAS, OPTS
+
+WRITER = Path(__file__).with_name("_writer.py")
+N_FRAMES = 60
+
+
+def tables(path) -> dict[str, pd.DataFrame]:
+    st = EventStore.open(path)
+    return {name: st.table(name) for name in TABLES}
+
+
+def assert_same_store(a, b) -> None:
+    ta, tb = tables(a), tables(b)
+    for name in TABLES:
+        pd.testing.assert_frame_equal(ta[name], tb[name], check_exact=True, obj=name)
+    sa, sb = EventStore.open(a), EventStore.open(b)
+    assert sa.attrs == sb.attrs
+    assert [s["rows"] for s in sa.segments] == [s["rows"] for s in sb.segments]
+    assert sa.checkpoint().keys() == sb.checkpoint().keys()
+    for k, v in sa.checkpoint().items():
+        np.testing.assert_array_equal(v, sb.checkpoint()[k])
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory) -> Path:
+    path = tmp_path_factory.mktemp("ref") / "store"
+    extract(gas_frames(N_FRAMES, **GAS), path, **OPTS)
+    return path
+
+
+def test_round_trip_pandas_and_xarray(reference):
+    st = EventStore.open(reference)
+    b = st.table("contact_begin")
+    assert list(b.columns) == [c for c, *_ in TABLES["contact_begin"]]
+    assert len(b) > 1000 and (b["i"] < b["j"]).all()
+    assert b.attrs["units"]["overlap"] == "m"
+    assert st.attrs["n_frames"] == N_FRAMES and st.attrs["n_segments"] == 10
+    assert st.attrs["first_step"] == 0 and st.attrs["last_step"] == (N_FRAMES - 1) * 20
+    ds = st.to_xarray()
+    assert ds.sizes["contact_begin"] == len(b)
+    assert ds["contact_begin_overlap"].attrs["units"] == "m"
+    np.testing.assert_array_equal(ds["contact_begin_i"].values, b["i"].values)
+    assert ds.attrs["dt"] == 1e-5
+    # every begin of a pair precedes its end, and the per-frame counts add up
+    fr = st.table("frames")
+    e = st.table("contact_end")
+    ncont = fr["ncontacts"].values
+    nb = b.groupby("step").size().reindex(fr["step"], fill_value=0).values
+    ne = e.groupby("step").size().reindex(fr["step"], fill_value=0).values
+    np.testing.assert_array_equal(ncont[1:], ncont[:-1] + nb[1:] - ne[1:])
+
+
+def test_read_only_store_refuses_writes(reference):
+    st = EventStore.open(reference)
+    with pytest.raises(StoreError, match="read-only"):
+        st.commit({}, {}, first_step=0, last_step=0, n_frames=0)
+    with pytest.raises(StoreError, match="not an event store"):
+        EventStore.open(reference.parent / "nothing-here")
+
+
+def test_second_writer_refused(tmp_path):
+    path = tmp_path / "s"
+    with EventStore.open(path, "a"):
+        with pytest.raises(StoreError, match=r"being written by another process \(pid \d+\)"):
+            EventStore.open(path, "a")
+        code = ("import sys; from collisio.store import EventStore\n"
+                "from collisio.errors import StoreError\n"
+                "try:\n    EventStore.open(sys.argv[1], 'a')\n"
+                "except StoreError as e:\n    print(e); sys.exit(3)\n")
+        out = subprocess.run([sys.executable, "-c", code, str(path)], capture_output=True,
+                             text=True, timeout=60)
+        assert out.returncode == 3 and f"pid {os.getpid()}" in out.stdout
+    EventStore.open(path, "a").close()  # released
+
+
+def test_resume_on_grown_input_equals_from_scratch(tmp_path, reference):
+    path = tmp_path / "grown"
+    frames = gas_frames(N_FRAMES, **GAS)
+    r1 = extract(frames[:23], path, **OPTS)
+    assert r1["frames"] == 23
+    r2 = extract(frames, path, **OPTS)
+    assert r2 == {**r2, "frames": N_FRAMES - 23, "skipped": 23}
+    ta, tb = tables(path), tables(reference)
+    for name in TABLES:
+        pd.testing.assert_frame_equal(ta[name], tb[name], check_exact=True, obj=name)
+    r3 = extract(frames, path, **OPTS)  # nothing new
+    assert r3["frames"] == 0 and r3["skipped"] == N_FRAMES
+
+
+def test_other_parameters_refused(tmp_path):
+    path = tmp_path / "p"
+    frames = gas_frames(8, **GAS)
+    extract(frames[:4], path, **OPTS)
+    with pytest.raises(StoreError, match="sample_every"):
+        extract(frames, path, **{**OPTS, "sample_every": 3})
+
+
+def test_orphan_segment_is_discarded(tmp_path, reference):
+    path = tmp_path / "o"
+    frames = gas_frames(N_FRAMES, **GAS)
+    extract(frames[:12], path, **OPTS)
+    # a crash between the segment rename and the manifest rename leaves an orphan
+    (path / "seg-000002.nc").write_bytes(b"garbage from a crashed writer")
+    (path / ".seg-000003.nc.tmp-999").write_bytes(b"half a file")
+    extract(frames, path, **OPTS)
+    assert not list(path.glob(".*tmp*"))
+    assert_same_store(path, reference)
+
+
+def _run_writer(path, pause):
+    return subprocess.Popen([sys.executable, str(WRITER), str(path), str(N_FRAMES), str(pause)],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+
+
+def _segments(path) -> int:
+    try:
+        return len(json.loads((path / "manifest.json").read_text())["segments"])
+    except (OSError, ValueError):
+        return 0
+
+
+@pytest.mark.slow
+def test_kill_9_anywhere_then_resume_is_identical(tmp_path, reference):
+    path = tmp_path / "killed"
+    rng = np.random.default_rng(11)
+    kills = 0
+    for target in (1, 4, 7):
+        proc = _run_writer(path, pause=0.01)
+        deadline = time.monotonic() + 120
+        while _segments(path) < target and proc.poll() is None and time.monotonic() < deadline:
+            time.sleep(0.005)
+        time.sleep(float(rng.uniform(0, 0.06)))  # somewhere inside the next segment
+        if proc.poll() is None:
+            os.kill(proc.pid, signal.SIGKILL)
+            kills += 1
+        proc.wait(timeout=60)
+        assert proc.returncode in (-signal.SIGKILL, 0), proc.stderr.read().decode()
+        assert _segments(path) < 10 or proc.returncode == 0
+    assert kills >= 2
+    assert _segments(path) < 10  # the last kill left the store unfinished
+    proc = _run_writer(path, pause=0.0)
+    assert proc.wait(timeout=120) == 0, proc.stderr.read().decode()
+    assert_same_store(path, reference)
