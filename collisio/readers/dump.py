@@ -154,10 +154,23 @@ class DumpTrajectory(Sequence[Frame]):
                 return None
             raise DumpFormatError(path, line_of(path, off) + e.rel_line, e.message) from None
         try:
-            check_columns(header, self.require)
+            self._check(header)
         except HeaderError as e:
             raise DumpFormatError(path, line_of(path, off) + e.rel_line, e.message) from None
         return header
+
+    def _check(self, header: FrameHeader) -> None:
+        """Raise :class:`HeaderError` when the header cannot give the frames asked for."""
+        if header.kind != "ATOMS":
+            raise HeaderError(
+                header.body_line - 1,
+                "this is a 'dump local' file (ITEM: ENTRIES); read it with "
+                "collisio.readers.open_local_dump",
+            )
+        check_columns(header, self.require)
+
+    def _make(self, header: FrameHeader, parsed: ParsedTable, path: str) -> Frame:
+        return build_frame(header, parsed, path)
 
     def _warn_truncated(self, path: str, off: int, step: int | None) -> None:
         key = hash(("trunc", path))
@@ -235,7 +248,7 @@ class DumpTrajectory(Sequence[Frame]):
                     self._warn_truncated(path, off, header.step if header else None)
                     break
                 try:
-                    check_columns(header, self.require)
+                    self._check(header)
                 except HeaderError as e:
                     line = line_of(path, off) + e.rel_line
                     raise DumpFormatError(path, line, e.message) from None
@@ -264,7 +277,7 @@ class DumpTrajectory(Sequence[Frame]):
         path = self.files[raw.file]
         try:
             parsed = parse_body(raw.data, raw.header)
-            return build_frame(raw.header, parsed, path)
+            return self._make(raw.header, parsed, path)
         except BodyError as e:
             if e.truncated:
                 msg = e.message + " and the next frame starts: the frame is cut short"
@@ -275,7 +288,7 @@ class DumpTrajectory(Sequence[Frame]):
     def _build(self, k: int, off: int, header: FrameHeader, parsed: ParsedTable) -> Frame:
         path = self.files[k]
         try:
-            return build_frame(header, parsed, path)
+            return self._make(header, parsed, path)
         except BodyError as e:
             msg = f"{e.message} (frame at step {header.step})"
             raise DumpFormatError(path, line_of(path, off + e.pos), msg) from None
@@ -352,7 +365,7 @@ class DumpTrajectory(Sequence[Frame]):
     def __getitem__(self, i: int | slice | Sequence[int] | np.ndarray):  # type: ignore[override]
         pos = self._positions()
         if isinstance(i, slice):
-            return DumpTrajectory(
+            return type(self)(
                 self.files,
                 require=self.require,
                 threads=self.threads,
@@ -368,7 +381,7 @@ class DumpTrajectory(Sequence[Frame]):
         sel = np.asarray(i)
         if sel.dtype == bool:
             sel = np.flatnonzero(sel)
-        return DumpTrajectory(
+        return type(self)(
             self.files,
             require=self.require,
             threads=self.threads,
@@ -388,7 +401,9 @@ class DumpTrajectory(Sequence[Frame]):
 
     def __repr__(self) -> str:
         n = len(self) if self._index is not None else "?"
-        return f"<DumpTrajectory {n} frames from {len(self.files)} file(s): {self.files[0]}...>"
+        return (
+            f"<{type(self).__name__} {n} frames from {len(self.files)} file(s): {self.files[0]}...>"
+        )
 
     # ------------------------------------------------------------- iteration
     def _raw_stream(self) -> Iterator[_Raw]:
