@@ -23,7 +23,8 @@ def _parse_set(values: tuple[str, ...]) -> dict[str, Any]:
     defaults = _defaults()
     for item in values:
         if "=" not in item:
-            raise ParameterError(f"--set {item!r}: expected NAME=VALUE, e.g. --set flow_steps=50000")
+            raise ParameterError(f"--set {item!r}: expected NAME=VALUE, e.g. "
+                                 "--set check_every=1000")
         name, raw = item.split("=", 1)
         name = name.strip()
         if name not in defaults:
@@ -102,9 +103,9 @@ def command(ctx: click.Context, out_dir: Path, outlet: float, mu: float, dt: flo
         if bar is None:
             return
         bar.total = max(rep.total_steps, rep.step)
-        bar.n = rep.step
-        bar.set_description(rep.stage, refresh=False)
-        bar.refresh()
+        if rep.stage != bar.desc:
+            bar.set_description(rep.stage, refresh=False)
+        bar.update(rep.step - bar.n)
 
     try:
         path = simulate(params, out_dir, np=nprocs, progress=progress,

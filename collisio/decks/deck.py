@@ -79,8 +79,7 @@ def _region_bounds(p: SiloParams) -> dict[str, float]:
         "CG_XLO": xc - cg_x, "CG_XHI": xc + cg_x,
         "CG_ZLO": zb - p.removal_depth_d * d,
         "CG_ZHI": zb + p.outlet_width + (p.record_above_d + 3.0) * d,
-        "ARCH_XLO": xc - half, "ARCH_XHI": xc + half,
-        "ARCH_ZLO": zb - 0.5 * d, "ARCH_ZHI": zb + p.arch_height_d * d, "ARCH_ZTOP": zb + 2.0 * d,
+        "ARCH_XLO": xc - half, "ARCH_XHI": xc + half, "ARCH_ZLO": zb - 0.5 * d,
     }
 
 
@@ -109,12 +108,19 @@ def _format(kind: str, p: SiloParams) -> str:
 
 
 def _check_block(prefix: str, n_chunks: int, p: SiloParams, grow_cg: bool) -> str:
-    """A LIGGGHTS loop of ``n_chunks`` runs of ``check_every`` steps with a clog check each."""
+    """A LIGGGHTS loop of ``n_chunks`` runs of ``check_every`` steps with a clog check each.
+
+    On a clog (translational Ek below the threshold) the grains whose centres
+    lie over the outlet (``|x - xc| < D/2``, above ``base - 0.5 d``) and within
+    ``arch_height_d`` of the lowest of them are mirrored to below the base:
+    ``z -> base - d - (z - z_min)``.  The mirror keeps their mutual distances,
+    so no new overlap is created, and lands them between ``base - d -
+    arch_height`` and ``base - d``, above the wrap depth.
+    """
     if n_chunks <= 0:
         return f"# stage {prefix}: no steps"
     d = p.diameter
-    dz_lo = (p.arch_height_d + 1.0) * d
-    dz_hi = 3.0 * d
+    b = _region_bounds(p)
     grow = "group cg region cgrow\n" if grow_cg else ""
     return f"""variable {prefix}_i loop {n_chunks}
 label {prefix}_loop
@@ -125,14 +131,20 @@ next {prefix}_i
 jump SELF {prefix}_loop
 jump SELF {prefix}_done
 label {prefix}_clog
-group arch region archlo
+group inspan region span
+variable zmin equal bound(inspan,zmin)
+variable zcut equal ${{zmin}}+{_fmt(p.arch_height_d * d)}
+region archreg block {_fmt(b["ARCH_XLO"])} {_fmt(b["ARCH_XHI"])} INF INF \
+    {_fmt(b["ARCH_ZLO"])} ${{zcut}} units box
+group arch region archreg
 variable nmove equal count(arch)
-variable archdz equal -{_fmt(dz_lo)}
-if "${{nmove}} == 0" then "group arch delete" "group arch region archhi" "variable archdz equal -{_fmt(dz_hi)}"
-print "COLLISIO CLOG ${{stp}} ${{ke}} ${{nmove}}"
-print "${{stp}} ${{ke}} ${{nmove}}" append {{clogs}} screen no
-displace_atoms arch move 0 0 ${{archdz}} units box
+variable znew atom "{_fmt(p.base_z - d)} - z + v_zmin"
+print "COLLISIO CLOG ${{stp}} ${{ke}} ${{nmove}} ${{zmin}}"
+print "${{stp}} ${{ke}} ${{nmove}} ${{zmin}}" append {{clogs}} screen no
+set group arch z v_znew
 group arch delete
+group inspan delete
+region archreg delete
 jump SELF {prefix}_next
 label {prefix}_done"""
 

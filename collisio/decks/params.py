@@ -73,7 +73,7 @@ class SiloParams:
         Mean downward speed of inserted grains, m/s; each component also gets a
         uniform random part of +-``fill_speed``/2 (x, z).
     settle_kinetic_energy : float
-        Ek threshold (J) the settled packing must reach before the outlet opens.
+        Translational Ek threshold (J) the packing must reach before the outlet opens.
     settle_chunk_steps, settle_max_steps : int
         Ek is checked every ``settle_chunk_steps``; give up after ``settle_max_steps``.
     flow_steps : int
@@ -85,11 +85,13 @@ class SiloParams:
         It must exceed ~300 steps at dt = 1e-5 s so that a single displaced
         grain in free fall is not mistaken for a persisting clog.
     clog_kinetic_energy : float
-        Ek (J, translational + rotational) below which the flow counts as clogged.
+        Translational Ek (J) below which the flow counts as clogged.  Rotational
+        Ek is left out of both criteria: a rattler resting against a front/back
+        wall spins about y without resistance and keeps 1e-10..1e-9 J for seconds.
     arch_height_d : float
-        Grains whose centre lies inside the outlet and between 0.5 d below and
-        this height above the base are displaced below the base on a clog.
-        When none is there, the zone grows to 2 d.
+        On a clog, the grains whose centre lies over the outlet (``|x - W/2| <
+        D/2``, above ``base - 0.5 d``) and less than this above the lowest of them
+        are mirrored below the base, ``z -> base - d - (z - z_lowest)``.
     removal_depth_d : float
         Depth below the base at which a grain wraps to the top (paper: 4 d).
     sparse_every : int
@@ -214,13 +216,13 @@ class SiloParams:
                 self._fail("contact_steps", self.contact_steps,
                            f"must be a multiple of check_every={self.check_every} in "
                            f"(0, record_steps={self.record_steps}] or None")
-        if self.removal_depth_d < self.record_below_d + 0.5 or self.removal_depth_d < 3.0:
+        if self.removal_depth_d < self.record_below_d + 0.5 or self.removal_depth_d < 2.0:
             self._fail("removal_depth_d", self.removal_depth_d,
-                       "must be >= 3 d (the arch is displaced to 3.5 d below the base) and "
-                       "exceed record_below_d")
-        if self.arch_height_d > 2.0:
+                       "must be >= 2 d and exceed record_below_d + 0.5 d")
+        if self.arch_height_d > self.removal_depth_d - 1.5:
             self._fail("arch_height_d", self.arch_height_d,
-                       "must be <= 2 d (displaced grains must land above the wrap depth)")
+                       "must be <= removal_depth_d - 1.5 (displaced grains must land above "
+                       "the wrap depth)")
         for name in ("record_margin_x_d", "record_below_d", "record_above_d"):
             if getattr(self, name) < 0:
                 self._fail(name, getattr(self, name), "must be >= 0")

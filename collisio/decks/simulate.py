@@ -272,9 +272,10 @@ def _read_clogs(path: Path) -> list[dict[str, Any]]:
     for line in path.read_text().splitlines():
         if not line.strip() or line.startswith("#"):
             continue
-        step, ke, n = line.split()[:3]
+        step, ke, n, zmin = line.split()[:4]
         clogs.append({"detected_step": int(step), "removed_step": int(step),
-                      "n_moved": int(float(n)), "kinetic_energy": float(ke)})
+                      "n_moved": int(float(n)), "kinetic_energy": float(ke),
+                      "z_lowest_in_outlet": float(zmin)})
     return clogs
 
 
@@ -299,8 +300,9 @@ def simulate(params: SiloParams, out_dir: str | os.PathLike[str], *, np: int = 1
     params : SiloParams
         Validated deck parameters.
     out_dir : path-like
-        Run folder; created if needed.  It receives ``in.silo``, ``base.stl``,
-        ``log.liggghts``, ``screen.txt``, ``energy.txt``, ``clogs.txt``, the
+        Run folder; created if needed.  ``screen.txt`` (LIGGGHTS's screen
+        output) is kept only when the run fails.  It receives ``in.silo``, ``base.stl``,
+        ``log.liggghts``, ``energy.txt``, ``clogs.txt``, the
         dumps (``traj.dump``, ``sparse.dump``, ``walls.dump``,
         ``contacts.dump``; ``.gz`` when ``compress``) and ``run.json``.
     np : int
@@ -374,6 +376,7 @@ def simulate(params: SiloParams, out_dir: str | os.PathLike[str], *, np: int = 1
             f"step {state.settle_failed[0]}); raise settle_max_steps (see {where})")
     if "DONE" not in state.markers:
         raise SimulationError(f"LIGGGHTS stopped before the end of the deck (see {where})")
+    (out / "screen.txt").unlink()  # a successful run's screen output is log.liggghts
     return _finish(params, out, files, state, cmd, np, wall, compress)
 
 
@@ -470,14 +473,16 @@ def _finish(p: SiloParams, out: Path, files: DeckFiles, state: _RunState, cmd: l
         "clogs": _read_clogs(out / files.clogs),
         "clog_detection": {
             "kinetic_energy_threshold": p.clog_kinetic_energy,
-            "kinetic_energy": "translational + rotational, all grains",
-            "removal": f"grains with |x - outlet_center_x| < D/2 and base_z - 0.5 d < z < "
-                       f"base_z + {p.arch_height_d:g} d (2 d if none) displaced below the base "
-                       "between detected_step and detected_step + 1",
+            "kinetic_energy": "translational, all grains (rattlers spinning about y against "
+                              "a front/back wall keep rotational Ek for seconds)",
+            "removal": f"grains with |x - outlet_center_x| < D/2, z > base_z - 0.5 d and z < "
+                       f"z_lowest_in_outlet + {p.arch_height_d:g} d are mirrored to "
+                       "z' = base_z - d - (z - z_lowest_in_outlet) between detected_step and "
+                       "detected_step + 1",
             "log": files.clogs,
         },
         "liggghts": {"version": state.version, "command": cmd, "input": files.deck,
-                     "log": files.log, "screen": "screen.txt", "np": np,
+                     "log": files.log, "np": np,
                      "warnings": state.warnings[:20]},
         "timing": {"wall_seconds": wall, "steps": rec_end,
                    "seconds_per_step": wall / max(rec_end, 1)},
