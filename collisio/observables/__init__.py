@@ -9,7 +9,7 @@ from collisio.observables.area import disk_rectangle_area
 from collisio.observables.blocking import BlockingResult, block_average
 from collisio.observables.dataset import SUMMARY_KEYS, TABLES, analyze, analyze_tables
 from collisio.observables.flow import FlowIntervals, clog_intervals
-from collisio.observables.janssen import janssen_profile
+from collisio.observables.janssen import janssen_profile, wall_forces_from_frames
 from collisio.observables.sweep import combine, summary
 from collisio.observables.window import RunGeometry, Window, WindowBox, resolve_geometry
 
@@ -30,4 +30,5 @@ __all__ = [
     "janssen_profile",
     "resolve_geometry",
     "summary",
+    "wall_forces_from_frames",
 ]

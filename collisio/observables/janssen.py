@@ -7,12 +7,18 @@ example one built from a LIGGGHTS ``fix wall/gran ... store_force yes`` dump.
 
 from __future__ import annotations
 
+from collections.abc import Iterable
+from typing import Any
+
 import numpy as np
 import pandas as pd
 
 from collisio.errors import ParameterError
 
-__all__ = ["janssen_profile"]
+__all__ = ["janssen_profile", "wall_forces_from_frames"]
+
+#: Per-atom columns of the bundled deck's wall dump: x-force on the walls x = 0 and x = W (N).
+WALL_FX_COLUMNS = ("f_force_wxlo[1]", "f_force_wxhi[1]")
 
 
 def janssen_profile(
@@ -55,3 +61,59 @@ def janssen_profile(
     mean = grid.mean(axis=0) if n else np.full(nb, np.nan)
     err = grid.std(axis=0, ddof=1) / np.sqrt(n) if n > 1 else np.full(nb, np.nan)
     return mean, err, int(n)
+
+
+def wall_forces_from_frames(
+    frames: Iterable[Any],
+    *,
+    first_step: int | None = None,
+    columns: tuple[str, ...] = WALL_FX_COLUMNS,
+) -> pd.DataFrame:
+    """Wall-force table from the frames of a wall dump (``fix wall/gran ... store_force yes``).
+
+    Parameters
+    ----------
+    frames : iterable of Frame
+        Frames of the bundled deck's ``walls.dump`` (``collisio.readers.open_dump``).
+    first_step : int, optional
+        Skip frames before this step (e.g. the sidecar's ``stages.open_step``,
+        so that only the discharge is averaged).
+    columns : tuple of str
+        The per-atom columns holding the x-force on each side wall (N).
+
+    Returns
+    -------
+    DataFrame
+        One row per particle touching a side wall per frame: ``step``, ``id``,
+        ``z`` (m), ``fx`` (N, the magnitude of the horizontal force summed over
+        the side walls).
+
+    Raises
+    ------
+    ParameterError
+        A frame lacks the force columns.
+    """
+    parts = []
+    for frame in frames:
+        if first_step is not None and frame.step < first_step:
+            continue
+        missing = [c for c in columns if c not in frame.columns]
+        if missing:
+            raise ParameterError(
+                f"{frame.source}: frame at step {frame.step} has no column(s) {missing}; "
+                "is this a wall-force dump (walls.dump)?"
+            )
+        fx = np.zeros(frame.natoms)
+        for c in columns:
+            fx += np.abs(np.asarray(frame.columns[c], dtype=np.float64))
+        touching = fx > 0
+        parts.append(pd.DataFrame({
+            "step": np.full(int(touching.sum()), frame.step, dtype=np.int64),
+            "id": frame.ids[touching],
+            "z": np.asarray(frame.columns["z"], dtype=np.float64)[touching],
+            "fx": fx[touching],
+        }))
+    if not parts:
+        return pd.DataFrame({"step": np.empty(0, np.int64), "id": np.empty(0, np.int64),
+                             "z": np.empty(0), "fx": np.empty(0)})
+    return pd.concat(parts, ignore_index=True)
