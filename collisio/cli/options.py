@@ -29,6 +29,11 @@ geometry_options = _stack(
     click.option("--outlet-width", type=float, default=None, help="Outlet width D, m."),
     click.option("--outlet-center", type=float, default=None, help="x of the outlet centre, m."),
     click.option("--base-z", type=float, default=None, help="z of the silo base, m."),
+    click.option("--diameter", type=float, default=None,
+                 help="Particle diameter, m (default: the sidecar, else the dump's radius x 2)."),
+    click.option("--density", type=float, default=None, help="Particle density, kg/m3."),
+    click.option("--friction", type=float, default=None,
+                 help="Friction coefficient (labels the run for sweeps and Table I)."),
 )
 
 #: Window and binning: changing them replays the stored events (no dump is parsed).

@@ -96,7 +96,11 @@ class AnalysisSettings:
 
 @dataclass
 class AnalysisResult:
-    """What :func:`analyze_run` produced."""
+    """What :func:`analyze_run` produced.
+
+    ``frames_extracted`` frames were processed now; ``frames_skipped`` were
+    already in the store (a re-run on the same dumps extracts 0).
+    """
 
     out_dir: Path
     dataset: Any
@@ -104,6 +108,8 @@ class AnalysisResult:
     extract_seconds: float
     analyze_seconds: float
     warnings: list[str] = field(default_factory=list)
+    frames_extracted: int = 0
+    frames_skipped: int = 0
 
     @property
     def store_dir(self) -> Path:
@@ -124,8 +130,7 @@ def input_fingerprint(dump_paths: list[str]) -> list[dict[str, Any]]:
 
 
 def _record(dump_paths: list[str], params: RunParameters, settings: AnalysisSettings) -> dict:
-    return {"inputs": input_fingerprint(dump_paths),
-            "parameters": {"dt": params.dt, **params.geometry()},
+    return {"inputs": input_fingerprint(dump_paths), "parameters": params.overrides(),
             "settings": settings.to_dict()}
 
 
@@ -149,12 +154,13 @@ def _atomic_write_text(path: Path, text: str) -> None:
 
 
 def _extract(dump_paths: list[str], store_dir: Path, params: RunParameters,
-             progress: Callable[..., None] | None) -> None:
+             extraction: dict[str, Any], progress: Callable[..., None] | None) -> dict:
     """Bring the event store up to date with the dumps (only new frames are processed)."""
     from collisio import events
 
-    events.run(dump_paths, store_dir, dt=params.dt, geometry=params.geometry(),
-               sidecar=params.sidecar, progress=progress)
+    return events.run(dump_paths, store_dir, sidecar=params.sidecar, dt=params.dt,
+                      geometry=params.geometry(), material=params.material(),
+                      progress=progress, **extraction)
 
 
 def analyze_run(
@@ -163,6 +169,7 @@ def analyze_run(
     params: RunParameters,
     settings: AnalysisSettings | None = None,
     *,
+    extraction: dict[str, Any] | None = None,
     progress: Callable[..., None] | None = None,
 ) -> AnalysisResult:
     """Extract (or resume) the events of one run and write its observables.
@@ -177,8 +184,12 @@ def analyze_run(
         dt and geometry (see :func:`collisio.cli.runparams.resolve_run_parameters`).
     settings : AnalysisSettings, optional
         Window and binning; default the paper's.
+    extraction : dict, optional
+        Options of the event extraction (:func:`collisio.events.run`:
+        ``sample_every``, ``correction``, ``rebuild``, ...).  Changing them
+        after the first run needs ``rebuild=True``.
     progress : callable, optional
-        ``progress(frames_done, bytes_done)``, called by the extraction.
+        ``progress(frames_done, frames_total)``, called by the extraction.
 
     Returns
     -------
@@ -196,7 +207,8 @@ def analyze_run(
     with warnings.catch_warnings(record=True) as record:
         warnings.simplefilter("always")
         t0 = time.perf_counter()
-        _extract(dump_paths, out / STORE_DIR, params, progress)
+        extracted = _extract(dump_paths, out / STORE_DIR, params, dict(extraction or {}),
+                             progress)
         t1 = time.perf_counter()
         store = EventStore.open(out / STORE_DIR)
         window = Window(width=settings.window_width, height=settings.window_height,
@@ -205,7 +217,8 @@ def analyze_run(
         ds = analyze(store, window=window, vc_band=settings.vc_band,
                      include_flagged=settings.include_flagged,
                      lag_edges=settings.lag_edges(), duration_edges=settings.lag_edges(),
-                     u_edges=settings.u_edges(), dt=params.dt, **params.geometry())
+                     u_edges=settings.u_edges(), **params.overrides())
+        store.close()
         t2 = time.perf_counter()
     for w in record:
         text = f"{w.category.__name__}: {w.message}"
@@ -220,4 +233,5 @@ def analyze_run(
     _atomic_write_text(out / SUMMARY_NAME, json.dumps(
         {"summary": summ, "record": record_,
          "timings_s": {"extract": t1 - t0, "analyze": t2 - t1}}, indent=2) + "\n")
-    return AnalysisResult(out, ds, summ, t1 - t0, t2 - t1, caught)
+    return AnalysisResult(out, ds, summ, t1 - t0, t2 - t1, caught,
+                          int(extracted.get("frames", 0)), int(extracted.get("skipped", 0)))

@@ -100,6 +100,17 @@ class ExtractionProgress:
             self._bar.set_postfix_str(f", {self.mb_per_s:.0f} MB/s", refresh=False)
             self._bar.update(frames)
 
-    def __call__(self, *args: Any, **kwargs: Any) -> None:
-        """Callback form: ``progress(frames_done, bytes_done)`` (cumulative)."""
-        self.update(*args, **kwargs)
+    def __call__(self, frames_done: int, frames_total: int | None = None) -> None:
+        """Callback of :func:`collisio.events.run`: ``progress(frames_done, frames_total)``.
+
+        Frames are cumulative; the total (frames still to process) fixes the
+        ETA, and the bytes read are estimated pro rata of the input size.
+        """
+        if frames_total and frames_total != self.total_frames:
+            self.total_frames = int(frames_total)
+            if self._bar is not None:
+                self._bar.reset(total=self.total_frames)
+                self._bar.update(self.frames)
+        nbytes = (int(round(self.total_bytes * frames_done / self.total_frames))
+                  if self.total_frames else None)
+        self.update(frames_done, nbytes)

@@ -20,11 +20,12 @@ def test_enabled_only_on_a_tty():
 
 
 def test_counts_frames_and_bytes_without_drawing(capsys):
-    with ExtractionProgress(10, 1000, enabled=False) as bar:
+    with ExtractionProgress(None, 1000, enabled=False) as bar:
         bar.update(4, 400)
-        bar(6, 600)
-        bar.advance(2)  # pro rata: 2/10 of 1000 bytes
-    assert (bar.frames, bar.bytes) == (8, 800)
+        bar(6, 20)  # the events layer's callback: (frames done, frames total)
+        assert (bar.total_frames, bar.frames, bar.bytes) == (20, 6, 300)  # bytes pro rata
+        bar.advance(2)
+    assert (bar.frames, bar.bytes) == (8, 400)
     assert capsys.readouterr().err == ""
 
 

@@ -4,10 +4,12 @@ from __future__ import annotations
 
 import json
 
+import numpy as np
 import pytest
 
 from collisio.cli.runparams import find_log, resolve_run_parameters, timestep_from_log
 from collisio.errors import ParameterError
+from collisio.readers import Frame, write_dump
 
 # The echo LIGGGHTS 3.8 writes for `variable dt equal 2.5e-6` + `timestep ${dt}`
 # (captured from /usr/bin/liggghts on this machine).
@@ -22,9 +24,16 @@ timestep 2.5e-06
 """
 
 
-def _dump(folder):
+def _dump(folder, radius=5e-4):
+    """A real one-frame dump (two particles of the given radius) via collisio's writer."""
+    ids = np.array([1, 2], dtype=np.int64)
+    cols = {"id": ids, "type": np.ones(2, dtype=np.int64),
+            "x": np.array([1.1e-3, 3.3e-3]), "y": np.array([5.5e-4, 5.5e-4]),
+            "z": np.array([2.2e-3, 2.2e-3]), "radius": np.asarray(radius) * np.ones(2)}
+    frame = Frame(step=0, box=np.array([[0, 0.02], [0, 0.0011], [-0.004, 0.04]]),
+                  periodic=(False, False, True), ids=ids, columns=cols)
     p = folder / "dump.liggghts"
-    p.write_text("ITEM: TIMESTEP\n0\n")
+    write_dump(p, frame)
     return p
 
 
@@ -81,15 +90,29 @@ def test_find_log_order(tmp_path):
 
 def test_flags_only(tmp_path):
     d = _dump(tmp_path)
-    p = resolve_run_parameters([d], dt=1e-5, outlet_width=0.003, outlet_center=0.01, base_z=0.0)
+    p = resolve_run_parameters([d], dt=1e-5, outlet_width=0.003, outlet_center=0.01, base_z=0.0,
+                               density=2500.0)
     assert (p.dt, p.outlet_width, p.outlet_center_x, p.base_z) == (1e-5, 0.003, 0.01, 0.0)
-    assert set(p.sources.values()) == {"flag"}
+    assert (p.diameter, p.density, p.sources["diameter"]) == (1e-3, 2500.0, "dump radius")
+    assert p.friction != p.friction  # NaN: unknown
+    assert {k: v for k, v in p.sources.items() if k != "diameter"} == dict.fromkeys(
+        ("outlet_width", "outlet_center_x", "base_z", "density", "dt"), "flag")
+    assert p.overrides() == {"dt": 1e-5, "outlet_width": 0.003, "outlet_center_x": 0.01,
+                             "base_z": 0.0, "diameter": 1e-3, "density": 2500.0}
+
+
+def test_polydisperse_dump_needs_diameter(tmp_path):
+    d = _dump(tmp_path, radius=np.array([5e-4, 6e-4]))
+    with pytest.raises(ParameterError, match=r"no run.json sidecar beside .*; pass --diameter"):
+        resolve_run_parameters([d], dt=1e-5, outlet_width=0.003, outlet_center=0.01,
+                               base_z=0.0, density=2500.0)
 
 
 def test_dt_from_log_beside_dumps(tmp_path):
     d = _dump(tmp_path)
     (tmp_path / "log.liggghts").write_text(LIGGGHTS_LOG)
-    p = resolve_run_parameters([d], outlet_width=0.003, outlet_center=0.01, base_z=0.0)
+    p = resolve_run_parameters([d], outlet_width=0.003, outlet_center=0.01, base_z=0.0,
+                               density=2500.0)
     assert p.dt == 2.5e-6
     assert p.sources["dt"].startswith("log ")
 
@@ -100,9 +123,9 @@ def test_missing_everything_names_the_flags(tmp_path):
         resolve_run_parameters([d], outlet_width=0.003)
     msg = str(info.value)
     assert "no run.json sidecar" in msg
-    for flag in ("--dt (s)", "--outlet-center (m)", "--base-z (m)"):
+    for flag in ("--dt (s)", "--outlet-center (m)", "--base-z (m)", "--density (kg/m3)"):
         assert flag in msg
-    assert "--outlet-width" not in msg
+    assert "--outlet-width" not in msg and "--diameter" not in msg  # given / from the dump
 
 
 def test_negative_dt_rejected(tmp_path):
@@ -129,8 +152,10 @@ def test_sidecar_then_flag_override(tmp_path):
     _sidecar(tmp_path)
     p = resolve_run_parameters([d])
     assert (p.dt, p.outlet_width, p.outlet_center_x, p.base_z) == (1e-5, 0.003, 0.01, 0.0)
-    assert p.sources == {"dt": "sidecar", "outlet_width": "sidecar",
-                         "outlet_center_x": "sidecar", "base_z": "sidecar"}
+    assert set(p.sources.values()) == {"sidecar"} and len(p.sources) == 7
+    assert (p.diameter, p.density, p.friction) == (1e-3, 2500.0, 0.5)
+    assert p.material()["youngs_modulus"] == 5e6 and p.geometry()["silo_width"] == 0.02
     q = resolve_run_parameters([d], dt=5e-6, base_z=0.001)
     assert (q.dt, q.base_z, q.sources["dt"], q.sources["outlet_width"]) == (
         5e-6, 0.001, "flag", "sidecar")
+    assert q.geometry()["base_z"] == 0.001
