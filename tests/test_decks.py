@@ -68,7 +68,8 @@ def test_hertz_contact_time_matches_domain_figure() -> None:
         (dict(position_digits=6), "significant digits"),
         (dict(record_steps=1234), "multiple of check_every"),
         (dict(flow_steps=1234), "multiple of check_every"),
-        (dict(contact_steps=30_000), "contact_steps"),
+        (dict(contacts=True, contact_steps=30_000), "contact_steps"),
+        (dict(contact_steps=1000), "needs contacts=True"),
         (dict(n_particles=5000), "insertion slab"),
         (dict(fill_batch_size=10_000), "fit in the insertion slab"),
         (dict(arch_height_d=3.0), "wrap depth"),
@@ -98,7 +99,7 @@ def test_primes_above() -> None:
 
 
 def test_rendered_deck_is_complete_and_carries_the_physics() -> None:
-    p = SiloParams(**SMALL, flow_steps=1000, record_steps=1000, contact_steps=500)
+    p = SiloParams(**SMALL, flow_steps=1000, record_steps=1000, contacts=True, contact_steps=500)
     text = render_deck(p)
     assert not re.search(r"@[A-Z_]+@", text)
     assert "pair_style      gran model hertz tangential history" in text
@@ -131,7 +132,8 @@ def test_rendered_deck_is_complete_and_carries_the_physics() -> None:
 
 
 def test_no_contacts_deck_has_no_contact_compute() -> None:
-    text = render_deck(SiloParams(**SMALL, contacts=False, flow_steps=0, record_steps=500))
+    assert SiloParams().contacts is False  # on request only
+    text = render_deck(SiloParams(**SMALL, flow_steps=0, record_steps=500))
     assert "pair/gran/local" not in text
     assert "dump cont" not in text
     assert "# stage flow: no steps" in text

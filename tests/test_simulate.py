@@ -25,7 +25,7 @@ pytestmark = pytest.mark.liggghts
 TINY = SiloParams(
     outlet_width_d=4.0, silo_width_d=12.0, silo_height_d=24.0, fill_fraction=0.5,
     fill_slab_d=6.0, fill_batch_steps=2500, flow_steps=10_000, record_steps=1000,
-    contact_steps=500, sparse_every=250, energy_every=50, check_every=500, seed=3,
+    contacts=True, contact_steps=500, sparse_every=250, energy_every=50, check_every=500, seed=3,
 )
 
 
@@ -82,6 +82,10 @@ def test_sidecar_is_complete(run) -> None:
     assert st["record_start_step"] == st["open_step"] + TINY.flow_steps
     assert st["record_end_step"] == st["record_start_step"] + TINY.record_steps
     assert not (run["dir"] / "screen.txt").exists()
+    stages = info["timing"]["stages"]
+    assert stages["record"]["steps"] == TINY.record_steps
+    assert stages["flow"]["steps"] == TINY.flow_steps
+    assert stages["fill"]["steps"] == len(TINY.batches) * TINY.fill_batch_steps
 
 
 def test_grain_number_is_conserved_through_reintroduction(run) -> None:

@@ -62,10 +62,11 @@ def _parse_set(values: tuple[str, ...]) -> dict[str, Any]:
               help="Recorded steps (every step dumped near the outlet).")
 @click.option("--sparse-every", type=int, default=10_000, show_default=True,
               help="Interval of the whole-silo and wall-force dumps (steps).")
-@click.option("--contacts/--no-contacts", default=True, show_default=True,
+@click.option("--contacts/--no-contacts", default=False, show_default=True,
               help="Also dump LIGGGHTS's contact list (compute pair/gran/local).")
 @click.option("--contact-steps", type=int, default=None,
-              help="Dump contacts only for the first this many recorded steps.")
+              help="Dump contacts only for the first this many recorded steps "
+                   "(implies --contacts).")
 @click.option("--seed", type=int, default=1, show_default=True, help="Insertion seed.")
 @click.option("--set", "extra", multiple=True, metavar="NAME=VALUE",
               help="Any other SiloParams field, e.g. --set check_every=1000 (repeatable).")
@@ -87,7 +88,8 @@ def command(ctx: click.Context, out_dir: Path, outlet: float, mu: float, dt: flo
     values: dict[str, Any] = dict(
         outlet_width_d=outlet, friction=mu, dt=dt, silo_width_d=width, silo_height_d=height,
         depth_d=depth, n_particles=particles, flow_steps=flow_steps, record_steps=record_steps,
-        sparse_every=sparse_every, contacts=contacts, contact_steps=contact_steps, seed=seed)
+        sparse_every=sparse_every, contacts=contacts or contact_steps is not None,
+        contact_steps=contact_steps, seed=seed)
     values.update(_parse_set(extra))
     params = SiloParams.from_dict(values)
     quiet = bool((ctx.obj or {}).get("quiet"))

@@ -104,7 +104,8 @@ class SiloParams:
         The record region: ``|x - W/2| < D/2 + margin_x``, ``base_z - below <=
         z <= base_z + D + above`` (in d).
     contacts : bool
-        Also dump LIGGGHTS's own contact list (compute pair/gran/local).
+        Also dump LIGGGHTS's own contact list (compute pair/gran/local) during
+        the recording (off by default: it is a validation aid, and big).
     contact_steps : int or None
         Dump contacts for the first this many steps of the recorded stretch
         (a multiple of ``check_every``); None means the whole stretch.
@@ -149,7 +150,7 @@ class SiloParams:
     record_margin_x_d: float = 1.5
     record_below_d: float = 2.0
     record_above_d: float = 1.5
-    contacts: bool = True
+    contacts: bool = False
     contact_steps: int | None = None
     position_digits: int = 15
     other_digits: int = 10
@@ -210,6 +211,8 @@ class SiloParams:
             self._fail("flow_steps", self.flow_steps,
                        f"must be a multiple of check_every={self.check_every}")
         if self.contact_steps is not None:
+            if not self.contacts:
+                self._fail("contact_steps", self.contact_steps, "needs contacts=True")
             if (not isinstance(self.contact_steps, int) or self.contact_steps <= 0
                     or self.contact_steps > self.record_steps
                     or self.contact_steps % self.check_every):

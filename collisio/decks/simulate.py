@@ -34,7 +34,7 @@ from collisio.decks.params import SiloParams
 from collisio.errors import ParameterError, SimulationError
 from collisio.sidecar import SIDECAR_NAME, write_sidecar
 
-__all__ = ["Progress", "simulate", "liggghts_command", "parse_screen_line"]
+__all__ = ["Progress", "simulate", "is_finished", "liggghts_command", "parse_screen_line"]
 
 #: Outputs of a run; removed before a rerun so a killed run restarts cleanly.
 _OUTPUTS = ("traj.dump", "sparse.dump", "walls.dump", "contacts.dump", "contacts.raw.dump",
@@ -101,6 +101,7 @@ def liggghts_command(np: int = 1, *, liggghts: str = "liggghts", mpirun: str = "
     return cmd
 
 
+_LOOP = re.compile(r"^Loop time of (\S+) on (\d+) procs for (\d+) steps")
 _THERMO = re.compile(r"^\s*(\d+)\s+(\d+)\s+(\S+)\s+(\S+)\s+(\S+)\s+\S+\s*$")
 
 
@@ -116,6 +117,11 @@ def parse_screen_line(line: str) -> tuple[str, list[str]] | None:
     if m:
         return "thermo", list(m.groups())
     return None
+
+
+def is_finished(out_dir: str | os.PathLike[str]) -> bool:
+    """True when ``out_dir`` holds a finished run (its ``run.json`` is written last)."""
+    return (Path(out_dir) / SIDECAR_NAME).is_file()
 
 
 def _estimate_total(p: SiloParams) -> int:
@@ -138,12 +144,20 @@ class _RunState:
         self.total = _estimate_total(p)
         self.settle_steps = 0
         self.settle_failed: list[str] | None = None
+        #: stage -> [LIGGGHTS loop seconds, steps], from the "Loop time of" lines
+        self.loop_time: dict[str, list[float]] = {}
 
     def feed(self, line: str) -> Progress | None:
         if not self.version and line.startswith("LIGGGHTS ("):
             self.version = line.strip()
         if "WARNING" in line and len(self.warnings) < 50:
             self.warnings.append(line.strip())
+        m = _LOOP.match(line)
+        if m:
+            acc = self.loop_time.setdefault(self.stage, [0.0, 0])
+            acc[0] += float(m.group(1))
+            acc[1] += int(m.group(3))
+            return None
         kind = parse_screen_line(line)
         if kind is None:
             return None
@@ -485,7 +499,10 @@ def _finish(p: SiloParams, out: Path, files: DeckFiles, state: _RunState, cmd: l
                      "log": files.log, "np": np,
                      "warnings": state.warnings[:20]},
         "timing": {"wall_seconds": wall, "steps": rec_end,
-                   "seconds_per_step": wall / max(rec_end, 1)},
+                   "seconds_per_step": wall / max(rec_end, 1),
+                   "stages": {k: {"loop_seconds": v[0], "steps": int(v[1]),
+                                  "seconds_per_step": v[0] / max(v[1], 1)}
+                              for k, v in state.loop_time.items()}},
         "parameters": p.to_dict(),
         "collisio_version": _version(),
     }
