@@ -178,6 +178,12 @@ def _raise(status: int, rows: int, pos: int, data: bytes, header: FrameHeader) -
     if status == K.ERR_MANY_COLUMNS:
         raise BodyError(pos, f"a data line has more than the {ncols} columns of the header")
     tok = _token(data, pos if status == K.ERR_BAD_NUMBER else _start_of_token(data, pos))
+    if status == K.ERR_BAD_NUMBER and tok.startswith(b"ITEM:"):
+        raise BodyError(
+            pos,
+            f"the frame at step {header.step} ends after {rows} of its {header.count} "
+            f"{header.kind.lower()} lines and the next frame starts: the frame is cut short",
+        )
     low = tok.lower().lstrip(b"+-")
     if low.startswith(b"nan") or low.startswith(b"inf"):
         raise BodyError(

@@ -128,10 +128,13 @@ def stream_parsed(f: BinaryIO, *, chunk: int = CHUNK) -> Iterator[Parsed]:
                     buf, p, row, nrows, ncols, out, maxmant, fb_start, fb_end, fb_flat, nfb
                 )
                 if nfb2 > nfb:
-                    resolve_fallbacks(
-                        data, base, out, digits, ncols,
-                        fb_start[nfb:nfb2], fb_end[nfb:nfb2], fb_flat[nfb:nfb2],
-                    )  # fmt: skip
+                    try:
+                        resolve_fallbacks(
+                            data, base, out, digits, ncols,
+                            fb_start[nfb:nfb2], fb_end[nfb:nfb2], fb_flat[nfb:nfb2],
+                        )  # fmt: skip
+                    except BodyError as e:
+                        raise BodyError(e.pos, f"{e.message} (frame at step {header.step})")
                     nfb = nfb2
             else:
                 status = K.ERR_EOF
@@ -141,7 +144,8 @@ def stream_parsed(f: BinaryIO, *, chunk: int = CHUNK) -> Iterator[Parsed]:
                 try:
                     raise_body(status, row, p, data, header)
                 except BodyError as e:
-                    raise BodyError(base + e.pos, e.message) from None
+                    msg = f"{e.message} (frame at step {header.step})"
+                    raise BodyError(base + e.pos, msg) from None
             if eof:
                 yield Parsed(frame_offset, header, None, truncated=True)
                 return

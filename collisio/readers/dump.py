@@ -279,10 +279,10 @@ class DumpTrajectory(Sequence[Frame]):
             parsed = parse_body(raw.data, raw.header)
             return self._make(raw.header, parsed, path)
         except BodyError as e:
+            msg = e.message
             if e.truncated:
-                msg = e.message + " and the next frame starts: the frame is cut short"
-            else:
-                msg = f"{e.message} (frame at step {raw.header.step})"
+                msg += " and the next frame starts: the frame is cut short"
+            msg += f" (frame at step {raw.header.step})"
             raise DumpFormatError(path, line_of(path, raw.offset + e.pos), msg) from None
 
     def _build(self, k: int, off: int, header: FrameHeader, parsed: ParsedTable) -> Frame:

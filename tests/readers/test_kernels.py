@@ -1,0 +1,173 @@
+"""The parse and sort kernels against their brute-force twins (tests/readers/naive.py)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from collisio.readers import _kernels as K
+from collisio.readers._parse import digits_of, new_buffers, resolve_fallbacks
+
+from .naive import naive_parse_table, naive_sort_columns
+
+
+def kernel_parse(text: bytes, nrows: int, ncols: int):
+    buf = np.frombuffer(text, dtype=np.uint8)
+    out, maxmant, fs, fe, ff = new_buffers(nrows, ncols)
+    status, rows, pos, nfb = K.parse_table(buf, 0, 0, nrows, ncols, out, maxmant, fs, fe, ff, 0)
+    digits = digits_of(maxmant)
+    resolve_fallbacks(text, 0, out, digits, ncols, fs[:nfb], fe[:nfb], ff[:nfb])
+    return status, rows, pos, nfb, out, digits
+
+
+def same_bits(a: np.ndarray, b: np.ndarray) -> bool:
+    return np.array_equal(a.view(np.int64), b.view(np.int64))
+
+
+HARD = [
+    "0",
+    "-0",
+    "+0",
+    "0.0",
+    "1",
+    "-1",
+    "1e0",
+    "1E+00",
+    "100",
+    "0.5",
+    ".5",
+    "5.",
+    "-.25",
+    "0.0005",
+    "0.000554255",
+    "6.02214076e23",
+    "1.7976931348623157e308",
+    "2.2250738585072014e-308",
+    "4.9406564584124654e-324",
+    "5e-324",
+    "1e23",
+    "8.98846567431158e307",
+    "1e22",
+    "1e-22",
+    "1.23456789012345e-05",
+    "1.23456789012345e+22",
+    "1.23456789012345e+30",
+    "9.87654321098765e-30",
+    "0.1",
+    "0.2",
+    "0.3",
+    "123456789012345678",
+    "12345678901234567890123",
+    "9007199254740993",
+    "0.00000000000000000000000000001",
+    "1.0000000000000002",
+    "2.5e+37",
+    "3e37",
+    "1e-5",
+    "0.025000000000000001",
+    "-9.81",
+    "7.000000000000001e-05",
+    "1.5e-320",
+]
+
+
+def test_hard_tokens_equal_python_float_bit_for_bit():
+    text = ("\n".join(HARD) + "\n").encode()
+    status, rows, pos, nfb, out, digits = kernel_parse(text, len(HARD), 1)
+    assert (status, rows, pos) == (K.OK, len(HARD), len(text))
+    expected = np.array([float(t) for t in HARD])
+    assert same_bits(out, expected)  # -0 keeps its sign
+    assert nfb > 0  # the general path was exercised
+    assert digits[0] == 23  # "12345678901234567890123"
+
+
+def test_fast_path_covers_g_and_15g_without_fallback():
+    # %g: any magnitude down to 1e-16; %.15g: |v| >= 1e-7 (its decimal exponent q >= -22)
+    rng = np.random.default_rng(1)
+    sign = rng.choice([-1.0, 1.0], 3000)
+    vals = sign * rng.uniform(1, 10, 3000) * 10.0 ** rng.integers(-7, 3, 3000)
+    for fmt, want in (("%g", 6), ("%.15g", 15)):
+        text = "".join(f"{fmt % v}\n" for v in vals).encode()
+        status, _, _, nfb, out, digits = kernel_parse(text, vals.size, 1)
+        assert status == K.OK
+        assert nfb == 0
+        assert same_bits(out, np.array([float(fmt % v) for v in vals]))
+        assert digits[0] == want
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    st.lists(st.floats(allow_nan=False, allow_infinity=False), min_size=1, max_size=60),
+    st.sampled_from(["%g", "%.6e", "%.12g", "%.15g", "%.17g", "%r", "%.20e", "%.3f"]),
+)
+def test_any_float_any_format_matches_naive_twin(values, fmt):
+    ncols = 3
+    values = values + [0.0] * (-len(values) % ncols)
+    toks = [repr(v) if fmt == "%r" else fmt % v for v in values]
+    lines = [" ".join(toks[i : i + ncols]) for i in range(0, len(toks), ncols)]
+    text = ("\n".join(lines) + "\n").encode()
+    nrows = len(lines)
+    status, rows, _, _, out, digits = kernel_parse(text, nrows, ncols)
+    want, want_digits = naive_parse_table(text, ncols)
+    assert status == K.OK and rows == nrows
+    assert same_bits(out, want)
+    np.testing.assert_array_equal(digits, want_digits)
+
+
+@pytest.mark.parametrize(
+    ("text", "status", "rows", "pos"),
+    [
+        (b"1 2 3\n4 5\n", K.ERR_FEW_COLUMNS, 1, 9),
+        (b"1 2 3\n4 5 6 7\n", K.ERR_MANY_COLUMNS, 1, 12),
+        (b"1 2 3\n4 nan 6\n", K.ERR_BAD_NUMBER, 1, 8),
+        (b"1 2 3\n4 -inf 6\n", K.ERR_BAD_NUMBER, 1, 8),
+        (b"1 2 3\n4 5x 6\n", K.ERR_BAD_CHAR, 1, 9),
+        (b"1 2 3\n4 1e 6\n", K.ERR_BAD_NUMBER, 1, 8),
+        (b"1 2 3\n", K.ERR_EOF, 1, 6),
+    ],
+)
+def test_errors_report_status_row_and_byte(text, status, rows, pos):
+    got = kernel_parse(text, 2, 3)[:3]
+    assert got == (status, rows, pos)
+
+
+def test_resume_across_buffers_gives_the_same_table():
+    rng = np.random.default_rng(2)
+    vals = rng.normal(size=(50, 4))
+    lines = [" ".join("%.15g" % v for v in row) + "\n" for row in vals]
+    whole = "".join(lines).encode()
+    out, maxmant, fs, fe, ff = new_buffers(50, 4)
+    first = "".join(lines[:20]).encode()
+    rest = "".join(lines[20:]).encode()
+    st1 = K.parse_table(np.frombuffer(first, np.uint8), 0, 0, 50, 4, out, maxmant, fs, fe, ff, 0)
+    assert st1[:3] == (K.ERR_EOF, 20, len(first))
+    st2 = K.parse_table(np.frombuffer(rest, np.uint8), 0, 20, 50, 4, out, maxmant, fs, fe, ff, 0)
+    assert st2[:2] == (K.OK, 50)
+    assert same_bits(out, naive_parse_table(whole, 4)[0])
+
+
+@pytest.mark.parametrize("kind", ["dense", "sparse", "sorted"])
+def test_sort_matches_argsort_twin(kind):
+    rng = np.random.default_rng(3)
+    n, ncols = 1000, 5
+    ids = {
+        "dense": rng.permutation(n) + 1,
+        "sparse": rng.choice(10**9, n, replace=False),
+        "sorted": np.arange(n) * 3 + 7,
+    }[kind].astype(np.float64)
+    table = rng.normal(size=(n, ncols))
+    table[:, 1] = ids
+    rows = table.ravel().copy()
+    got, dup, _ = K.sort_columns_by_id(rows, n, ncols, 1)
+    assert not dup
+    np.testing.assert_array_equal(got, naive_sort_columns(rows, n, ncols, 1))
+
+
+@pytest.mark.parametrize("sparse", [False, True])
+def test_sort_reports_a_repeated_id(sparse):
+    ids = np.array([5.0, 3.0, 9.0, 3.0]) * (10**8 if sparse else 1)
+    rows = np.column_stack([ids, np.arange(4.0)]).ravel()
+    _, dup, value = K.sort_columns_by_id(rows, 4, 2, 0)
+    assert dup and value == 3.0 * (10**8 if sparse else 1)
