@@ -134,7 +134,8 @@ def stream_parsed(f: BinaryIO, *, chunk: int = CHUNK) -> Iterator[Parsed]:
                             fb_start[nfb:nfb2], fb_end[nfb:nfb2], fb_flat[nfb:nfb2],
                         )  # fmt: skip
                     except BodyError as e:
-                        raise BodyError(e.pos, f"{e.message} (frame at step {header.step})")
+                        msg = f"{e.message} (frame at step {header.step})"
+                        raise BodyError(e.pos, msg) from None
                     nfb = nfb2
             else:
                 status = K.ERR_EOF

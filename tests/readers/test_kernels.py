@@ -136,7 +136,7 @@ def test_errors_report_status_row_and_byte(text, status, rows, pos):
 def test_resume_across_buffers_gives_the_same_table():
     rng = np.random.default_rng(2)
     vals = rng.normal(size=(50, 4))
-    lines = [" ".join("%.15g" % v for v in row) + "\n" for row in vals]
+    lines = [" ".join(f"{v:.15g}" for v in row) + "\n" for row in vals]
     whole = "".join(lines).encode()
     out, maxmant, fs, fe, ff = new_buffers(50, 4)
     first = "".join(lines[:20]).encode()
