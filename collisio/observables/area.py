@@ -66,11 +66,23 @@ def disk_rectangle_area(
     """
     cx = np.asarray(cx, dtype=np.float64)
     cy = np.asarray(cy, dtype=np.float64)
-    r = np.broadcast_to(np.asarray(r, dtype=np.float64), np.broadcast_shapes(cx.shape, cy.shape))
+    shape = np.broadcast_shapes(cx.shape, cy.shape, np.shape(r))
+    cx = np.broadcast_to(cx, shape)
+    cy = np.broadcast_to(cy, shape)
+    r = np.broadcast_to(np.asarray(r, dtype=np.float64), shape)
     if np.any(r < 0):
         raise ValueError("disk radii must be >= 0")
-    x0, x1 = xlo - cx, xhi - cx
-    y0, y1 = ylo - cy, yhi - cy
-    f = _quadrant_area
-    area = f(x1, y1, r) - f(x0, y1, r) - f(x1, y0, r) + f(x0, y0, r)
-    return np.clip(area, 0.0, np.pi * r * r)
+    full = np.pi * r * r
+    inside = (cx - r >= xlo) & (cx + r <= xhi) & (cy - r >= ylo) & (cy + r <= yhi)
+    outside = (cx + r <= xlo) | (cx - r >= xhi) | (cy + r <= ylo) | (cy - r >= yhi)
+    area = np.where(inside, full, 0.0)
+    # Only the disks cut by the boundary need the closed form.
+    cut = ~(inside | outside)
+    if np.any(cut):
+        bx, by, br = cx[cut], cy[cut], r[cut]
+        x0, x1 = xlo - bx, xhi - bx
+        y0, y1 = ylo - by, yhi - by
+        f = _quadrant_area
+        part = f(x1, y1, br) - f(x0, y1, br) - f(x1, y0, br) + f(x0, y0, br)
+        area[cut] = np.clip(part, 0.0, full[cut])
+    return area
