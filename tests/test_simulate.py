@@ -8,19 +8,22 @@ reader lives in ``collisio.readers`` and must not be what validates the deck.
 from __future__ import annotations
 
 import gzip
+import importlib
 import json
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from collisio.decks import simulate as simulate_module
 from collisio.decks.params import SiloParams
 from collisio.decks.simulate import Progress, simulate
 from collisio.errors import SimulationError
 from collisio.sidecar import load_sidecar, validate_sidecar
 
 pytestmark = pytest.mark.liggghts
+
+# the module, not the function that collisio.decks re-exports under the same name
+simulate_module = importlib.import_module("collisio.decks.simulate")
 
 TINY = SiloParams(
     outlet_width_d=4.0, silo_width_d=12.0, silo_height_d=24.0, fill_fraction=0.5,

@@ -12,6 +12,7 @@ from __future__ import annotations
 import contextlib
 import os
 import re
+import resource
 import shutil
 import subprocess
 import time
@@ -146,6 +147,7 @@ class _RunState:
         self.settle_failed: list[str] | None = None
         #: stage -> [LIGGGHTS loop seconds, steps], from the "Loop time of" lines
         self.loop_time: dict[str, list[float]] = {}
+        self.cpu_seconds = 0.0
 
     def feed(self, line: str) -> Progress | None:
         if not self.version and line.startswith("LIGGGHTS ("):
@@ -362,6 +364,7 @@ def simulate(params: SiloParams, out_dir: str | os.PathLike[str], *, np: int = 1
         env.setdefault("OMPI_ALLOW_RUN_AS_ROOT", "1")
         env.setdefault("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1")
     state = _RunState(params)
+    usage0 = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
     with (out / "screen.txt").open("w") as screen:
         try:
@@ -377,6 +380,8 @@ def simulate(params: SiloParams, out_dir: str | os.PathLike[str], *, np: int = 1
             proc.wait()
             raise
     wall = time.perf_counter() - t0
+    usage1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+    state.cpu_seconds = (usage1.ru_utime - usage0.ru_utime) + (usage1.ru_stime - usage0.ru_stime)
     where = f"{out / files.log} and {out / 'screen.txt'}"
     if state.errors:
         raise SimulationError(f"LIGGGHTS failed: {state.errors[0]} (see {where})")
@@ -500,6 +505,9 @@ def _finish(p: SiloParams, out: Path, files: DeckFiles, state: _RunState, cmd: l
                      "warnings": state.warnings[:20]},
         "timing": {"wall_seconds": wall, "steps": rec_end,
                    "seconds_per_step": wall / max(rec_end, 1),
+                   "cpu_seconds": state.cpu_seconds,
+                   "cpu_seconds_per_step": state.cpu_seconds / max(rec_end, 1),
+                   "load_average_1min": os.getloadavg()[0],
                    "stages": {k: {"loop_seconds": v[0], "steps": int(v[1]),
                                   "seconds_per_step": v[0] / max(v[1], 1)}
                               for k, v in state.loop_time.items()}},
