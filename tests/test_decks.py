@@ -75,6 +75,7 @@ def test_hertz_contact_time_matches_domain_figure() -> None:
         (dict(arch_height_d=3.0), "wrap depth"),
         (dict(seed=0), "seed"),
         (dict(check_every=True), "check_every"),
+        (dict(check_every=100, flow_steps=1000, record_steps=1000), ">= 2 ms"),
     ],
 )
 def test_bad_parameters_raise_one_line_parameter_error(changes: dict, fragment: str) -> None:

@@ -82,8 +82,9 @@ class SiloParams:
         Steps of the recorded stretch; every step is dumped in the record region.
     check_every : int
         Ek is checked for a clog every this many steps during flow and record.
-        It must exceed ~300 steps at dt = 1e-5 s so that a single displaced
-        grain in free fall is not mistaken for a persisting clog.
+        ``check_every * dt`` must be at least 2 ms: a single grain displaced at
+        a removal, falling freely from rest, carries more than 1e-10 J only after
+        1.3 ms, and must not be mistaken for a persisting clog.
     clog_kinetic_energy : float
         Translational Ek (J) below which the flow counts as clogged.  Rotational
         Ek is left out of both criteria: a rattler resting against a front/back
@@ -204,6 +205,10 @@ class SiloParams:
                        "positions need 12..17 significant digits (%g's 6 fakes collisions)")
         if not 6 <= self.other_digits <= 17:
             self._fail("other_digits", self.other_digits, "must lie in 6..17")
+        if self.check_every * self.dt < 2e-3:
+            self._fail("check_every", self.check_every,
+                       f"check_every * dt must be >= 2 ms (now {self.check_every * self.dt:g} s) "
+                       "so that a grain just displaced below the base is not read as a clog")
         if self.record_steps % self.check_every:
             self._fail("record_steps", self.record_steps,
                        f"must be a multiple of check_every={self.check_every}")
