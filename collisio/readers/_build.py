@@ -4,6 +4,8 @@ sort by id, ints for id/type, absolute coordinates, radius)."""
 from __future__ import annotations
 
 from collections.abc import Iterable
+from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
@@ -26,6 +28,11 @@ def _coordinate_source(axis: str, names: Iterable[str]) -> str | None:
     return None
 
 
+@lru_cache(maxsize=128)
+def _derivable(names: tuple[str, ...]) -> frozenset[str]:
+    return frozenset(derivable(names))
+
+
 def derivable(names: Iterable[str]) -> set[str]:
     """Column names a frame built from a header with `names` will have."""
     names = set(names)
@@ -40,7 +47,7 @@ def derivable(names: Iterable[str]) -> set[str]:
 
 def check_columns(header: FrameHeader, require: Iterable[str]) -> None:
     """Raise :class:`HeaderError` at the ``ITEM: ATOMS`` line if a required column is missing."""
-    have = derivable(header.columns)
+    have = _derivable(header.columns)
     missing = [c for c in ("id", *require) if c not in have]
     if missing:
         raise HeaderError(
@@ -49,6 +56,29 @@ def check_columns(header: FrameHeader, require: Iterable[str]) -> None:
             f"{header.kind} line has {' '.join(header.columns)}; add them to the dump "
             "custom command",
         )
+
+
+@dataclass(frozen=True, slots=True)
+class _Plan:
+    """What to do with the columns of a header (computed once per distinct header)."""
+
+    id_col: int
+    int_cols: tuple[int, ...]
+    sources: dict[str, str | None]
+    scaled: dict[str, str]
+    position_cols: tuple[int, ...]
+
+
+@lru_cache(maxsize=128)
+def _plan(names: tuple[str, ...]) -> _Plan:
+    sources = {a: _coordinate_source(a, names) for a in _AXES}
+    return _Plan(
+        id_col=names.index("id"),
+        int_cols=tuple(k for k, n in enumerate(names) if n in INT_COLUMNS),
+        sources=sources,
+        scaled={a: s for a, s in sources.items() if s is not None and s[1:].startswith("s")},
+        position_cols=tuple(names.index(s) for s in sources.values() if s is not None),
+    )
 
 
 def build_frame(header: FrameHeader, parsed: ParsedTable, source: str) -> Frame:
@@ -61,40 +91,36 @@ def build_frame(header: FrameHeader, parsed: ParsedTable, source: str) -> Frame:
         is the frame's first data line: the row is not tracked after sorting).
     """
     names = header.columns
-    table, has_dup, dup = K.sort_columns_by_id(
-        parsed.rows, parsed.nrows, parsed.ncols, names.index("id")
-    )
+    plan = _plan(names)
+    table, has_dup, dup = K.sort_columns_by_id(parsed.rows, parsed.nrows, parsed.ncols, plan.id_col)
     if has_dup:
         raise BodyError(
             header.body,
             f"id {dup:.17g} appears twice in the frame at step {header.step}; every "
             "particle must be dumped once per frame",
         )
-    cols: dict[str, np.ndarray] = {}
-    for name, row in zip(names, table, strict=True):
-        if name in INT_COLUMNS:
-            ints = row.astype(np.int64)
-            if not np.array_equal(ints, row):
-                raise BodyError(
-                    header.body,
-                    f"column {name!r} of the frame at step {header.step} holds non-integer values",
-                )
-            cols[name] = ints
-        else:
-            cols[name] = row
+    cols: dict[str, np.ndarray] = dict(zip(names, table, strict=True))
+    if plan.int_cols:
+        floats = table[list(plan.int_cols)]
+        ints = floats.astype(np.int64)
+        if (ints != floats).any():
+            bad = [names[k] for j, k in enumerate(plan.int_cols) if (ints[j] != floats[j]).any()]
+            raise BodyError(
+                header.body,
+                f"column {bad[0]!r} of the frame at step {header.step} holds non-integer values",
+            )
+        for j, k in enumerate(plan.int_cols):
+            cols[names[k]] = ints[j]
     box = header.box
-    lo = box[:, 0]
-    length = box[:, 1] - box[:, 0]
-    srcs = {a: _coordinate_source(a, names) for a in _AXES}
-    scaled = {a: s for a, s in srcs.items() if s is not None and s[1:].startswith("s")}
+    scaled = plan.scaled
     if scaled and not np.all(np.isfinite(box)):
         raise BodyError(header.body, "scaled coordinates need the ITEM: BOX BOUNDS of the frame")
-    for a, s in srcs.items():
+    for a, s in plan.sources.items():
         if s is None or a in cols:
             continue
         if a in scaled:
             k = _AXES.index(a)
-            v = lo[k] + cols[s] * length[k]
+            v = box[k, 0] + cols[s] * (box[k, 1] - box[k, 0])
             if header.tilt is not None:
                 xy, xz, yz = header.tilt
                 if a == "x":
@@ -106,8 +132,8 @@ def build_frame(header: FrameHeader, parsed: ParsedTable, source: str) -> Frame:
             cols[a] = cols[s]
     if "radius" not in cols and "diameter" in cols:
         cols["radius"] = 0.5 * cols["diameter"]
-    used = [names.index(s) for s in srcs.values() if s is not None]
-    precision = int(parsed.digits[used].max()) if used else None
+    used = plan.position_cols
+    precision = int(max(parsed.digits[k] for k in used)) if used else None
     return Frame(
         step=header.step,
         box=box,

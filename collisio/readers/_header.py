@@ -80,17 +80,15 @@ def parse_header(data: bytes) -> FrameHeader:
     box = None
     periodic = (False, False, False)
     tilt = None
-    n = len(data)
+    pieces = data[:16384].split(b"\n", _MAX_HEADER_LINES)
+    complete = len(pieces) - 1  # the last piece has no newline after it
 
     def line() -> bytes:
         nonlocal pos, rel
-        if pos >= n:
+        if rel >= complete:  # a header line must end with a newline
             raise HeaderError(rel, "the frame's header is cut short (truncated file?)")
-        e = data.find(b"\n", pos)
-        if e < 0:  # a header line must end with a newline
-            raise HeaderError(rel, "the frame's header is cut short (truncated file?)")
-        out = data[pos:e]
-        pos = e + 1
+        out = pieces[rel]
+        pos += len(out) + 1
         rel += 1
         return out.rstrip(b"\r")
 
@@ -151,7 +149,7 @@ def parse_header(data: bytes) -> FrameHeader:
                 raise HeaderError(item_rel, f"column name(s) {dup} appear twice")
             if box is None:
                 box = np.full((3, 2), np.nan)
-            return FrameHeader(step, count, box, periodic, tilt, columns, kind, min(pos, n), rel)
+            return FrameHeader(step, count, box, periodic, tilt, columns, kind, pos, rel)
         else:
             # Optional items of newer LAMMPS (UNITS, TIME) carry one value line.
             line()

@@ -112,9 +112,15 @@ def parse_body(data: bytes, header: FrameHeader) -> ParsedTable:
     return ParsedTable(out, nrows, ncols, digits, int(nfb))
 
 
+_POW10_U64 = np.array([10**k for k in range(20)], dtype=np.uint64)
+
+
 def digits_of(maxmant: np.ndarray) -> np.ndarray:
-    """Significant digits, shape (ncols,), int64, of the largest significands, shape (ncols,)."""
-    return np.array([len(str(int(m))) if m else 0 for m in maxmant], dtype=np.int64)
+    """Significant digits, shape (ncols,), int64, of the largest significands, shape (ncols,).
+
+    The number of decimal digits of ``m`` is the count of powers of ten ``<= m``.
+    """
+    return np.searchsorted(_POW10_U64, maxmant, side="right").astype(np.int64)
 
 
 def resolve_fallbacks(

@@ -92,6 +92,7 @@ def stream_parsed(f: BinaryIO, *, chunk: int = CHUNK) -> Iterator[Parsed]:
         if pos >= len(data):
             return
         # ---- header
+        window = 2048
         while True:
             if len(data) - pos < len(MARKER) and not eof:
                 refill(pos)
@@ -104,11 +105,14 @@ def stream_parsed(f: BinaryIO, *, chunk: int = CHUNK) -> Iterator[Parsed]:
                     "OF ATOMS in the frame before, or a damaged file",
                 )
             try:
-                header = parse_header(data[pos : pos + _HEADER_WINDOW])
+                header = parse_header(data[pos : pos + window])
                 break
             except HeaderError as e:
                 if "cut short" not in e.message:
                     raise HeaderAt(base + pos, e) from None
+                if pos + window < len(data) and window < _HEADER_WINDOW:
+                    window *= 8  # a long header: look further before reading more
+                    continue
                 if eof:
                     yield Parsed(base + pos, None, None, truncated=True)
                     return
@@ -122,7 +126,9 @@ def stream_parsed(f: BinaryIO, *, chunk: int = CHUNK) -> Iterator[Parsed]:
         p = pos + header.body
         while True:
             end = data.rfind(b"\n") + 1
-            if end > p:
+            if row >= nrows:  # a frame with no lines (or nothing left to parse)
+                status = K.OK
+            elif end > p:
                 buf = np.frombuffer(data, dtype=np.uint8, count=end)
                 status, row, p, nfb2 = K.parse_table(
                     buf, p, row, nrows, ncols, out, maxmant, fb_start, fb_end, fb_flat, nfb
