@@ -591,13 +591,17 @@ def _clog_end_times(intervals: FlowIntervals, dt: float) -> np.ndarray:
     return ends
 
 
-def analyze(store: Any, **kwargs: Any):
+def analyze(store: Any, *, wall_forces: pd.DataFrame | None = None, **kwargs: Any):
     """Observables of the run in an event store.
 
     Parameters
     ----------
     store : collisio.store.EventStore
         Anything with ``table(name) -> DataFrame`` and ``attrs -> dict``.
+    wall_forces : DataFrame, optional
+        Wall-force table (``step``, ``z``, ``fx``) for the Janssen profile, e.g.
+        :func:`collisio.observables.wall_forces_from_frames` of the run's
+        ``walls.dump``; the event store itself holds no wall data.
     **kwargs
         Passed to :func:`analyze_tables`.
 
@@ -606,10 +610,12 @@ def analyze(store: Any, **kwargs: Any):
     xarray.Dataset
     """
     tables: dict[str, pd.DataFrame] = {}
-    for name in (*TABLES, "wall_forces"):
+    for name in TABLES:
         try:
             tables[name] = store.table(name)
         except (CollisioError, KeyError, FileNotFoundError):
             continue
+    if wall_forces is not None:
+        tables["wall_forces"] = wall_forces
     return analyze_tables(tables, dict(store.attrs), **kwargs)
 

@@ -18,6 +18,8 @@ __all__ = ["summary", "combine", "SWEEP_DIMS", "PER_RUN_DIMS"]
 SWEEP_DIMS = ("outlet_width", "friction", "dt")
 #: Per-run dimensions whose length differs between runs (time series, event lists).
 PER_RUN_DIMS = ("frame", "sample", "avalanche", "clog")
+#: Bin dimensions, which must be identical in every run that is combined.
+BIN_DIMS = ("u", "lag", "duration", "exit_x")
 
 _INT_KEYS = {"n_frames", "collisions_in_window", "n_clogs"}
 
@@ -84,6 +86,18 @@ def combine(datasets: Iterable[Any], *, series: bool = False):
     runs = list(datasets)
     if not runs:
         raise ParameterError("combine needs at least one dataset")
+    for dim in BIN_DIMS:
+        ref = runs[0][dim].values if dim in runs[0].coords else None
+        for n, ds in enumerate(runs[1:], start=1):
+            here = ds[dim].values if dim in ds.coords else None
+            same = (ref is None and here is None) or (
+                ref is not None and here is not None and ref.shape == here.shape
+                and np.allclose(ref, here, rtol=1e-12, atol=0))
+            if not same:
+                raise ParameterError(
+                    f"datasets 0 and {n} have different {dim!r} bins: analyze every run with "
+                    "the same bins (lag, duration, u, exit profile) before combining"
+                )
     seen: dict[tuple[float, float, float], int] = {}
     prepared = []
     provenance = []
@@ -110,7 +124,14 @@ def combine(datasets: Iterable[Any], *, series: bool = False):
         for c in SWEEP_DIMS:
             ds[c].attrs.update(attrs[c])
         prepared.append(ds)
-    out = xr.merge(prepared, join="outer", compat="no_conflicts", combine_attrs="drop_conflicts")
+    try:
+        out = xr.merge(prepared, join="outer", compat="no_conflicts",
+                       combine_attrs="drop_conflicts")
+    except xr.MergeError as exc:
+        raise ParameterError(
+            f"runs cannot be stacked ({str(exc).splitlines()[0]}): analyze them with the same "
+            "bins (lag, duration, u, exit profile)"
+        ) from None
     out = out.sortby(list(SWEEP_DIMS))
     for c in ("diameter",):
         if c in out.coords and out[c].dims:

@@ -368,6 +368,9 @@ def test_combine_stacks_runs(scripted):
     assert kept.collisions_per_frame.dims[-1] == "frame"
     with pytest.raises(ParameterError, match="same run point"):
         combine([a, a])
+    other_bins = analyze_tables(tables, attrs, outlet_width=6e-3, u_edges=np.linspace(-4, 4, 9))
+    with pytest.raises(ParameterError, match="same bins"):
+        combine([a, other_bins])
 
 
 def test_analyze_reads_a_store_like_object(scripted):
