@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from collisio.readers import _kernels as K
@@ -106,6 +106,7 @@ def test_any_float_any_format_matches_naive_twin(values, fmt):
     ncols = 3
     values = values + [0.0] * (-len(values) % ncols)
     toks = [repr(v) if fmt == "%r" else fmt % v for v in values]
+    assume(all(np.isfinite(float(t)) for t in toks))  # %.15g of 1.797e308 reads as inf
     lines = [" ".join(toks[i : i + ncols]) for i in range(0, len(toks), ncols)]
     text = ("\n".join(lines) + "\n").encode()
     nrows = len(lines)
