@@ -178,6 +178,26 @@ def test_contact_list_equals_the_overlaps_of_the_dumped_positions(run) -> None:
     assert c["rows"] == n_pairs
 
 
+@pytest.mark.parametrize("key", ["sparse", "walls"])
+def test_sparse_dumps_hold_every_grain_at_the_stated_steps(run, key) -> None:
+    d = run["info"]["dumps"][key]
+    frames = _frames(run["dir"] / d["files"][0])
+    assert [s for s, _ in frames] == list(range(d["first_step"], d["last_step"] + 1,
+                                                d["interval"]))
+    assert d["first_step"] >= run["info"]["stages"]["open_step"]
+    assert all(len(rows) == 151 and len(rows[0]) == len(d["columns"]) for _, rows in frames)
+    if key == "walls":
+        # grains touching the wall x = 0 are pushed in +x, those on x = W in -x (a grain
+        # leaving the wall fast may feel a small attractive viscous force: Hertz damping
+        # without LIGGGHTS's limitForce, as in the paper's model)
+        f = np.array([r for _, rows in frames for r in rows], dtype=float)
+        lo, hi = f[:, 4] != 0, f[:, 7] != 0
+        assert lo.sum() > 20 and hi.sum() > 20
+        assert np.mean(f[lo, 4] > 0) > 0.8 and np.mean(f[hi, 7] < 0) > 0.8
+        assert f[lo, 4].sum() > 0 and f[hi, 7].sum() < 0
+        assert np.all(f[lo, 1] < 0.5e-3 + 1e-5) and np.all(f[hi, 1] > 11.5e-3 - 1e-5)
+
+
 def test_progress_reports_every_stage_in_order(run) -> None:
     reports: list[Progress] = run["reports"]
     stages = []

@@ -443,6 +443,7 @@ def _finish(p: SiloParams, out: Path, files: DeckFiles, state: _RunState, cmd: l
 
     open_step = int(mk["OPEN"][0])
     first_sparse = -(-open_step // p.sparse_every) * p.sparse_every
+    last_sparse = rec_end // p.sparse_every * p.sparse_every
     fmt_pos = f"%.{p.position_digits}g"
     info: dict[str, Any] = {
         "sidecar_version": 1,
@@ -469,11 +470,11 @@ def _finish(p: SiloParams, out: Path, files: DeckFiles, state: _RunState, cmd: l
                            "region": record_region(p), "format": fmt_pos,
                            "columns": list(TRAJ_COLUMNS), "sorted": "id"},
             "sparse": {"files": [names["sparse"]], "interval": p.sparse_every,
-                       "first_step": first_sparse, "last_step": rec_end, "region": None,
+                       "first_step": first_sparse, "last_step": last_sparse, "region": None,
                        "format": fmt_pos, "columns": list(TRAJ_COLUMNS), "sorted": "id"},
             "contacts": contacts_info,
             "walls": {"files": [names["walls"]], "interval": p.sparse_every,
-                      "first_step": first_sparse, "last_step": rec_end,
+                      "first_step": first_sparse, "last_step": last_sparse,
                       "columns": list(WALL_COLUMNS), "units": "N",
                       "meaning": "f_force_wxlo / f_force_wxhi: force exerted BY the wall x = 0 "
                                  "/ x = W ON each grain (the grain pushes the wall with the "
