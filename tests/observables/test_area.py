@@ -2,6 +2,8 @@
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from scipy.integrate import quad
 
 from collisio.observables.area import disk_rectangle_area
@@ -69,3 +71,23 @@ def test_zero_radius_and_negative_radius():
     assert disk_rectangle_area([1.0], [1.0], [0.0], 0, 2, 0, 2)[0] == 0.0
     with pytest.raises(ValueError, match=">= 0"):
         disk_rectangle_area([1.0], [1.0], [-1.0], 0, 2, 0, 2)
+
+
+# --- properties (hypothesis) ----------------------------------------------------------
+
+coord = st.floats(-3.0, 3.0, allow_nan=False)
+
+
+@settings(max_examples=200, deadline=None)
+@given(cx=coord, cy=coord, r=st.floats(0.01, 2.0), split=st.floats(0.0, 1.0),
+       x0=st.floats(-2.0, 0.0), w=st.floats(0.1, 3.0), y0=st.floats(-2.0, 0.0),
+       h=st.floats(0.1, 3.0))
+def test_area_is_additive_and_symmetric(cx, cy, r, split, x0, w, y0, h):
+    xm = x0 + split * w
+    whole = disk_rectangle_area([cx], [cy], [r], x0, x0 + w, y0, y0 + h)[0]
+    left = disk_rectangle_area([cx], [cy], [r], x0, xm, y0, y0 + h)[0]
+    right = disk_rectangle_area([cx], [cy], [r], xm, x0 + w, y0, y0 + h)[0]
+    assert whole == pytest.approx(left + right, rel=1e-9, abs=1e-12)
+    swapped = disk_rectangle_area([cy], [cx], [r], y0, y0 + h, x0, x0 + w)[0]
+    assert whole == pytest.approx(swapped, rel=1e-9, abs=1e-12)
+    assert 0.0 <= whole <= min(np.pi * r * r, w * h) * (1 + 1e-12)
