@@ -34,6 +34,167 @@ def _grow(a, n):  # pragma: no cover - compiled
 
 
 @njit(cache=True)
+def _bin(pos, lo, length, periodic, origin, csize, ncell, perm, w, cell):  # pragma: no cover
+    """Wrap positions into the box on periodic axes (into ``w``) and bin them (``cell``)."""
+    inv_l = np.zeros(3)
+    inv_c = np.empty(3)
+    for a in range(3):
+        if periodic[a]:
+            inv_l[a] = 1.0 / length[a]
+        inv_c[a] = 1.0 / csize[a]
+    p0 = perm[0]
+    p1 = perm[1]
+    p2 = perm[2]
+    for i in range(pos.shape[0]):
+        for a in range(3):
+            v = pos[i, a]
+            if periodic[a] and (v < lo[a] or v >= lo[a] + length[a]):
+                v = v - np.floor((v - lo[a]) * inv_l[a]) * length[a]
+                if v >= lo[a] + length[a]:  # rounding of a value just below lo
+                    v = lo[a]
+            w[i, a] = v
+        k0 = min(max(int((w[i, p0] - origin[p0]) * inv_c[p0]), 0), ncell[p0] - 1)
+        k1 = min(max(int((w[i, p1] - origin[p1]) * inv_c[p1]), 0), ncell[p1] - 1)
+        k2 = min(max(int((w[i, p2] - origin[p2]) * inv_c[p2]), 0), ncell[p2] - 1)
+        cell[i] = (k0 * ncell[p1] + k1) * ncell[p2] + k2
+
+
+@njit(cache=True)
+def _gather(cell, start, w, radius, half_margin, perm, n1, n2, order, s0, s1, s2, sr, c0a, c1a,
+            c2a):  # pragma: no cover - compiled
+    """Counting sort by cell: ``order`` and the cell-sorted coordinates, radii and cells."""
+    fill = start[:-1].copy()
+    for i in range(cell.shape[0]):
+        order[fill[cell[i]]] = i
+        fill[cell[i]] += 1
+    p0 = perm[0]
+    p1 = perm[1]
+    p2 = perm[2]
+    for t in range(cell.shape[0]):
+        o = order[t]
+        s0[t] = w[o, p0]
+        s1[t] = w[o, p1]
+        s2[t] = w[o, p2]
+        sr[t] = radius[o] + half_margin
+        c = cell[o]
+        c0a[t] = c // (n1 * n2)
+        c1a[t] = (c // n2) % n1
+        c2a[t] = c % n2
+
+
+@njit(cache=True)
+def _strip_search(s0, s1, s2, sr, start, c0a, c1a, c2a, n0, n1, n2, L0, L1, L2, w0, w1, w2,
+                  m0, m1, m2, pa, pb):  # pragma: no cover - compiled
+    """Pairs (in cell-sorted order) closer than ``sr[a] + sr[b]``.
+
+    Cells are sorted with the last axis fastest, so the neighbour cells of a
+    particle along that axis form a contiguous *strip* of particles.  The half
+    shell is the forward part of the particle's own strip plus the strips at
+    (d0, d1) in (0, 1), (1, -1), (1, 0), (1, 1).  Writes at most ``len(pa)``
+    pairs into ``pa``/``pb`` and returns the number found (larger when the
+    buffers were too short: call again with longer ones).  The output buffers
+    come from the caller: allocating them here makes numba's loop 3x slower.
+    """
+    n = s0.shape[0]
+    sd0 = np.array([0, 0, 1, 1, 1])
+    sd1 = np.array([0, 1, -1, 0, 1])
+    st0 = np.empty(5, dtype=np.int64)
+    st1 = np.empty(5, dtype=np.int64)
+    ns = 0
+    for q in range(5):
+        if (n0 == 1 and sd0[q] != 0) or (n1 == 1 and sd1[q] != 0):
+            continue
+        st0[ns] = sd0[q]
+        st1[ns] = sd1[q]
+        ns += 1
+    cap = pa.shape[0]
+    mimg = m0 != 0.0 or m1 != 0.0 or m2 != 0.0  # else m* are 0 and the rint terms vanish
+    k = 0
+    for ta in range(n):
+        c0 = c0a[ta]
+        c1 = c1a[ta]
+        c2 = c2a[ta]
+        xa = s0[ta]
+        ya = s1[ta]
+        za = s2[ta]
+        ra = sr[ta]
+        for q in range(ns):
+            e0 = c0 + st0[q]
+            e1 = c1 + st1[q]
+            h0 = 0.0
+            h1 = 0.0
+            if e0 >= n0:
+                if not w0:
+                    continue
+                e0 -= n0
+                h0 = -L0
+            if e1 < 0:
+                if not w1:
+                    continue
+                e1 += n1
+                h1 = L1
+            elif e1 >= n1:
+                if not w1:
+                    continue
+                e1 -= n1
+                h1 = -L1
+            base = (e0 * n1 + e1) * n2
+            g0 = c2 if q == 0 else c2 - 1
+            g1 = c2 + 1
+            for part in range(3):
+                # part 0: the cells inside the grid; parts 1, 2: wrapped ends (w2 only)
+                h2 = 0.0
+                if part == 0:
+                    lo_c = max(g0, 0)
+                    hi_c = min(g1, n2 - 1)
+                elif part == 1:
+                    if not (w2 and g0 < 0):
+                        continue
+                    lo_c = n2 - 1
+                    hi_c = n2 - 1
+                    h2 = L2
+                else:
+                    if not (w2 and g1 >= n2):
+                        continue
+                    lo_c = 0
+                    hi_c = 0
+                    h2 = -L2
+                tb0 = start[base + lo_c]
+                tb1 = start[base + hi_c + 1]
+                if q == 0 and part == 0 and tb0 <= ta:
+                    tb0 = ta + 1
+                xs = xa + h0
+                ys = ya + h1
+                zs = za + h2
+                if mimg:
+                    for tb in range(tb0, tb1):
+                        dx = s0[tb] - xs
+                        dy = s1[tb] - ys
+                        dz = s2[tb] - zs
+                        dx -= np.rint(dx * m0) * L0
+                        dy -= np.rint(dy * m1) * L1
+                        dz -= np.rint(dz * m2) * L2
+                        cut = ra + sr[tb]
+                        if dx * dx + dy * dy + dz * dz < cut * cut:
+                            if k < cap:
+                                pa[k] = ta
+                                pb[k] = tb
+                            k += 1
+                else:
+                    for tb in range(tb0, tb1):
+                        dx = s0[tb] - xs
+                        dy = s1[tb] - ys
+                        dz = s2[tb] - zs
+                        cut = ra + sr[tb]
+                        if dx * dx + dy * dy + dz * dz < cut * cut:
+                            if k < cap:
+                                pa[k] = ta
+                                pb[k] = tb
+                            k += 1
+    return k
+
+
+@njit(cache=True)
 def _contacts_kernel(pos, radius, lo, hi, periodic, margin):  # pragma: no cover - compiled
     """Cell-list contact search; see :func:`find_contacts` for the contract."""
     n = pos.shape[0]
@@ -97,19 +258,7 @@ def _contacts_kernel(pos, radius, lo, hi, periodic, margin):  # pragma: no cover
     # Wrapped coordinates, cell of each particle, counting sort by cell.
     w = np.empty((n, 3))
     cell = np.empty(n, dtype=np.int64)
-    for i in range(n):
-        for a in range(3):
-            v = pos[i, a]
-            if periodic[a]:
-                v = v - np.floor((v - lo[a]) / length[a]) * length[a]
-            w[i, a] = v
-        c = 0
-        for q in range(3):
-            a = perm[q]
-            k = int((w[i, a] - origin[a]) / csize[a])
-            k = min(max(k, 0), ncell[a] - 1)
-            c = c * ncell[a] + k
-        cell[i] = c
+    _bin(pos, lo, length, periodic, origin, csize, ncell, perm, w, cell)
     n0 = ncell[perm[0]]
     n1 = ncell[perm[1]]
     n2 = ncell[perm[2]]
@@ -125,146 +274,57 @@ def _contacts_kernel(pos, radius, lo, hi, periodic, margin):  # pragma: no cover
         start[cell[i] + 1] += 1
     for c in range(nc):
         start[c + 1] += start[c]
-    fill = start[:-1].copy()
     order = np.empty(n, dtype=np.int64)
-    for i in range(n):
-        order[fill[cell[i]]] = i
-        fill[cell[i]] += 1
     s0 = np.empty(n)
     s1 = np.empty(n)
     s2 = np.empty(n)
     sr = np.empty(n)
-    for t in range(n):
-        o = order[t]
-        s0[t] = w[o, perm[0]]
-        s1[t] = w[o, perm[1]]
-        s2[t] = w[o, perm[2]]
-        sr[t] = radius[o] + 0.5 * margin
+    c0a = np.empty(n, dtype=np.int64)
+    c1a = np.empty(n, dtype=np.int64)
+    c2a = np.empty(n, dtype=np.int64)
+    _gather(cell, start, w, radius, 0.5 * margin, perm, n1, n2, order, s0, s1, s2, sr,
+            c0a, c1a, c2a)
     # 1/L on periodic axes with a single cell: minimum image per pair.
     m0 = 1.0 / L0 if (periodic[perm[0]] and not w0) else 0.0
     m1 = 1.0 / L1 if (periodic[perm[1]] and not w1) else 0.0
     m2 = 1.0 / L2 if (periodic[perm[2]] and not w2) else 0.0
-    # Half shell of strips: (d0, d1) = (0, 0) forward, then (0, 1), (1, -1), (1, 0), (1, 1).
-    sd0 = (0, 0, 1, 1, 1)
-    sd1 = (0, 1, -1, 0, 1)
-    # Sub-ranges of a strip along the last axis: (first cell, last cell, shift).
-    rlo = np.empty(3, dtype=np.int64)
-    rhi = np.empty(3, dtype=np.int64)
-    rsh = np.empty(3)
-    cap = max(16, 4 * n)
-    pi = np.empty(cap, dtype=np.int64)
-    pj = np.empty(cap, dtype=np.int64)
-    k = 0
-    for ta in range(n):
-        c = cell[order[ta]]
-        c0 = c // (n1 * n2)
-        c1 = (c // n2) % n1
-        c2 = c - (c0 * n1 + c1) * n2
-        xa = s0[ta]
-        ya = s1[ta]
-        za = s2[ta]
-        ra = sr[ta]
-        for st in range(5):
-            e0 = c0 + sd0[st]
-            e1 = c1 + sd1[st]
-            h0 = 0.0
-            h1 = 0.0
-            if e0 >= n0:
-                if not w0:
-                    continue
-                e0 -= n0
-                h0 = -L0
-            if e1 < 0 or e1 >= n1:
-                if not w1:
-                    continue
-                if e1 < 0:
-                    e1 += n1
-                    h1 = L1
-                else:
-                    e1 -= n1
-                    h1 = -L1
-            if n0 < 2 and sd0[st] != 0:
-                continue
-            if n1 < 2 and sd1[st] != 0:
-                continue
-            if n1 == 2 and w1 and sd1[st] == -1:
-                continue
-            # Cells along the last axis: forward strip covers c2..c2+1, others c2-1..c2+1.
-            g0 = c2 if st == 0 else c2 - 1
-            g1 = c2 + 1
-            nr = 0
-            if not w2:
-                g0 = max(g0, 0)
-                g1 = min(g1, n2 - 1)
-                rlo[0] = g0
-                rhi[0] = g1
-                rsh[0] = 0.0
-                nr = 1
-            else:
-                if g0 < 0:
-                    rlo[nr] = n2 - 1
-                    rhi[nr] = n2 - 1
-                    rsh[nr] = L2
-                    nr += 1
-                    g0 = 0
-                if g1 >= n2:
-                    rlo[nr] = 0
-                    rhi[nr] = 0
-                    rsh[nr] = -L2
-                    nr += 1
-                    g1 = n2 - 1
-                rlo[nr] = g0
-                rhi[nr] = g1
-                rsh[nr] = 0.0
-                nr += 1
-            base = (e0 * n1 + e1) * n2
-            for rr in range(nr):
-                tb0 = start[base + rlo[rr]]
-                tb1 = start[base + rhi[rr] + 1]
-                if st == 0 and rsh[rr] == 0.0:
-                    tb0 = max(tb0, ta + 1)
-                xs = xa + h0
-                ys = ya + h1
-                zs = za + rsh[rr]
-                for tb in range(tb0, tb1):
-                    dx = s0[tb] - xs
-                    dy = s1[tb] - ys
-                    dz = s2[tb] - zs
-                    if m0 != 0.0:
-                        dx -= np.rint(dx * m0) * L0
-                    if m1 != 0.0:
-                        dy -= np.rint(dy * m1) * L1
-                    if m2 != 0.0:
-                        dz -= np.rint(dz * m2) * L2
-                    cut = ra + sr[tb]
-                    if dx * dx + dy * dy + dz * dz < cut * cut:
-                        if k == cap:
-                            cap *= 2
-                            pi = _grow(pi, cap)
-                            pj = _grow(pj, cap)
-                        oa = order[ta]
-                        ob = order[tb]
-                        if oa < ob:
-                            pi[k] = oa
-                            pj[k] = ob
-                        else:
-                            pi[k] = ob
-                            pj[k] = oa
-                        k += 1
-    # Counting sort by i, then insertion sort of j within each row.
+    cap = 4 * n + 16
+    while True:
+        pa = np.empty(cap, dtype=np.int64)
+        pb = np.empty(cap, dtype=np.int64)
+        k = _strip_search(s0, s1, s2, sr, start, c0a, c1a, c2a, n0, n1, n2, L0, L1, L2,
+                          w0, w1, w2, m0, m1, m2, pa, pb)
+        if k <= cap:
+            break
+        cap = k
+    ii = np.empty(k, dtype=np.int64)
+    jj = np.empty(k, dtype=np.int64)
+    _sort_pairs(order, pa, pb, k, n, ii, jj)
+    ov = np.empty(k)
+    cp = np.empty((k, 3))
+    nv = np.empty((k, 3))
+    _pair_geometry(w, radius, ii, jj, lo, length, periodic, ov, cp, nv)
+    return ii, jj, ov, cp, nv
+
+
+@njit(cache=True)
+def _sort_pairs(order, pa, pb, k, n, ii, jj):  # pragma: no cover - compiled
+    """Map cell-sorted pairs to rows (i < j), counting-sort by i, insertion-sort j per i."""
     rs = np.zeros(n + 1, dtype=np.int64)
     for p in range(k):
-        rs[pi[p] + 1] += 1
+        rs[min(order[pa[p]], order[pb[p]]) + 1] += 1
     for i in range(n):
         rs[i + 1] += rs[i]
     fill = rs[:-1].copy()
-    ii = np.empty(k, dtype=np.int64)
-    jj = np.empty(k, dtype=np.int64)
     for p in range(k):
-        t = fill[pi[p]]
-        ii[t] = pi[p]
-        jj[t] = pj[p]
-        fill[pi[p]] += 1
+        oa = order[pa[p]]
+        ob = order[pb[p]]
+        if oa > ob:
+            oa, ob = ob, oa
+        t = fill[oa]
+        ii[t] = oa
+        jj[t] = ob
+        fill[oa] += 1
     for i in range(n):
         for p in range(rs[i] + 1, rs[i + 1]):
             tj = jj[p]
@@ -273,32 +333,37 @@ def _contacts_kernel(pos, radius, lo, hi, periodic, margin):  # pragma: no cover
                 jj[q + 1] = jj[q]
                 q -= 1
             jj[q + 1] = tj
-    ov = np.empty(k)
-    cp = np.empty((k, 3))
-    nv = np.empty((k, 3))
+
+
+@njit(cache=True)
+def _pair_geometry(w, radius, ii, jj, lo, length, periodic, ov, cp, nv):  # pragma: no cover
+    """Overlap, contact point (midpoint between the surfaces) and unit normal of each pair."""
     d = np.empty(3)
-    for p in range(k):
+    inv_l = np.zeros(3)
+    for a in range(3):
+        if periodic[a]:
+            inv_l[a] = 1.0 / length[a]
+    for p in range(ii.shape[0]):
         i = ii[p]
         j = jj[p]
         d2 = 0.0
         for a in range(3):
             dd = w[j, a] - w[i, a]
             if periodic[a]:
-                dd -= np.rint(dd / length[a]) * length[a]
+                dd -= np.rint(dd * inv_l[a]) * length[a]
             d[a] = dd
             d2 += dd * dd
         dist = np.sqrt(d2)
         ov[p] = radius[i] + radius[j] - dist
         inv = 1.0 / dist if dist > 0.0 else 0.0
-        s = 0.5 * (radius[i] - radius[j] + dist)  # midpoint between the surfaces
+        s = 0.5 * (radius[i] - radius[j] + dist)
         for a in range(3):
             na = d[a] * inv
             nv[p, a] = na
             v = w[i, a] + s * na
-            if periodic[a]:
-                v = v - np.floor((v - lo[a]) / length[a]) * length[a]
+            if periodic[a] and (v < lo[a] or v >= lo[a] + length[a]):
+                v = v - np.floor((v - lo[a]) * inv_l[a]) * length[a]
             cp[p, a] = v
-    return ii, jj, ov, cp, nv
 
 
 @njit(cache=True)
@@ -385,10 +450,11 @@ def find_contacts(
         raise ParameterError(f"radius must have shape ({pos.shape[0]},), got {rad.shape}")
     if margin < 0 or not np.isfinite(margin):
         raise ParameterError(f"margin must be finite and >= 0, got {margin}")
-    if rad.size and (rad.min() < 0 or not np.all(np.isfinite(rad))):
+    # sums are finite iff every term is (short of overflow): one pass, no temporaries
+    if rad.size and (not np.isfinite(rad.sum()) or rad.min() < 0):
         raise ParameterError("radius must be finite and >= 0")
-    if pos.size and not np.all(np.isfinite(pos)):
-        raise ParameterError("positions contain NaN or inf")
+    if pos.size and not np.isfinite(pos.sum()):
+        raise ParameterError("positions contain NaN or inf (or values near 1e308)")
     b = np.asarray(box, dtype=np.float64)
     if b.shape != (3, 2):
         raise ParameterError(f"box must have shape (3, 2), got {b.shape}")
