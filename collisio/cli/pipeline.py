@@ -9,7 +9,11 @@ This is the library function behind ``collisio analyze`` and each task of
 - ``OUT/summary.json``: the ``--json`` summary, the settings and the inputs.
 
 ``summary.json`` is written last: its presence with the same settings and
-inputs marks the run as done (the sweep's resume test).
+inputs marks the run as done (the sweep's resume test).  It also records what
+the event store was last brought up to date with (inputs by size and mtime,
+parameters, extraction options, and the extraction's warnings): when none of
+that changed, a re-run does not call the extraction at all, it only replays the
+stored events with the new window or binning.
 """
 
 from __future__ import annotations
@@ -134,6 +138,25 @@ def _record(dump_paths: list[str], params: RunParameters, settings: AnalysisSett
             "settings": settings.to_dict()}
 
 
+def _store_record(dump_paths: list[str], params: RunParameters,
+                  extraction: dict[str, Any]) -> dict[str, Any]:
+    """What the event store depends on: inputs (size, mtime), parameters, extraction options."""
+    opts = {k: v for k, v in sorted(extraction.items()) if k != "rebuild"}
+    return json.loads(json.dumps({"inputs": input_fingerprint(dump_paths),
+                                  "parameters": params.overrides(), "extraction": opts}))
+
+
+def _read_summary(out: Path) -> dict[str, Any]:
+    try:
+        return json.loads((out / SUMMARY_NAME).read_text())
+    except (OSError, json.JSONDecodeError):
+        return {}
+
+
+def _texts(record: list[warnings.WarningMessage]) -> list[str]:
+    return list(dict.fromkeys(f"{w.category.__name__}: {w.message}" for w in record))
+
+
 def is_done(out_dir: str | os.PathLike[str], dump_paths: list[str], params: RunParameters,
             settings: AnalysisSettings) -> bool:
     """True when ``out_dir`` holds results of these inputs, parameters and settings."""
@@ -201,37 +224,49 @@ def analyze_run(
     from collisio.store import EventStore
 
     settings = AnalysisSettings() if settings is None else settings
+    extraction = dict(extraction or {})
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    caught: list[str] = []
+    store_record = _store_record(dump_paths, params, extraction)
+    previous = _read_summary(out)
+    t0 = time.perf_counter()
+    if (not extraction.get("rebuild") and (out / STORE_DIR).is_dir()
+            and previous.get("store", {}).get("record") == store_record):
+        # The dumps are unchanged (same size and mtime) since this store was brought up
+        # to date with the same parameters: nothing to extract, replay the events only.
+        extract_warnings = list(previous["store"].get("warnings", []))
+        extracted = {"frames": 0, "skipped": int(previous["store"].get("n_frames", 0))}
+    else:
+        with warnings.catch_warnings(record=True) as record:
+            warnings.simplefilter("always")
+            extracted = _extract(dump_paths, out / STORE_DIR, params, extraction, progress)
+        extract_warnings = _texts(record)
+    t1 = time.perf_counter()
     with warnings.catch_warnings(record=True) as record:
         warnings.simplefilter("always")
-        t0 = time.perf_counter()
-        extracted = _extract(dump_paths, out / STORE_DIR, params, dict(extraction or {}),
-                             progress)
-        t1 = time.perf_counter()
         store = EventStore.open(out / STORE_DIR)
-        window = Window(width=settings.window_width, height=settings.window_height,
-                        offset_x=settings.window_offset_x, offset_z=settings.window_offset_z,
-                        rule=settings.window_rule)  # type: ignore[arg-type]
-        ds = analyze(store, window=window, vc_band=settings.vc_band,
-                     include_flagged=settings.include_flagged,
-                     lag_edges=settings.lag_edges(), duration_edges=settings.lag_edges(),
-                     u_edges=settings.u_edges(), **params.overrides())
-        store.close()
-        t2 = time.perf_counter()
-    for w in record:
-        text = f"{w.category.__name__}: {w.message}"
-        if text not in caught:
-            caught.append(text)
+        try:
+            window = Window(width=settings.window_width, height=settings.window_height,
+                            offset_x=settings.window_offset_x, offset_z=settings.window_offset_z,
+                            rule=settings.window_rule)  # type: ignore[arg-type]
+            ds = analyze(store, window=window, vc_band=settings.vc_band,
+                         include_flagged=settings.include_flagged,
+                         lag_edges=settings.lag_edges(), duration_edges=settings.lag_edges(),
+                         u_edges=settings.u_edges(), **params.overrides())
+        finally:
+            store.close()
+    analyze_warnings = _texts(record)
+    t2 = time.perf_counter()
+    caught = list(dict.fromkeys([*extract_warnings, *analyze_warnings]))
     summ = summary(ds)
     summ["warnings"] = list(dict.fromkeys([*summ.get("warnings", []), *caught]))
     tmp = out / (DATASET_NAME + ".tmp")
     ds.to_netcdf(tmp, engine="netcdf4")
     os.replace(tmp, out / DATASET_NAME)
-    record_ = _record(dump_paths, params, settings)
+    n_frames = int(extracted.get("frames", 0)) + int(extracted.get("skipped", 0))
     _atomic_write_text(out / SUMMARY_NAME, json.dumps(
-        {"summary": summ, "record": record_,
+        {"summary": summ, "record": _record(dump_paths, params, settings),
+         "store": {"record": store_record, "warnings": extract_warnings, "n_frames": n_frames},
          "timings_s": {"extract": t1 - t0, "analyze": t2 - t1}}, indent=2) + "\n")
     return AnalysisResult(out, ds, summ, t1 - t0, t2 - t1, caught,
                           int(extracted.get("frames", 0)), int(extracted.get("skipped", 0)))

@@ -110,12 +110,23 @@ class SweepResult:
 
 
 def _client(scheduler: str | None, workers: int):
+    """A client of the given scheduler, or of a new LocalCluster of worker processes.
+
+    dask's own INFO logging is lowered to errors unless ``-vv`` was given.
+    """
+    import dask
     from distributed import Client, LocalCluster
 
+    if not log.isEnabledFor(logging.DEBUG):
+        for name in ("distributed", "bokeh", "tornado"):
+            logging.getLogger(name).setLevel(logging.ERROR)
+        dask.config.set({"logging.distributed": "error",
+                         "distributed.admin.system-monitor.gil.enabled": False})
     if scheduler:
         return Client(scheduler), None
     cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                           dashboard_address=None, silence_logs=logging.ERROR)
+                           dashboard_address=None, scheduler_kwargs={"dashboard": False},
+                           silence_logs=logging.ERROR)
     return Client(cluster), cluster
 
 

@@ -35,7 +35,7 @@ class SICurve:
 
 
 def _main_dt(ds: Any) -> float:
-    from collisio.report.plots import _main_dt as main_dt
+    from collisio.report.stack import _main_dt as main_dt
 
     return main_dt(ds)
 
@@ -54,7 +54,7 @@ def fit_sweep(ds: Any) -> dict[tuple[str, float], Any]:
     m/s for ``gamma_star_vc``, and D in m for ``vc_D``.
     """
     from collisio.fits import table_one
-    from collisio.report.plots import as_stacked
+    from collisio.report.stack import as_stacked
 
     ds = as_stacked(ds)
     _, fits = table_one(ds, dt=_main_dt(ds))

@@ -22,10 +22,11 @@ import xarray as xr
 from matplotlib.figure import Figure
 from matplotlib.ticker import NullFormatter, ScalarFormatter
 
+from collisio.report.stack import _diameter, _main_dt, as_stacked
+
 __all__ = ["as_stacked", "fig4", "fig5", "fig6", "fig7", "FIGURES", "make_figures",
            "save_figures", "figure_png"]
 
-SWEEP_DIMS: tuple[str, ...] = ("outlet_width", "friction", "dt")
 
 #: Axis labels (units in parentheses), shared by all figures.
 LABELS: dict[str, str] = {
@@ -43,49 +44,6 @@ LABELS: dict[str, str] = {
     "pdf_lag": r"PDF (s$^{-1}$)",
     "t_l_star": r"$T_L^* = T_L D^2 \phi$ (s mm$^2$)",
 }
-
-
-def as_stacked(ds: xr.Dataset) -> xr.Dataset:
-    """Give a dataset the sweep dims ``outlet_width``, ``friction``, ``dt``.
-
-    A single run carries them as scalar coordinates; they become length-1
-    dimensions.  A combined dataset is returned unchanged (its dims ordered).
-
-    Raises
-    ------
-    collisio.errors.ParameterError
-        If a sweep coordinate is missing (not an observables dataset).
-    """
-    from collisio.errors import ParameterError
-
-    missing = [d for d in SWEEP_DIMS if d not in ds.coords and d not in ds.dims]
-    if missing:
-        raise ParameterError(
-            f"dataset {ds.attrs.get('source', '<memory>')} lacks the coordinate(s) "
-            f"{', '.join(missing)}; pass a dataset written by `collisio analyze` or `sweep`"
-        )
-    out = ds
-    for d in SWEEP_DIMS:
-        if d not in out.dims:
-            out = out.expand_dims(d)
-    return out
-
-
-def _diameter(ds: xr.Dataset) -> float:
-    if "diameter" in ds.coords or "diameter" in ds:
-        values = np.asarray(ds["diameter"].values, dtype=float).ravel()
-        values = values[np.isfinite(values)]
-        if values.size:
-            return float(values[0])
-    return 1e-3
-
-
-def _main_dt(ds: xr.Dataset) -> float:
-    """The dt with the most runs (the main series); others are the dt checks."""
-    n = ds["gamma_per_s"].notnull().sum(dim=[d for d in ds["gamma_per_s"].dims if d != "dt"])
-    counts = np.asarray(n.values)
-    dts = np.asarray(ds["dt"].values, dtype=float)
-    return float(dts[counts == counts.max()].max())  # ties: the largest dt
 
 
 def _series(ds: xr.Dataset, var: str, mu: float, dt: float) -> tuple[np.ndarray, ...]:

@@ -7,7 +7,8 @@ from matplotlib.image import imread
 from synthetic import run_dataset, sweep_dataset
 
 from collisio.errors import ParameterError
-from collisio.report.plots import as_stacked, make_figures, save_figures
+from collisio.report.plots import make_figures, save_figures
+from collisio.report.stack import as_stacked
 
 
 def _labels(fig):
