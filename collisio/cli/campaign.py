@@ -76,8 +76,12 @@ class Case:
 
 
 def paper_grid() -> list[Case]:
-    """The paper's grid: 11 D x 3 mu at dt = 1e-5 s, plus dt = 5e-6 s for a few D at mu = 0.5."""
-    cases = [Case(d, mu, 1e-5) for mu in PAPER_MU for d in PAPER_D]
+    """The paper's grid: 11 D x 3 mu at dt = 1e-5 s, plus dt = 5e-6 s for a few D at mu = 0.5.
+
+    Ordered by value to a partial campaign: mu = 0.5 first (the paper's reference
+    friction, Figs. 6-7), then 0.25, 0.75, then the small-dt checks.
+    """
+    cases = [Case(d, mu, 1e-5) for mu in (0.5, 0.25, 0.75) for d in PAPER_D]
     cases += [Case(d, 0.5, 5e-6) for d in PAPER_SMALL_DT_D]
     return cases
 
@@ -140,75 +144,95 @@ def case_params(case: Case, *, size: str = "paper", seed: int = 1,
     return SiloParams(**kw)
 
 
-def _atomic_copy(src: Path, dst: Path) -> None:
+def _write_result(ds: Any, dst: Path) -> None:
+    """Write a case's dataset compressed (zlib) and atomically."""
     tmp = dst.with_name(dst.name + ".tmp")
-    shutil.copyfile(src, tmp)
+    encoding = {name: {"zlib": True, "complevel": 4} for name in ds.data_vars
+                if ds[name].dtype.kind in "fiub"}
+    ds.to_netcdf(tmp, engine="netcdf4", encoding=encoding)
     os.replace(tmp, dst)
 
 
-def run_case(case: Case, root: str | os.PathLike[str], *, size: str = "paper", np: int = 1,
-             keep_dumps: bool = False, seed: int = 1,
-             overrides: dict[str, Any] | None = None) -> dict[str, Any]:
+def run_case(case: Case, root: str | os.PathLike[str], *, work: str | os.PathLike[str] | None
+             = None, size: str = "paper", np: int = 1, keep_dumps: bool = False, seed: int = 1,
+             reanalyze: bool = False, overrides: dict[str, Any] | None = None
+             ) -> dict[str, Any]:
     """Simulate, analyze and reduce one case; skip it when its result exists.
 
     Parameters
     ----------
     case : Case
     root : path-like
-        Campaign folder: ``results/`` (kept) and ``work/`` (scratch).
+        Campaign folder; results go to ``ROOT/results/``.
+    work : path-like, optional
+        Scratch folder for the runs (default ``ROOT/work``); ``WORK/<case>/run``
+        holds the LIGGGHTS run, ``WORK/<case>/analysis`` the event store.
     size, seed, overrides
         See :func:`case_params`.
     np : int
         MPI ranks per LIGGGHTS run.
     keep_dumps : bool
-        Keep ``work/<case>/`` (dumps, event store) instead of deleting it.
+        Keep ``WORK/<case>/`` (dumps, event store) instead of deleting it.  A
+        kept, finished simulation is never run again: only its analysis is.
+    reanalyze : bool
+        Analyze a kept simulation again and replace its result (after a change
+        of the analysis); a case without a kept simulation is left as it is.
 
     Returns
     -------
     dict
-        ``{"case", "status" ("done" | "skipped"), "result", "seconds", "summary"}``.
+        ``{"case", "status" ("done" | "analyzed" | "skipped"), "result", "seconds",
+        "summary"}``.
     """
     from collisio.cli.pipeline import analyze_run
     from collisio.cli.runparams import resolve_run_parameters
-    from collisio.decks.simulate import simulate
+    from collisio.decks.simulate import is_finished, simulate
     from collisio.sidecar import load_sidecar
 
     root = Path(root)
     result = root / "results" / f"{case.name}.nc"
-    if result.is_file():
+    case_dir = (Path(work) if work is not None else root / "work") / case.name
+    run_dir = case_dir / "run"
+    have_run = is_finished(run_dir)
+    if result.is_file() and not (reanalyze and have_run):
         return {"case": case.name, "status": "skipped", "result": str(result)}
     result.parent.mkdir(parents=True, exist_ok=True)
-    work = root / "work" / case.name
-    if work.exists():
-        log.warning("%s: a previous attempt was interrupted; restarting it cleanly", case.name)
-        shutil.rmtree(work)
-    work.mkdir(parents=True)
     t0 = time.perf_counter()
-    params = case_params(case, size=size, seed=seed, overrides=overrides)
-    side_path = simulate(params, work / "run", np=np)
-    side = load_sidecar(side_path)
-    dumps = [str(Path(side["_dir"]) / f) for f in side["dumps"]["trajectory"]["files"]]
-    rp = resolve_run_parameters(dumps, sidecar=side_path)
-    res = analyze_run(dumps, work / "analysis", rp)
+    status = "analyzed"
+    if not have_run:
+        if case_dir.exists():
+            log.warning("%s: a previous attempt was interrupted; restarting it cleanly",
+                        case.name)
+            shutil.rmtree(case_dir)
+        case_dir.mkdir(parents=True)
+        params = case_params(case, size=size, seed=seed, overrides=overrides)
+        simulate(params, run_dir, np=np)
+        status = "done"
+    side = load_sidecar(run_dir)
+    dumps = [str(run_dir / f) for f in side["dumps"]["trajectory"]["files"]]
+    rp = resolve_run_parameters(dumps, sidecar=run_dir / "run.json")
+    analysis = case_dir / "analysis"
+    if analysis.exists():
+        shutil.rmtree(analysis)  # always from scratch: a result must not mix code versions
+    res = analyze_run(dumps, analysis, rp)
     ds = res.dataset
     ds.attrs["campaign_case"] = case.name
     ds.attrs["campaign_size"] = size
-    _atomic_copy(res.dataset_path, result)
-    summ_path = root / "results" / f"{case.name}.json"
-    summ_path.write_text(json.dumps({"case": asdict(case), "size": size, "seed": seed,
-                                     "summary": res.summary,
-                                     "wall_seconds": time.perf_counter() - t0,
-                                     "liggghts": side.get("liggghts", {})}, indent=2,
-                                    default=str) + "\n")
+    _write_result(ds, result)
+    (root / "results" / f"{case.name}.json").write_text(json.dumps(
+        {"case": asdict(case), "size": size, "seed": seed, "summary": res.summary,
+         "simulation": side.get("timing", {}), "liggghts": side.get("liggghts", {}),
+         "n_particles": side.get("n_particles")}, indent=2, default=str) + "\n")
     if not keep_dumps:
-        shutil.rmtree(work)
-    return {"case": case.name, "status": "done", "result": str(result),
+        shutil.rmtree(case_dir)
+    return {"case": case.name, "status": status, "result": str(result),
             "seconds": time.perf_counter() - t0, "summary": res.summary}
 
 
 def run_campaign(cases: Iterable[Case], root: str | os.PathLike[str], *, size: str = "paper",
-                 workers: int = 2, scheduler: str | None = None, np: int = 1,
-                 keep_dumps: bool = False, seed: int = 1,
+                 work: str | os.PathLike[str] | None = None, workers: int = 2,
+                 scheduler: str | None = None, np: int = 1, keep_dumps: bool = False,
+                 seed: int = 1, reanalyze: bool = False,
                  on_result: Callable[[dict[str, Any]], None] | None = None
                  ) -> list[dict[str, Any]]:
     """Run every case not yet done, in parallel on dask.distributed.
@@ -222,7 +246,7 @@ def run_campaign(cases: Iterable[Case], root: str | os.PathLike[str], *, size: s
         Processes of the LocalCluster (ignored with ``scheduler``).
     scheduler : str, optional
         Address of an existing dask scheduler.
-    np, keep_dumps, size, seed
+    work, np, keep_dumps, size, seed, reanalyze
         See :func:`run_case`.
     on_result : callable, optional
         Called with each case's record as it finishes.
@@ -235,9 +259,10 @@ def run_campaign(cases: Iterable[Case], root: str | os.PathLike[str], *, size: s
     """
     from dask.distributed import Client, LocalCluster, as_completed
 
-    todo = sorted(set(cases))
+    todo = list(dict.fromkeys(cases))
     root = Path(root)
-    done = [c for c in todo if (root / "results" / f"{c.name}.nc").is_file()]
+    done = [] if reanalyze else [c for c in todo
+                                 if (root / "results" / f"{c.name}.nc").is_file()]
     records: list[dict[str, Any]] = [
         {"case": c.name, "status": "skipped", "result": str(root / "results" / f"{c.name}.nc")}
         for c in done]
@@ -257,8 +282,10 @@ def run_campaign(cases: Iterable[Case], root: str | os.PathLike[str], *, size: s
     else:
         client = Client(scheduler)
     try:
-        futs = {client.submit(run_case, c, str(root), size=size, np=np, keep_dumps=keep_dumps,
-                              seed=seed, pure=False, key=f"case-{c.name}"): c for c in pending}
+        futs = {client.submit(run_case, c, str(root), work=None if work is None else str(work),
+                              size=size, np=np, keep_dumps=keep_dumps, seed=seed,
+                              reanalyze=reanalyze, pure=False, key=f"case-{c.name}"): c
+                for c in pending}
         for fut in as_completed(futs):
             case = futs[fut]
             try:
@@ -289,12 +316,16 @@ def run_campaign(cases: Iterable[Case], root: str | os.PathLike[str], *, size: s
               help="Address of an existing dask scheduler instead of a local cluster.")
 @click.option("--np", "np_", type=int, default=1, show_default=True,
               help="MPI ranks per LIGGGHTS run.")
+@click.option("--work", type=click.Path(file_okay=False), default=None,
+              help="Scratch folder for the runs (default ROOT/work).")
 @click.option("--keep-dumps", is_flag=True, help="Keep each case's dumps and event store.")
+@click.option("--reanalyze", is_flag=True,
+              help="Analyze kept simulations again and replace their results.")
 @click.option("--seed", type=int, default=1, show_default=True)
 @click.option("--list", "list_only", is_flag=True, help="List the cases and their state.")
 def command(root: str, grid: str, size: str, only: tuple[str, ...], workers: int,
-            scheduler: str | None, np_: int, keep_dumps: bool, seed: int,
-            list_only: bool) -> None:
+            scheduler: str | None, np_: int, work: str | None, keep_dumps: bool,
+            reanalyze: bool, seed: int, list_only: bool) -> None:
     """Run the paper's simulation grid into ROOT (default results/campaign), resumably.
 
     Finished cases (ROOT/results/CASE.nc) are skipped; interrupted ones restart
@@ -311,8 +342,9 @@ def command(root: str, grid: str, size: str, only: tuple[str, ...], workers: int
     rootp = Path(root)
     if list_only:
         for c in cases:
+            wdir = (Path(work) if work else rootp / "work") / c.name
             state = "done" if (rootp / "results" / f"{c.name}.nc").is_file() else (
-                "interrupted" if (rootp / "work" / c.name).exists() else "todo")
+                "interrupted" if wdir.exists() else "todo")
             click.echo(f"{c.name}\t{state}")
         return
 
@@ -321,8 +353,9 @@ def command(root: str, grid: str, size: str, only: tuple[str, ...], workers: int
         err = f": {rec['error']}" if rec.get("error") else ""
         click.echo(f"{rec['case']}: {rec['status']}{extra}{err}", err=True)
 
-    recs = run_campaign(cases, rootp, size=size, workers=workers, scheduler=scheduler, np=np_,
-                        keep_dumps=keep_dumps, seed=seed, on_result=report)
+    recs = run_campaign(cases, rootp, size=size, work=work, workers=workers,
+                        scheduler=scheduler, np=np_, keep_dumps=keep_dumps, seed=seed,
+                        reanalyze=reanalyze, on_result=report)
     n_failed = sum(r["status"] == "failed" for r in recs)
     click.echo(f"campaign: {sum(r['status'] != 'failed' for r in recs)}/{len(recs)} cases "
                f"done in {rootp / 'results'}" + (f"; {n_failed} failed" if n_failed else ""))
