@@ -66,7 +66,7 @@ def _int(text: bytes, rel: int, what: str) -> int:
         raise HeaderError(rel, f"{what} must be an integer, got {text.strip()[:40]!r}") from None
 
 
-def parse_header(data: bytes) -> FrameHeader:
+def parse_header(data: bytes | memoryview) -> FrameHeader:
     """Parse the header of a frame whose bytes start at ``ITEM: TIMESTEP``.
 
     Raises
@@ -80,7 +80,7 @@ def parse_header(data: bytes) -> FrameHeader:
     box = None
     periodic = (False, False, False)
     tilt = None
-    pieces = data[:16384].split(b"\n", _MAX_HEADER_LINES)
+    pieces = bytes(data[:16384]).split(b"\n", _MAX_HEADER_LINES)
     complete = len(pieces) - 1  # the last piece has no newline after it
 
     def line() -> bytes:

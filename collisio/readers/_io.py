@@ -78,7 +78,7 @@ def _read_into(f: BinaryIO, n: int) -> bytes:
 
 def iter_raw_frames(
     f: BinaryIO, path: str, *, base: int = 0, chunk: int = CHUNK
-) -> Iterator[tuple[int, bytes, bool]]:
+) -> Iterator[tuple[int, memoryview, bool]]:
     """Cut a byte stream into frames at ``ITEM: TIMESTEP`` lines.
 
     Parameters
@@ -96,8 +96,9 @@ def iter_raw_frames(
     ------
     offset : int
         Offset of the frame's first byte in the decompressed stream.
-    data : bytes
-        The frame, from its ``ITEM: TIMESTEP`` line to just before the next one.
+    data : memoryview
+        The frame, from its ``ITEM: TIMESTEP`` line to just before the next one:
+        a zero-copy view of the (immutable) read buffer.
     last : bool
         True for the final frame of the stream.
     """
@@ -120,16 +121,17 @@ def iter_raw_frames(
     start = 0
     search = 1
     eof = False
+    view = memoryview(buf)
     while True:
         m = buf.find(_NL_MARKER, search)
         if m >= 0:
-            yield base + start, buf[start : m + 1], False
+            yield base + start, view[start : m + 1], False
             start = m + 1
             search = m + 1
             continue
         if eof:
             if start < len(buf):
-                yield base + start, buf[start:], True
+                yield base + start, view[start:], True
             return
         more = _read_into(f, chunk)
         if not more:
@@ -139,6 +141,7 @@ def iter_raw_frames(
         base += start
         search = max(len(tail) - len(_NL_MARKER) + 1, 1)
         buf = tail + more
+        view = memoryview(buf)
         start = 0
 
 

@@ -69,7 +69,7 @@ def _significant(token: bytes) -> int:
     return len(mant.lstrip(b"0"))
 
 
-def parse_body(data: bytes, header: FrameHeader) -> ParsedTable:
+def parse_body(data: bytes | memoryview, header: FrameHeader) -> ParsedTable:
     """Parse the ``header.count`` data lines of a frame.
 
     Parameters
@@ -91,7 +91,7 @@ def parse_body(data: bytes, header: FrameHeader) -> ParsedTable:
     """
     nrows = header.count
     ncols = len(header.columns)
-    if not data.endswith(b"\n"):
+    if len(data) == 0 or data[-1] != 10:  # bytes or memoryview: an int either way
         raise BodyError(len(data), "the frame does not end with a newline", truncated=True)
     buf = np.frombuffer(data, dtype=np.uint8)
     out, maxmant, fb_start, fb_end, fb_flat = new_buffers(nrows, ncols)
@@ -100,7 +100,7 @@ def parse_body(data: bytes, header: FrameHeader) -> ParsedTable:
     )
     if status != K.OK:
         _raise(status, rows, pos, data, header)
-    rest = data[pos:]
+    rest = bytes(data[pos:])
     if rest.strip():
         raise BodyError(
             pos,
@@ -171,6 +171,7 @@ def raise_body(status: int, rows: int, pos: int, data: bytes, header: FrameHeade
 
 
 def _raise(status: int, rows: int, pos: int, data: bytes, header: FrameHeader) -> None:
+    data = bytes(data)
     ncols = len(header.columns)
     if status == K.ERR_EOF:
         raise BodyError(

@@ -268,7 +268,8 @@ class DumpTrajectory(Sequence[Frame]):
         self._warn_superseded(k, dropped)
 
     @staticmethod
-    def _complete(data: bytes, header: FrameHeader) -> bool:
+    def _complete(data: bytes | memoryview, header: FrameHeader) -> bool:
+        data = bytes(data)
         if not data.endswith(b"\n"):
             return False
         return data.count(b"\n", header.body) >= header.count

@@ -1,0 +1,305 @@
+"""Reader throughput: collisio vs OVITO, pandas and MDAnalysis on the same file, in one run.
+
+Run ``python benchmarks/make_dumps.py`` first (10,000 disks x 200 frames, ``%g``
+and ``%.15g``, plain and gz, in ``benchmarks/data/``), then::
+
+    python benchmarks/bench_readers.py [--frames 40] [--repeat 3]
+
+The machine is shared, so every reader is timed ``--repeat`` times,
+interleaved, and the best run is reported, with its wall-clock MB/s and its
+MB per CPU-second (``time.process_time`` of the whole process, all threads:
+the fair "per core" figure).  Ratios are taken between readers of the same run.
+
+Sections:
+
+1. one core, ``%g`` and ``%.15g`` text, on a file of the first ``--frames``
+   frames (every reader opens and reads that whole file, including its own
+   frame scan): collisio (``threads=1``), OVITO ``import_file`` + ``compute``
+   of every frame, pandas ``read_csv`` per frame (the file's bytes split at
+   ``ITEM: TIMESTEP``; C engine), MDAnalysis ``DumpReader``;
+2. two threads: collisio ``threads=2`` vs ``threads=1`` on the full file;
+3. gz: collisio on the ``.gz`` (1 and 2 threads) vs decompression alone
+   (isal ``igzip``, zlib-ng ``gzip_ng``, the stdlib ``gzip``);
+4. memory: peak RSS of a fresh process iterating the first 50 frames and all
+   200 frames of the same dump.
+"""
+
+from __future__ import annotations
+
+import argparse
+import gzip
+import io
+import os
+import subprocess
+import sys
+import time
+from collections.abc import Callable
+
+import numpy as np
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+DATA = os.path.join(HERE, "data")
+MARKER = b"ITEM: TIMESTEP"
+
+
+def _mb(path: str) -> float:
+    return os.path.getsize(path) / 1e6
+
+
+def _decompressed_mb(path: str) -> float:
+    from isal import igzip
+
+    n = 0
+    with igzip.open(path, "rb") as f:
+        while b := f.read(1 << 22):
+            n += len(b)
+    return n / 1e6
+
+
+# ----------------------------------------------------------------------------- readers
+def read_collisio(path: str, threads: int = 1) -> int:
+    from collisio.readers import open_dump
+
+    n = 0
+    for frame in open_dump(path).iter_frames(threads=threads):
+        n += frame.natoms
+    return n
+
+
+def read_ovito(path: str) -> int:
+    from ovito.io import import_file
+
+    pipeline = import_file(path)
+    n = 0
+    for i in range(pipeline.source.num_frames):
+        data = pipeline.source.compute(i)
+        n += data.particles.count
+    return n
+
+
+def read_pandas(path: str) -> int:
+    import pandas as pd
+
+    with open(path, "rb") as f:
+        text = f.read()
+    n = 0
+    start = 0
+    while start < len(text):
+        nxt = text.find(b"\n" + MARKER, start + 1)
+        end = len(text) if nxt < 0 else nxt + 1
+        frame = text[start:end]
+        body = 0
+        for _ in range(9):  # TIMESTEP, step, NUMBER, n, BOX, 3 bounds, ATOMS
+            body = frame.index(b"\n", body) + 1
+        df = pd.read_csv(io.BytesIO(frame[body:]), sep=r"\s+", header=None, engine="c")
+        n += len(df)
+        start = end
+    return n
+
+
+def read_mdanalysis(path: str) -> int:
+    import warnings
+
+    from MDAnalysis.coordinates.LAMMPS import DumpReader
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        reader = DumpReader(path)
+        n = 0
+        for ts in reader:
+            n += ts.n_atoms
+        reader.close()
+    return n
+
+
+def decompress_isal(path: str) -> int:
+    from isal import igzip
+
+    n = 0
+    with igzip.open(path, "rb") as f:
+        while b := f.read(1 << 22):
+            n += len(b)
+    return n
+
+
+def decompress_zlibng(path: str) -> int:
+    from zlib_ng import gzip_ng
+
+    n = 0
+    with gzip_ng.open(path, "rb") as f:
+        while b := f.read(1 << 22):
+            n += len(b)
+    return n
+
+
+def decompress_gzip(path: str) -> int:
+    n = 0
+    with gzip.open(path, "rb") as f:
+        while b := f.read(1 << 22):
+            n += len(b)
+    return n
+
+
+# ----------------------------------------------------------------------------- timing
+def timed(fn: Callable[[], int]) -> tuple[float, float, int]:
+    w0, c0 = time.perf_counter(), time.process_time()
+    out = fn()
+    return time.perf_counter() - w0, time.process_time() - c0, out
+
+
+def compare(cases: dict[str, Callable[[], int]], mb: float, repeat: int) -> dict[str, tuple]:
+    """Best (wall, cpu) of each case over interleaved repeats."""
+    best: dict[str, list[float]] = {k: [np.inf, np.inf] for k in cases}
+    counts: dict[str, int] = {}
+    for _ in range(repeat):
+        for name, fn in cases.items():
+            wall, cpu, n = timed(fn)
+            best[name][0] = min(best[name][0], wall)
+            best[name][1] = min(best[name][1], cpu)
+            counts[name] = n
+    return {k: (mb / w, mb / c, counts[k]) for k, (w, c) in best.items()}
+
+
+def table(title: str, res: dict[str, tuple], ref: str) -> None:
+    print(f"\n## {title}")
+    print(
+        f"{'reader':<34}{'MB/s wall':>11}{'MB/CPU-s':>11}{'ref/this wall':>15}{'ref/this CPU':>14}"
+    )
+    rw, rc = res[ref][0], res[ref][1]
+    for name, (w, c, _) in res.items():
+        print(f"{name:<34}{w:>11.1f}{c:>11.1f}{rw / w:>15.2f}{rc / c:>14.2f}")
+
+
+def subset(src: str, frames: int, dst: str) -> str:
+    """Copy the first `frames` frames of `src` to `dst` (byte-exact)."""
+    from collisio.readers import open_dump
+
+    traj = open_dump(src)
+    idx = traj._index_arrays()
+    end = int(idx["offset"][frames]) if frames < len(traj) else os.path.getsize(src)
+    with open(src, "rb") as fi, open(dst, "wb") as fo:
+        fo.write(fi.read(end))
+    return dst
+
+
+# VmHWM (peak resident set of this process image, KiB), not ru_maxrss: the latter
+# survives execve and would report the benchmark parent's own peak.
+_RSS = """
+import sys
+from collisio.readers import open_dump
+n = 0
+for f in open_dump(sys.argv[1]).iter_frames(threads=int(sys.argv[2])):
+    n += f.natoms
+hwm = [l for l in open("/proc/self/status") if l.startswith("VmHWM:")][0].split()[1]
+print(n, hwm)
+"""
+
+
+def peak_rss(path: str, threads: int) -> tuple[int, int]:
+    out = subprocess.run(
+        [sys.executable, "-c", _RSS, path, str(threads)], capture_output=True, text=True, check=True
+    ).stdout.split()
+    return int(out[0]), int(out[1])
+
+
+def main(argv: list[str] | None = None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--natoms", type=int, default=10_000)
+    ap.add_argument("--frames", type=int, default=40, help="frames of the peer comparison file")
+    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--skip-mdanalysis", action="store_true")
+    args = ap.parse_args(argv)
+    g = os.path.join(DATA, f"silo_{args.natoms}_g.liggghts")
+    g15 = os.path.join(DATA, f"silo_{args.natoms}_15g.liggghts")
+    for p in (g, g15, g + ".gz"):
+        if not os.path.exists(p):
+            sys.exit(f"{p} is missing: run python benchmarks/make_dumps.py first")
+    print(f"# collisio reader benchmark  (load average before: {os.getloadavg()})")
+    read_collisio(subset(g, 2, os.path.join(DATA, "_warm.liggghts")))  # numba cache load
+
+    # 1. one core vs peers
+    for label, src in (("%g", g), ("%.15g", g15)):
+        path = subset(src, args.frames, os.path.join(DATA, f"_bench_{args.frames}.liggghts"))
+        cases: dict[str, Callable[[], int]] = {
+            "collisio threads=1": lambda p=path: read_collisio(p, 1),
+            "OVITO import_file+compute": lambda p=path: read_ovito(p),
+            "pandas read_csv per frame": lambda p=path: read_pandas(p),
+        }
+        if not args.skip_mdanalysis:
+            cases["MDAnalysis DumpReader"] = lambda p=path: read_mdanalysis(p)
+        res = compare(cases, _mb(path), args.repeat)
+        counts = {k: v[2] for k, v in res.items()}
+        assert len(set(counts.values())) == 1, counts  # every reader saw every particle
+        table(
+            f"one core, {label} text, {args.frames} frames x {args.natoms} particles, "
+            f"{_mb(path):.1f} MB (ratios: collisio / peer)",
+            res,
+            "collisio threads=1",
+        )
+        print("   ratio rows read as collisio's throughput over the peer's: want OVITO >= 1.3,")
+        print("   MDAnalysis >= 10, pandas >= 2")
+
+    # 2. two threads
+    res = compare(
+        {
+            "collisio threads=1": lambda: read_collisio(g, 1),
+            "collisio threads=2": lambda: read_collisio(g, 2),
+        },
+        _mb(g),
+        args.repeat,
+    )
+    table(f"two threads, %g text, full file {_mb(g):.0f} MB", res, "collisio threads=1")
+    print(
+        "   speed-up threads=2 / threads=1 (wall): "
+        f"{res['collisio threads=2'][0] / res['collisio threads=1'][0]:.2f}x"
+    )
+
+    # 3. gz
+    gz = g + ".gz"
+    mb = _decompressed_mb(gz)
+    cases = {
+        "decompress only: isal igzip": lambda: decompress_isal(gz),
+        "collisio gz threads=1": lambda: read_collisio(gz, 1),
+        "collisio gz threads=2": lambda: read_collisio(gz, 2),
+        "decompress only: stdlib gzip": lambda: decompress_gzip(gz),
+    }
+    try:
+        import zlib_ng  # noqa: F401
+
+        cases["decompress only: zlib-ng"] = lambda: decompress_zlibng(gz)
+    except ImportError:
+        pass
+    res = compare(cases, mb, args.repeat)
+    table(
+        f"gz, %g, {_mb(gz):.0f} MB compressed, {mb:.0f} MB text "
+        "(MB/s of text; ratios: isal / this)",
+        res,
+        "decompress only: isal igzip",
+    )
+    print(
+        "   collisio gz threads=2 takes "
+        f"{res['decompress only: isal igzip'][0] / res['collisio gz threads=2'][0]:.2f}x "
+        "the time of isal decompression alone (want <= 1.2)"
+    )
+
+    # 4. memory
+    short = subset(g, 50, os.path.join(DATA, "_rss_50.liggghts"))
+    print("\n## memory: peak RSS of a fresh process iterating a dump")
+    for threads in (1, 2):
+        for label, p in (("50 frames", short), ("200 frames", g)):
+            n, rss = peak_rss(p, threads)
+            print(
+                f"   threads={threads} {label:>10} ({_mb(p):6.0f} MB): "
+                f"{rss / 1024:7.1f} MiB peak RSS ({n} particle-frames)"
+            )
+    for p in (
+        short,
+        os.path.join(DATA, f"_bench_{args.frames}.liggghts"),
+        os.path.join(DATA, "_warm.liggghts"),
+    ):
+        os.remove(p)
+    print(f"\n# load average after: {os.getloadavg()}")
+
+
+if __name__ == "__main__":
+    main()
