@@ -1,0 +1,99 @@
+"""``collisio sweep`` on a real multi-process dask LocalCluster over the two fixture runs.
+
+Two worker processes with one thread each.  The sweep must run the analyses in
+other processes, combine them (values identical to each run's own dataset),
+write Table I, and on a second call skip both runs without starting a cluster.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import os
+
+import numpy as np
+import pytest
+import xarray as xr
+from click.testing import CliRunner
+from datafiles import D3_CLOG_RUN, D6_FLOW_RUN
+
+from collisio.cli.main import cli
+from collisio.cli.sweep import sweep
+
+pytestmark = pytest.mark.slow
+
+
+@pytest.fixture(scope="module")
+def swept(tmp_path_factory):
+    out = tmp_path_factory.mktemp("sweep")
+    res = CliRunner().invoke(cli, ["sweep", str(D3_CLOG_RUN), str(D6_FLOW_RUN), "-o", str(out),
+                                   "--workers", "2", "--json"])
+    assert res.exit_code == 0, (res.output, res.exception)
+    return out, json.loads(res.stdout)
+
+
+def test_sweep_analyzes_on_worker_processes(swept):
+    out, outcome = swept
+    assert sorted(outcome["analyzed"]) == ["silo_D3_clog", "silo_D6_flow"]
+    assert outcome["skipped"] == [] and outcome["failed"] == {}
+    for name in outcome["analyzed"]:
+        saved = json.loads((out / "runs" / name / "summary.json").read_text())
+        assert saved["summary"]["n_frames"] == {"silo_D3_clog": 5501, "silo_D6_flow": 1501}[name]
+
+
+def test_combined_equals_each_run(swept):
+    out, outcome = swept
+    combined = xr.load_dataset(out / "combined.nc")
+    assert combined["outlet_width"].values.tolist() == [0.003, 0.006]
+    assert combined["friction"].values.tolist() == [0.5]
+    assert combined["dt"].values.tolist() == [1e-5]
+    for name, width in (("silo_D3_clog", 0.003), ("silo_D6_flow", 0.006)):
+        run = xr.load_dataset(out / "runs" / name / "observables.nc")
+        for var in ("gamma_per_s", "phi", "collisions_in_window", "granular_temperature"):
+            a = float(combined[var].sel(outlet_width=width, friction=0.5, dt=1e-5))
+            b = float(run[var])
+            assert a == b or (np.isnan(a) and np.isnan(b)), (name, var)
+
+
+def test_table1_rows_beside_the_paper(swept):
+    out, outcome = swept
+    rows = json.loads((out / "table1.json").read_text())["rows"]
+    assert rows == outcome["table1"]
+    assert [(r["key"], r["friction"]) for r in rows] == [
+        (k, 0.5) for k in ("phi_D.a", "phi_D.c", "gamma_star_D.a", "gamma_star_D.c",
+                           "gamma_star_vc.a", "gamma_star_vc.c", "vc_D.gamma")]
+    phi_a = rows[0]
+    assert phi_a["paper"] == 0.725 and phi_a["value"] is None  # 2 outlet widths: no Eq. 12
+    assert "needs at least 4" in phi_a["reason"]
+
+
+def test_second_sweep_skips_without_a_cluster(swept, monkeypatch):
+    out, _ = swept
+
+    def no_cluster(*args, **kwargs):
+        raise AssertionError("a cluster was started although every run is done")
+
+    monkeypatch.setattr("collisio.cli.sweep._client", no_cluster)
+    res = sweep([str(D3_CLOG_RUN), str(D6_FLOW_RUN)], out, workers=2)
+    assert res.analyzed == [] and sorted(res.skipped) == ["silo_D3_clog", "silo_D6_flow"]
+    assert res.combined_path == out / "combined.nc"
+
+
+def test_existing_scheduler_address(tmp_path):
+    from distributed import LocalCluster
+
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=True,
+                      dashboard_address=":0", silence_logs=logging.ERROR) as cluster:
+        res = sweep([str(D6_FLOW_RUN)], tmp_path, scheduler=cluster.scheduler_address)
+        assert res.analyzed == ["silo_D6_flow"]
+        assert res.worker_pids and os.getpid() not in res.worker_pids
+
+
+def test_sweep_user_errors(tmp_path, capsys):
+    from collisio.cli.main import main
+
+    assert main(["sweep", str(tmp_path), "-o", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "run.json" in err and "Traceback" not in err
+    assert main(["sweep", str(D6_FLOW_RUN), "--workers", "2", "--scheduler", "tcp://x:1"]) == 2
+    assert "either --scheduler or --workers" in capsys.readouterr().err
