@@ -202,3 +202,21 @@ def test_cli_missing_liggghts(tmp_path, capsys) -> None:
                "--liggghts", "no-such-liggghts-binary"])
     assert rc == 2
     assert "LIGGGHTS executable 'no-such-liggghts-binary' not found" in capsys.readouterr().err
+
+
+def test_gzip_is_reproducible_and_lossless(tmp_path) -> None:
+    import gzip
+
+    from collisio.decks.simulate import _gzip
+
+    text = "".join(f"{i} 1 {i * 1e-3:.15g}\n" for i in range(5000)).encode()
+    blobs = []
+    for k in range(2):
+        src = tmp_path / f"run{k}" / "traj.dump"
+        src.parent.mkdir()
+        src.write_bytes(text)
+        out = _gzip(src)
+        assert out.name == "traj.dump.gz" and not src.exists()
+        assert gzip.decompress(out.read_bytes()) == text
+        blobs.append(out.read_bytes())
+    assert blobs[0] == blobs[1]

@@ -267,15 +267,21 @@ def _filter_contacts(raw: Path, traj: Path, out: Path) -> dict[str, int]:
 
 
 def _gzip(path: Path) -> Path:
-    """Compress ``path`` to ``path.gz`` (isal when available) and remove the original."""
+    """Compress ``path`` to ``path.gz`` and remove the original.
+
+    isal's igzip when available (several times faster than zlib); the header
+    carries mtime 0, so the same dump always gives the same bytes.
+    """
+    target = path.with_name(path.name + ".gz")
     try:
-        from isal import igzip as gz_mod  # type: ignore[import-not-found]
+        from isal.igzip import IGzipFile as _GzipFile  # type: ignore[import-not-found]
         level = 3
     except ImportError:  # pragma: no cover - isal is a dependency
-        import gzip as gz_mod  # type: ignore[no-redef]
+        from gzip import GzipFile as _GzipFile  # type: ignore[assignment]
         level = 6
-    target = path.with_name(path.name + ".gz")
-    with path.open("rb") as src, gz_mod.open(target, "wb", compresslevel=level) as dst:
+    with path.open("rb") as src, target.open("wb") as raw, \
+            _GzipFile(filename=path.name, fileobj=raw, mode="wb", compresslevel=level,
+                      mtime=0) as dst:
         shutil.copyfileobj(src, dst, 1 << 20)
     path.unlink()
     return target
