@@ -113,3 +113,51 @@ def test_missing_dump_and_bad_flag(tmp_path, capsys):
 def test_debug_shows_the_traceback(tmp_path):
     with pytest.raises(Exception, match="no such file"):
         main(["--debug", "analyze", str(tmp_path / "none.liggghts"), "--dt", "1e-5", *FLAGS])
+
+
+@pytest.fixture(scope="module")
+def d6_json(tmp_path_factory):
+    """``collisio analyze --json`` of the D = 6 d fixture, geometry from its run.json."""
+    from datafiles import D6_FLOW_TRAJ
+
+    out = tmp_path_factory.mktemp("d6")
+    res = CliRunner().invoke(cli, ["analyze", str(D6_FLOW_TRAJ), "-o", str(out), "--json"])
+    assert res.exit_code == 0, (res.output, res.exception)
+    return out, json.loads(res.stdout)
+
+
+def test_fixture_json_keys_values_and_ranges(d6_json):
+    import math
+
+    from datafiles import D6_FLOW_SIDECAR
+
+    out, data = d6_json
+    side = json.loads(D6_FLOW_SIDECAR.read_text())
+    assert set(data) == set(SUMMARY_KEYS) | {"warnings"}
+    assert data["n_frames"] == 1501
+    assert data["flowing_time_s"] == pytest.approx(1500 * side["dt"], rel=1e-12)  # no clog
+    assert data["n_clogs"] == 0
+    assert data["gamma_per_s"] == pytest.approx(
+        data["collisions_in_window"] / data["flowing_time_s"], rel=1e-12)
+    d_mm = side["geometry"]["outlet_width"] * 1e3
+    assert data["gamma_star_per_s_mm2"] == pytest.approx(
+        data["gamma_per_s"] / (d_mm**2 * data["phi"]), rel=1e-12)
+    assert 0.3 < data["phi"] < 0.85
+    vc_ref = math.sqrt(9.81 * side["geometry"]["outlet_width"])
+    assert vc_ref / 2 < data["v_c_m_per_s"] < 2 * vc_ref
+    assert data["collisions_in_window"] > 0 and data["flow_rate_per_s"] > 0
+    with EventStore.open(out / "events") as st:
+        lib = summary(analyze(st))  # library defaults = the sidecar's geometry
+    assert {k: data[k] for k in SUMMARY_KEYS} == {k: lib[k] for k in SUMMARY_KEYS}
+
+
+def test_fixture_info_json():
+    from datafiles import D6_FLOW_TRAJ
+
+    res = CliRunner().invoke(cli, ["info", "--json", str(D6_FLOW_TRAJ)])
+    info = json.loads(res.stdout)
+    assert (info["n_frames"], info["first_step"], info["last_step"]) == (1501, 119000, 120500)
+    assert (info["step_interval"], info["n_gaps"], info["precision"]) == (1, 0, 15)
+    assert info["columns"] == ["id", "type", "x", "y", "z", "vx", "vy", "vz", "fx", "fy", "fz",
+                               "omegax", "omegay", "omegaz", "radius"]
+    assert (info["natoms_min"], info["natoms_max"]) == (68, 74)  # grains in the record region
