@@ -250,3 +250,27 @@ def test_unsettled_packing_is_a_simulation_error(tmp_path, liggghts_bin) -> None
     assert msg.startswith("the packing did not settle to Ek <= 1e-10 J")
     assert "raise settle_max_steps" in msg
     assert not (tmp_path / "unsettled" / "run.json").exists()
+
+
+def test_cli_runs_the_deck_and_reports_one_line(run, tmp_path, liggghts_bin, capsys) -> None:
+    from collisio.cli.main import main
+
+    out = tmp_path / "cli"
+    rc = main(["simulate", str(out), "-D", "4", "-W", "12", "-H", "24", "--flow-steps", "2000",
+               "--record-steps", "500", "--contact-steps", "500", "--sparse-every", "500",
+               "--seed", "3", "--liggghts", liggghts_bin,
+               "--set", "fill_fraction=0.5", "--set", "fill_slab_d=6", "--set",
+               "fill_batch_steps=2500"])
+    captured = capsys.readouterr()
+    assert rc == 0, captured.err
+    info = load_sidecar(out)
+    st = info["stages"]
+    assert captured.out.strip() == (
+        f"wrote {out / 'run.json'}: 151 grains, opened at step {st['open_step']}, recorded "
+        f"steps {st['record_start_step']}..{st['record_end_step']}, {len(info['clogs'])} "
+        f"clog(s), {info['timing']['seconds_per_step']:.2e} s/step")
+    assert info["parameters"]["fill_slab_d"] == 6.0 and info["parameters"]["contacts"] is True
+    # same seed, geometry and fill as TINY: the serial fill and settle repeat bit for bit
+    tiny = run["info"]["stages"]
+    assert st["open_step"] == tiny["open_step"]
+    assert st["settle_kinetic_energy"] == tiny["settle_kinetic_energy"]
