@@ -4,19 +4,27 @@ Rules (the paper's protocol, Sec. II: "a clog is Ek < 1e-10 J", and the arch
 is removed by moving the lowest particles in the outlet below the base):
 
 * **clog_start** at the first frame whose kinetic energy of the dumped
-  particles is below ``clog_energy`` (default 1e-10 J, the paper's threshold)
-  while no particle exits at that frame;
+  particles is below ``clog_energy`` (default 1e-10 J, the paper's threshold
+  for the whole silo) while no particle exits at that frame;
 * while clogged, the first frame with an exit gives **arch_removal** and
   **clog_end** (a particle leaving an arrested silo is the removed arch);
 * while clogged, a frame with kinetic energy above ``resume_energy``
   (default ``100 * clog_energy``) without an exit gives **clog_end** alone
   (flow resumed by itself, or the outlet was opened after settling).
 
-The kinetic energy is that of the dumped particles: with a dump restricted to
-a region the thresholds apply to that subset (pass ``clog_energy`` to adapt).
+The paper's threshold is for the whole silo.  When the dump holds fewer
+particles than the run (``n_particles`` of the sidecar, e.g. a dump restricted
+to a region near the outlet), both thresholds are scaled by
+``natoms / n_particles``: the criterion becomes one on the mean kinetic energy
+per particle.  On such region dumps the trajectory sees the outlet region stop
+*before* the whole silo's energy falls below 1e-10 J (the bulk still settles),
+so trajectory clogs start earlier than the sidecar's; the sidecar rows
+(source ``sidecar``) are the paper's criterion evaluated by the simulation.
+
 The sidecar's ``clogs`` entries (``detected_step``, ``removed_step``) become
 ``clog_start`` and ``arch_removal`` + ``clog_end`` rows with source
-``sidecar``, emitted at the first frame at or after their step.
+``sidecar``, emitted at the first frame at or after their step; entries before
+the first frame are outside the record and dropped.
 """
 
 from __future__ import annotations
@@ -63,29 +71,45 @@ class ClogDetector:
     resume_energy : float or None
         Threshold above which an arrested flow has resumed without exits, J
         (default ``100 * clog_energy``).
+    n_particles : int or None
+        Particles in the run; thresholds scale by ``natoms / n_particles``.
     clogged : bool
         Initial state (restored from a checkpoint).
     """
 
     def __init__(self, clog_energy: float = CLOG_ENERGY, resume_energy: float | None = None,
-                 clogged: bool = False) -> None:
+                 n_particles: int | None = None, clogged: bool = False) -> None:
         self.clog_energy = float(clog_energy)
         self.resume_energy = float(100 * clog_energy if resume_energy is None else resume_energy)
+        self.n_particles = None if not n_particles else int(n_particles)
         self.clogged = bool(clogged)
 
-    def update(self, kinetic_energy: float, n_exits: int) -> list[int]:
-        """Advance by one frame; return the kind codes of the flow events at this frame."""
+    def update(self, kinetic_energy: float, n_exits: int, natoms: int | None = None) -> list[int]:
+        """Advance by one frame; return the kind codes of the flow events at this frame.
+
+        Parameters
+        ----------
+        kinetic_energy : float
+            Kinetic energy of the dumped particles, J (NaN: no decision).
+        n_exits : int
+            Exits at this frame.
+        natoms : int, optional
+            Dumped particles (for the scaling by ``natoms / n_particles``).
+        """
         if not math.isfinite(kinetic_energy):
             return []
+        scale = 1.0
+        if self.n_particles and natoms is not None:
+            scale = min(natoms / self.n_particles, 1.0)
         if not self.clogged:
-            if kinetic_energy < self.clog_energy and n_exits == 0:
+            if kinetic_energy < self.clog_energy * scale and n_exits == 0:
                 self.clogged = True
                 return [_START]
             return []
         if n_exits > 0:
             self.clogged = False
             return [_ARCH, _END]
-        if kinetic_energy > self.resume_energy:
+        if kinetic_energy > self.resume_energy * scale:
             self.clogged = False
             return [_END]
         return []

@@ -72,7 +72,9 @@ class ExtractorConfig:
     density : float or None
         Particle density for the kinetic energy when the dump has no ``mass``, kg/m^3.
     clog_energy : float
-        Clog threshold, J.
+        Clog threshold for the whole run, J.
+    n_particles : int or None
+        Particles in the run (scales the clog threshold to the dumped ones).
     sidecar_clogs : list of dict
         The sidecar's clog log.
     """
@@ -87,6 +89,7 @@ class ExtractorConfig:
     radius: float | None = None
     density: float | None = None
     clog_energy: float = CLOG_ENERGY
+    n_particles: int | None = None
     sidecar_clogs: list[dict] = field(default_factory=list)
 
     def __post_init__(self) -> None:
@@ -111,7 +114,7 @@ class ExtractorConfig:
             "correction": self.correction, "precision": self.precision, "width": self.width,
             "sample_every": int(self.sample_every), "radius": self.radius,
             "density": self.density, "clog_energy": self.clog_energy,
-            "sidecar_clogs": list(self.sidecar_clogs),
+            "n_particles": self.n_particles, "sidecar_clogs": list(self.sidecar_clogs),
         }
 
 
@@ -138,7 +141,7 @@ class EventExtractor:
         self.open_begin = _empty_i8()
         self.open_peak = np.empty(0)
         self.open_flags = np.empty(0, dtype=np.int8)
-        self.clogs = ClogDetector(config.clog_energy)
+        self.clogs = ClogDetector(config.clog_energy, n_particles=config.n_particles)
         self._sidecar = sidecar_flow_events(config.sidecar_clogs)
         self.sidecar_next = 0
         self._warned_precision = False
@@ -346,11 +349,14 @@ class EventExtractor:
                            z=pos[x, 2], vx=vel[x, 0], vy=vel[x, 1], vz=vel[x, 2])
         # -- flow
         ke = self._kinetic_energy(frame, rad, vel)
-        kinds = self.clogs.update(ke, n_exits)
+        kinds = self.clogs.update(ke, n_exits, ids.shape[0])
         if kinds:
             self._emit("flow", step=step, time=time, kind=np.array(kinds),
                        source=_SOURCE_TRAJ)
         sc = self._sidecar
+        if first:  # clogs logged before the record are outside it
+            while self.sidecar_next < sc.shape[0] and sc[self.sidecar_next, 0] < step:
+                self.sidecar_next += 1
         k0 = self.sidecar_next
         k1 = k0
         while k1 < sc.shape[0] and sc[k1, 0] <= step:

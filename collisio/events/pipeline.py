@@ -189,7 +189,9 @@ def _extract(frames, st, *, dt, geometry, material, sidecar, correction, precisi
         width=float(width), sample_every=int(sample_every),
         radius=None if radius is None else float(radius),
         density=None if material.get("density") is None else float(material["density"]),
-        clog_energy=float(clog_energy), sidecar_clogs=list(sc.get("clogs") or []))
+        clog_energy=float(clog_energy),
+        n_particles=None if sc.get("n_particles") is None else int(sc["n_particles"]),
+        sidecar_clogs=list(sc.get("clogs") or []))
 
     guard = check_dump_interval(dump_interval, float(dt), material)
     if precision is not None and precision < FULL_PRECISION_DIGITS:
