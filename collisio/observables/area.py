@@ -13,12 +13,19 @@ import numpy as np
 __all__ = ["disk_rectangle_area"]
 
 
+def _half_chord(x: np.ndarray, r: np.ndarray) -> np.ndarray:
+    """``sqrt(r^2 - x^2)`` as ``sqrt((r - x)(r + x))``: accurate near ``|x| = r``."""
+    return np.sqrt(np.maximum((r - x) * (r + x), 0.0))
+
+
 def _antiderivative(x: np.ndarray, r: np.ndarray) -> np.ndarray:
-    """``G(x) = int_0^x sqrt(r^2 - t^2) dt`` for ``|x| <= r`` (m^2)."""
-    with np.errstate(invalid="ignore", divide="ignore"):
-        ratio = np.where(r > 0, x / np.where(r > 0, r, 1.0), 0.0)
-    ratio = np.clip(ratio, -1.0, 1.0)
-    return 0.5 * (x * np.sqrt(np.maximum(r * r - x * x, 0.0)) + r * r * np.arcsin(ratio))
+    """``G(x) = int_0^x sqrt(r^2 - t^2) dt`` for ``|x| <= r`` (m^2).
+
+    ``arcsin(x/r)`` is written ``arctan2(x, h)``, which stays accurate where
+    ``arcsin`` loses digits (``|x|`` close to ``r``).
+    """
+    h = _half_chord(x, r)
+    return 0.5 * (x * h + r * r * np.arctan2(x, h))
 
 
 def _quadrant_area(xq: np.ndarray, yq: np.ndarray, r: np.ndarray) -> np.ndarray:
@@ -29,7 +36,7 @@ def _quadrant_area(xq: np.ndarray, yq: np.ndarray, r: np.ndarray) -> np.ndarray:
     chord is ``2 h(x)`` when ``yq >= 0`` and zero when ``yq < 0``.
     """
     xc = np.clip(xq, -r, r)
-    s = np.sqrt(np.maximum(r * r - yq * yq, 0.0))
+    s = _half_chord(np.abs(yq), r)
     b1 = np.clip(xc, -r, -s)
     b2 = np.clip(xc, -s, s)
     b3 = np.clip(xc, s, r)

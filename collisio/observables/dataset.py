@@ -405,6 +405,10 @@ def analyze_tables(
                                  "PDF of per-particle time lags between successive collisions"),
         "count_lag_window": _var(cnt_w, ("lag",), "1", "window-wide time lags per bin"),
         "count_lag_particle": _var(cnt_p, ("lag",), "1", "per-particle time lags per bin"),
+        "time_lags_window": _var(lags_w, ("window_lag",), "s",
+                                 "window-wide time lags in time order (input of tail fits)"),
+        "time_lags_particle": _var(lags_p, ("particle_lag",), "s",
+                                   "per-particle time lags in time order (input of tail fits)"),
         "pdf_contact_duration": _var(pdf_d, ("duration",), "s-1",
                                      "PDF of durations of contacts begun in the window"),
         # exit profile

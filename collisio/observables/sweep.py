@@ -17,7 +17,7 @@ __all__ = ["summary", "combine", "SWEEP_DIMS", "PER_RUN_DIMS"]
 #: Dimensions ``combine`` stacks runs along.
 SWEEP_DIMS = ("outlet_width", "friction", "dt")
 #: Per-run dimensions whose length differs between runs (time series, event lists).
-PER_RUN_DIMS = ("frame", "sample", "avalanche", "clog")
+PER_RUN_DIMS = ("frame", "sample", "avalanche", "clog", "window_lag", "particle_lag")
 #: Bin dimensions, which must be identical in every run that is combined.
 BIN_DIMS = ("u", "lag", "duration", "exit_x")
 
@@ -66,8 +66,9 @@ def combine(datasets: Iterable[Any], *, series: bool = False):
         ``friction``, ``dt``; no two runs may share all three.
     series : bool
         Keep the per-run series (dims ``frame``, ``sample``, ``avalanche``,
-        ``clog``), padded with NaN to the longest run.  By default they are
-        dropped: only scalars, PDFs and profiles are stacked.
+        ``clog``, ``window_lag``, ``particle_lag``), padded with NaN to the
+        longest run.  By default they are dropped: only scalars, PDFs and
+        profiles are stacked.
 
     Returns
     -------

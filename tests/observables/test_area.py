@@ -78,7 +78,7 @@ def test_zero_radius_and_negative_radius():
 coord = st.floats(-3.0, 3.0, allow_nan=False)
 
 
-@settings(max_examples=200, deadline=None)
+@settings(max_examples=300, deadline=None)
 @given(cx=coord, cy=coord, r=st.floats(0.01, 2.0), split=st.floats(0.0, 1.0),
        x0=st.floats(-2.0, 0.0), w=st.floats(0.1, 3.0), y0=st.floats(-2.0, 0.0),
        h=st.floats(0.1, 3.0))
@@ -87,7 +87,7 @@ def test_area_is_additive_and_symmetric(cx, cy, r, split, x0, w, y0, h):
     whole = disk_rectangle_area([cx], [cy], [r], x0, x0 + w, y0, y0 + h)[0]
     left = disk_rectangle_area([cx], [cy], [r], x0, xm, y0, y0 + h)[0]
     right = disk_rectangle_area([cx], [cy], [r], xm, x0 + w, y0, y0 + h)[0]
-    assert whole == pytest.approx(left + right, rel=1e-9, abs=1e-12)
+    assert whole == pytest.approx(left + right, rel=1e-12, abs=1e-14)
     swapped = disk_rectangle_area([cy], [cx], [r], y0, y0 + h, x0, x0 + w)[0]
-    assert whole == pytest.approx(swapped, rel=1e-9, abs=1e-12)
+    assert whole == pytest.approx(swapped, rel=1e-12, abs=1e-14)
     assert 0.0 <= whole <= min(np.pi * r * r, w * h) * (1 + 1e-12)

@@ -168,6 +168,8 @@ def test_time_lags_of_a_scripted_sequence(scripted):
     lags = np.array([50, 0, 3000]) * DT
     assert float(ds.mean_time_lag_s) == pytest.approx(lags.mean(), rel=1e-12)
     assert ds.attrs["zero_lag_fraction"] == pytest.approx(1 / 3)
+    np.testing.assert_allclose(ds.time_lags_window.values, lags, rtol=1e-12)
+    np.testing.assert_allclose(ds.time_lags_particle.values, [50 * DT], rtol=1e-12)
     assert int(ds.count_lag_window.sum()) == 2  # the zero lag is not log-binned
     # Per particle: only particle 1 has two collisions (100, 150) in one flowing interval.
     assert float(ds.mean_time_lag_particle_s) == pytest.approx(50 * DT, rel=1e-12)
