@@ -118,6 +118,11 @@ def combine(datasets: Iterable[Any], *, series: bool = False):
         if not series:
             ds = ds.drop_dims([d for d in PER_RUN_DIMS if d in ds.dims])
         else:
+            # Per-run coordinates (frame_time, sample_time, ...) differ between runs: they
+            # become variables stacked like the series, on a positional index.
+            per_run = [c for c in ds.coords if c not in SWEEP_DIMS
+                       and set(ds[c].dims) & set(PER_RUN_DIMS)]
+            ds = ds.reset_coords(per_run)
             ds = ds.assign_coords({d: np.arange(ds.sizes[d]) for d in PER_RUN_DIMS if d in ds.dims})
         attrs = {c: ds[c].attrs for c in SWEEP_DIMS}
         ds = ds.drop_vars(list(SWEEP_DIMS)).expand_dims({c: [key[i]] for i, c in

@@ -368,6 +368,13 @@ def test_combine_stacks_runs(scripted):
     assert len(json.loads(sweep.attrs["runs"])) == 3
     kept = combine([a, b], series=True)
     assert kept.collisions_per_frame.dims[-1] == "frame"
+    # Runs of different lengths: the series are padded, frame_time becomes a variable.
+    short = analyze_tables(dict(tables, frames=frames_table(0, 5000, 10)), attrs,
+                           outlet_width=7e-3)
+    padded = combine([a, short], series=True)
+    assert padded.sizes["frame"] == 1001
+    ft = padded.frame_time.sel(outlet_width=7e-3, friction=0.5, dt=DT).values
+    assert np.isnan(ft[501:]).all() and ft[500] == pytest.approx(0.05)
     with pytest.raises(ParameterError, match="same run point"):
         combine([a, a])
     other_bins = analyze_tables(tables, attrs, outlet_width=6e-3, u_edges=np.linspace(-4, 4, 9))
