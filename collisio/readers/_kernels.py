@@ -17,10 +17,13 @@ converts it with a correctly rounded general algorithm (``float``).
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numba import njit
 
 __all__ = [
+    "eisel_lemire",
     "ERR_BAD_CHAR",
     "ERR_BAD_NUMBER",
     "ERR_EOF",
@@ -39,6 +42,131 @@ ERR_BAD_NUMBER = 4  # a token that is not a decimal number (includes nan, inf)
 ERR_BAD_CHAR = 5  # a number followed by a character that is not a separator
 
 _POW10 = np.array([10.0**k for k in range(23)], dtype=np.float64)  # all exact in binary64
+
+
+# ---------------------------------------------------------------- Eisel-Lemire
+_EL_MIN_Q = -348
+_EL_MAX_Q = 347
+
+
+def _power_table() -> tuple[np.ndarray, np.ndarray]:
+    """128-bit significands of 10**q, q in [-348, 347], truncated, top bit set.
+
+    ``10**q = (hi * 2**64 + lo) * 2**(e - 127)`` with ``2**127 <= hi:lo < 2**128``;
+    for q < 0 the value is ``floor(2**(127 + b) / 5**-q)`` with ``b`` the bit
+    length of ``5**-q`` (the powers of two in 10**q only move the exponent).
+    """
+    hi = np.empty(_EL_MAX_Q - _EL_MIN_Q + 1, dtype=np.uint64)
+    lo = np.empty_like(hi)
+    for k, q in enumerate(range(_EL_MIN_Q, _EL_MAX_Q + 1)):
+        if q >= 0:
+            m = 5**q
+            b = m.bit_length()
+            m = m << (128 - b) if b <= 128 else m >> (b - 128)
+        else:
+            d = 5**-q
+            m = (1 << (127 + d.bit_length())) // d
+        assert 1 << 127 <= m < 1 << 128
+        hi[k] = m >> 64
+        lo[k] = m & ((1 << 64) - 1)
+    return hi, lo
+
+
+_EL_HI, _EL_LO = _power_table()
+
+
+@njit(cache=True, nogil=True)
+def _mul64(a, b):
+    """Full 128-bit product of two uint64: (high, low) words."""
+    m32 = np.uint64(0xFFFFFFFF)
+    s32 = np.uint64(32)
+    a0 = a & m32
+    a1 = a >> s32
+    b0 = b & m32
+    b1 = b >> s32
+    p00 = a0 * b0
+    p01 = a0 * b1
+    p10 = a1 * b0
+    p11 = a1 * b1
+    mid = (p00 >> s32) + (p01 & m32) + (p10 & m32)
+    lo = (p00 & m32) | (mid << s32)
+    hi = p11 + (p01 >> s32) + (p10 >> s32) + (mid >> s32)
+    return hi, lo
+
+
+@njit(cache=True, nogil=True)
+def _clz64(x):
+    n = 0
+    if x <= np.uint64(0x00000000FFFFFFFF):
+        n += 32
+        x = x << np.uint64(32)
+    if x <= np.uint64(0x0000FFFFFFFFFFFF):
+        n += 16
+        x = x << np.uint64(16)
+    if x <= np.uint64(0x00FFFFFFFFFFFFFF):
+        n += 8
+        x = x << np.uint64(8)
+    if x <= np.uint64(0x0FFFFFFFFFFFFFFF):
+        n += 4
+        x = x << np.uint64(4)
+    if x <= np.uint64(0x3FFFFFFFFFFFFFFF):
+        n += 2
+        x = x << np.uint64(2)
+    if x <= np.uint64(0x7FFFFFFFFFFFFFFF):
+        n += 1
+    return n
+
+
+@njit(cache=True, nogil=True)
+def eisel_lemire(mant, q):
+    """Correctly rounded ``mant * 10**q`` (Eisel & Lemire 2021), or NaN when undecided.
+
+    Parameters
+    ----------
+    mant : uint64
+        Decimal significand, non-zero, exact (at most 19 digits).
+    q : int
+        Decimal exponent.
+
+    Returns
+    -------
+    float
+        The binary64 nearest to ``mant * 10**q`` (ties to even), or NaN when the
+        128-bit approximation cannot decide the rounding, or the result would be
+        subnormal, zero or infinite: the caller then uses a general algorithm.
+    """
+    if q < _EL_MIN_Q or q > _EL_MAX_Q:
+        return np.nan
+    one = np.uint64(1)
+    low9 = np.uint64(0x1FF)
+    clz = _clz64(mant)
+    man = mant << np.uint64(clz)
+    exp2 = ((217706 * q) >> 16) + 64 + 1023 - clz  # floor(q log2 10) + ...
+    idx = q - _EL_MIN_Q
+    x_hi, x_lo = _mul64(man, _EL_HI[idx])
+    if (x_hi & low9) == low9 and x_lo + man < man:
+        y_hi, y_lo = _mul64(man, _EL_LO[idx])
+        m_hi = x_hi
+        m_lo = x_lo + y_hi
+        if m_lo < x_lo:
+            m_hi += one
+        if (m_hi & low9) == low9 and m_lo + one == np.uint64(0) and y_lo + man < man:
+            return np.nan
+        x_hi = m_hi
+        x_lo = m_lo
+    msb = x_hi >> np.uint64(63)
+    ret = x_hi >> (msb + np.uint64(9))
+    exp2 -= 1 - int(msb)
+    if x_lo == np.uint64(0) and (x_hi & low9) == np.uint64(0) and (ret & np.uint64(3)) == one:
+        return np.nan  # exactly half-way: ties need the exact value
+    ret += ret & one
+    ret = ret >> one
+    if ret >> np.uint64(53) > np.uint64(0):
+        ret = ret >> one
+        exp2 += 1
+    if exp2 <= 0 or exp2 >= 0x7FF:
+        return np.nan  # subnormal, zero or infinite
+    return math.ldexp(float(ret), exp2 - 1023 - 52)
 
 
 @njit(cache=True, nogil=True)
@@ -75,7 +203,7 @@ def parse_table(buf, start, row0, nrows, ncols, out, maxmant, fb_start, fb_end, 
     maxmant : ndarray, shape (ncols,), uint64
         On return, the largest decimal significand (the printed digits as an
         integer, e.g. 554255 for ``0.000554255``) of each column among the
-        tokens of at most 19 digits (leading zeros included): its number of digits is the column's
+        tokens of at most 19 significant digits: its number of digits is the column's
         largest count of significant digits.  Must be zero on entry.
     fb_start, fb_end, fb_flat : ndarray, shape (>= nrows * ncols,), int64
         On return, the first ``n_fallback`` entries give, for every token the
@@ -102,9 +230,9 @@ def parse_table(buf, start, row0, nrows, ncols, out, maxmant, fb_start, fb_end, 
     A token ``digits * 10**q`` converts exactly with one IEEE operation when
     ``digits <= 2**53`` and ``|q| <= 22`` (both operands exact, one correctly
     rounded operation), or when ``22 < q`` and ``digits * 10**(q - 22)`` is
-    still at most ``2**53``.  Leading zeros add nothing to ``digits``, so they
-    are simply accumulated; a token of more than 19 digits (leading zeros
-    included) could overflow and goes to the fallback.
+    still at most ``2**53``.  Other tokens of at most 19 significant digits
+    go through :func:`eisel_lemire`; what it cannot decide (and tokens of
+    more than 19 significant digits) goes to the caller's fallback.
     """
     n = buf.shape[0]
     p = start
@@ -112,6 +240,7 @@ def parse_table(buf, start, row0, nrows, ncols, out, maxmant, fb_start, fb_end, 
     k = row0 * ncols
     two53 = np.uint64(9007199254740992)
     ten = np.uint64(10)
+    zero = np.uint64(0)
     for r in range(row0, nrows):
         if p >= n:
             return ERR_EOF, r, p, nfb
@@ -127,12 +256,14 @@ def parse_table(buf, start, row0, nrows, ncols, out, maxmant, fb_start, fb_end, 
             if neg or ch == 43:
                 p += 1
             mant = np.uint64(0)
-            ndig = 0  # digits accumulated, leading zeros included
+            ndig = 0  # digit characters
+            nsig = 0  # significant digits: those from the first non-zero one on
             q = 0
             d = np.int64(buf[p]) - 48
             while d >= 0 and d <= 9:
                 mant = mant * ten + np.uint64(d)
                 ndig += 1
+                nsig += mant != zero
                 p += 1
                 d = np.int64(buf[p]) - 48
             if d == -2:  # '.'
@@ -141,6 +272,7 @@ def parse_table(buf, start, row0, nrows, ncols, out, maxmant, fb_start, fb_end, 
                 while d >= 0 and d <= 9:
                     mant = mant * ten + np.uint64(d)
                     ndig += 1
+                    nsig += mant != zero
                     q -= 1
                     p += 1
                     d = np.int64(buf[p]) - 48
@@ -165,7 +297,7 @@ def parse_table(buf, start, row0, nrows, ncols, out, maxmant, fb_start, fb_end, 
                 q += -e if eneg else e
             if not (ch == 32 or ch == 10 or ch == 9 or ch == 13):
                 return ERR_BAD_CHAR, r, p, nfb
-            if ndig <= 19:
+            if nsig <= 19:
                 if mant > maxmant[c]:
                     maxmant[c] = mant
                 if mant == 0:
@@ -181,9 +313,9 @@ def parse_table(buf, start, row0, nrows, ncols, out, maxmant, fb_start, fb_end, 
                     if m2 <= two53 and m2 // np.uint64(_POW10[q - 22]) == mant:
                         v = float(m2) * _POW10[22]
                     else:
-                        v = np.nan
+                        v = eisel_lemire(mant, q)
                 else:
-                    v = np.nan
+                    v = eisel_lemire(mant, q)
             else:
                 v = np.nan
             if v != v:

@@ -172,3 +172,37 @@ def test_sort_reports_a_repeated_id(sparse):
     rows = np.column_stack([ids, np.arange(4.0)]).ravel()
     _, dup, value = K.sort_columns_by_id(rows, 4, 2, 0)
     assert dup and value == 3.0 * (10**8 if sparse else 1)
+
+
+@settings(max_examples=3000, deadline=None)
+@given(st.integers(1, 10**19 - 1), st.integers(-345, 310))
+def test_eisel_lemire_is_correctly_rounded_or_abstains(mant, q):
+    v = K.eisel_lemire(np.uint64(mant), q)
+    if v == v:  # NaN = undecided: the caller falls back to float()
+        assert v == float(f"{mant}e{q}")
+
+
+def test_eisel_lemire_decides_nearly_all_normal_round_trip_values():
+    rng = np.random.default_rng(4)
+    vals = np.abs(rng.normal(size=20000)) * 10.0 ** rng.integers(-300, 300, 20000)
+    undecided = 0
+    for x in vals:
+        text = f"{x:.17e}"
+        m, e = text.split("e")
+        mant, q = int(m.replace(".", "")), int(e) - 17
+        v = K.eisel_lemire(np.uint64(mant), q)
+        if v != v:
+            undecided += 1
+        else:
+            assert v == float(text)
+    assert undecided < 0.01 * vals.size
+
+
+def test_17g_dump_needs_few_fallbacks():
+    rng = np.random.default_rng(5)
+    vals = rng.normal(size=5000) * 10.0 ** rng.integers(-12, 3, 5000)
+    text = "".join(f"{v:.17g}\n" for v in vals).encode()
+    status, _, _, nfb, out, digits = kernel_parse(text, vals.size, 1)
+    assert status == K.OK and digits[0] == 17
+    assert nfb < 0.01 * vals.size
+    assert same_bits(out, np.array([float(f"{v:.17g}") for v in vals]))
