@@ -176,6 +176,13 @@ def analyze_tables(
     from collisio import __version__
 
     window = Window() if window is None else window
+    warnings: list[str] = []
+    samples_in = tables.get("samples")
+    if (diameter is None and not (attrs.get("material") or {}).get("diameter")
+            and samples_in is not None and len(samples_in) and "radius" in samples_in.columns):
+        diameter = 2.0 * float(np.median(samples_in["radius"].to_numpy(np.float64)))
+        warnings.append(f"no particle diameter given: using 2 x median sample radius "
+                        f"= {diameter:g} m")
     geo = resolve_geometry(
         attrs,
         outlet_width=outlet_width,
@@ -187,6 +194,8 @@ def analyze_tables(
         friction=friction,
         gravity=gravity,
     )
+    if np.isnan(geo.density):
+        warnings.append("no particle density given (density=): the mass flow rate is NaN")
     box = window.resolve(geo)
     band = geo.diameter if vc_band is None else float(vc_band)
     if not band > 0:
@@ -198,7 +207,6 @@ def analyze_tables(
     duration_edges = (
         DEFAULT_LOG_EDGES if duration_edges is None else np.asarray(duration_edges, np.float64)
     )
-    warnings: list[str] = []
     for name in TABLES:
         if name not in tables or tables[name] is None:
             warnings.append(f"table {name!r} missing: its observables are NaN")

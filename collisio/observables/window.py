@@ -34,7 +34,8 @@ class RunGeometry:
     diameter : float
         Particle diameter d (m).
     density : float
-        Particle material density rho (kg m^-3).
+        Particle material density rho (kg m^-3); NaN when unknown (then the
+        mass flow rate is NaN).
     dt : float
         Integration time step (s).
     friction : float
@@ -100,6 +101,9 @@ def resolve_geometry(attrs: dict[str, Any], **overrides: float | None) -> RunGeo
             found[key] = value
     if found["friction"] is None:
         found["friction"] = float("nan")
+    if found["density"] is None:
+        # Only the mass flow rate needs it: NaN there, said in the warnings.
+        found["density"] = float("nan")
     if found["gravity"] is None:
         found["gravity"] = STANDARD_GRAVITY
     missing = [k for k, v in found.items() if v is None]
@@ -111,6 +115,8 @@ def resolve_geometry(attrs: dict[str, Any], **overrides: float | None) -> RunGeo
         )
     values = {k: float(v) for k, v in found.items()}
     for key in ("outlet_width", "diameter", "density", "dt", "gravity"):
+        if key == "density" and np.isnan(values[key]):
+            continue
         if not values[key] > 0:
             raise ParameterError(f"{key} must be > 0, got {values[key]!r}")
     return RunGeometry(**values)

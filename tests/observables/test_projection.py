@@ -319,6 +319,19 @@ def test_missing_geometry_names_the_keyword(scripted):
     assert int(ds.collisions_in_window) == 5
 
 
+def test_density_and_diameter_are_optional():
+    attrs = make_attrs(material={})
+    smp = samples_table([(0, 1, XC, 1e-3, 0.0, -0.1)])
+    exits = exit_table([(100, 1, XC, -0.2)])
+    ds = analyze_tables({"frames": frames_table(), "samples": smp, "exit": exits}, attrs)
+    assert float(ds.diameter) == pytest.approx(2 * R)
+    assert float(ds.flow_rate_per_s) == pytest.approx(1 / 0.1)
+    assert np.isnan(float(ds.flow_rate_kg_per_s))
+    warnings = summary(ds)["warnings"]
+    assert any("density" in w for w in warnings) and any("median sample radius" in w
+                                                        for w in warnings)
+
+
 def test_bad_window_is_a_user_error():
     with pytest.raises(ParameterError, match="rule"):
         Window(rule="middle")
