@@ -91,14 +91,30 @@ def fit_curve(
     kwargs = {}
     if bounds is not None:
         kwargs["bounds"] = bounds
+    import warnings
+
+    from scipy.optimize import OptimizeWarning
+
+    notes: list[str] = []
     try:
-        popt, pcov = curve_fit(
-            function, x, y, p0=list(p0), sigma=sigma, absolute_sigma=sigma is not None,
-            maxfev=20000, **kwargs,
-        )
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always", OptimizeWarning)
+            popt, pcov = curve_fit(
+                function, x, y, p0=list(p0), sigma=sigma, absolute_sigma=sigma is not None,
+                maxfev=20000, **kwargs,
+            )
+        notes = [str(w.message) for w in caught if issubclass(w.category, OptimizeWarning)]
     except (RuntimeError, ValueError) as exc:
-        raise ParameterError(f"fit of {model or function.__name__} failed: {exc}") from None
+        raise ParameterError(
+            f"fit of {model or function.__name__} failed ({exc}); check the data or pass "
+            "starting values"
+        ) from None
     resid = y - function(x, *popt)
+    if not np.all(np.isfinite(resid)):
+        raise ParameterError(
+            f"fit of {model or function.__name__} failed: the model is not finite at the data "
+            "(check the data range or pass starting values)"
+        )
     rss = float(np.sum(resid**2))
     chi2 = float(np.sum((resid / sigma) ** 2)) if sigma is not None else rss
     n = int(x.size)
@@ -110,6 +126,15 @@ def fit_curve(
     else:
         aic = n * np.log(max(rss, np.finfo(float).tiny) / n) + 2 * k
     errs = np.sqrt(np.clip(np.diag(pcov), 0, None))
+    if not np.all(np.isfinite(errs)):
+        notes.append("parameters not determined by the data: infinite or NaN standard errors")
+    elif k > 1 and np.all(errs > 0):
+        corr = pcov / np.outer(errs, errs)
+        for a in range(k):
+            for b in range(a + 1, k):
+                if abs(corr[a, b]) > 1 - 1e-6:
+                    notes.append(f"parameters {names[a]} and {names[b]} are fully correlated "
+                                 f"(r = {corr[a, b]:+.7f}): not determined separately")
     return FitResult(
         model=model,
         params={nm: float(v) for nm, v in zip(names, popt, strict=True)},
@@ -122,5 +147,6 @@ def fit_curve(
         r2=r2,
         aic=float(aic),
         space=space,
+        extra={"warnings": notes} if notes else {},
         function=function,
     )

@@ -141,3 +141,22 @@ def test_too_few_points_is_a_user_error():
         fit_eq12(D_MM, D_MM, np.zeros(D_MM.size))
     with pytest.raises(ParameterError, match="positive values"):
         fit_powerlaw_tail(np.ones(10))
+
+
+def test_a_failing_fit_is_a_user_error():
+    from collisio.fits import fit_curve
+
+    x = np.linspace(0, 1, 10)
+    with pytest.raises(ParameterError, match="not finite"):
+        fit_curve(lambda xx, a: np.full_like(xx, np.nan), x, x, (1.0,), ("a",))
+
+
+def test_an_undetermined_parameter_is_reported():
+    from collisio.fits import fit_curve
+
+    x = np.linspace(0, 1, 10)
+    # a and b enter only as a + b: their individual errors are undetermined.
+    res = fit_curve(lambda xx, a, b: (a + b) * xx, x, 2 * x + 0.01 * np.sin(7 * x), (1.0, 1.0),
+                    ("a", "b"))
+    assert res.params["a"] + res.params["b"] == pytest.approx(2.0, abs=0.02)
+    assert any("fully correlated" in w for w in res.extra["warnings"])
