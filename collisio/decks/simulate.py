@@ -237,9 +237,7 @@ def _filter_contacts(raw: Path, traj: Path, out: Path) -> dict[str, int]:
     dict
         ``frames``, ``rows_in`` and ``rows_out`` counts.
     """
-    ids_at: dict[int, set[str]] = {}
-    for step, lines in _dump_frames(traj):
-        ids_at[step] = {ln.split(" ", 1)[0] for ln in lines}
+    traj_frames = _dump_frames(traj)  # both dumps are in step order; contacts are a prefix
     rows_in = rows_out = frames = 0
     header_tail = ""
     with raw.open() as fh:
@@ -250,7 +248,14 @@ def _filter_contacts(raw: Path, traj: Path, out: Path) -> dict[str, int]:
     cols = " ".join(CONTACT_COLUMNS)
     with out.open("w") as fo:
         for step, lines in _dump_frames(raw):
-            keep_ids = ids_at.get(step, set())
+            keep_ids: set[str] = set()
+            for tstep, tlines in traj_frames:
+                if tstep == step:
+                    keep_ids = {ln.split(" ", 1)[0] for ln in tlines}
+                    break
+                if tstep > step:  # pragma: no cover - LIGGGHTS dumps both every step
+                    raise SimulationError(f"{raw}: contact frame {step} has no trajectory "
+                                          "frame")
             kept = []
             for ln in lines:
                 parts = ln.split()
@@ -494,7 +499,7 @@ def _finish(p: SiloParams, out: Path, files: DeckFiles, state: _RunState, cmd: l
             "settle_kinetic_energy": float(mk["SETTLED"][1]),
             "open_step": open_step, "record_start_step": rec_start,
             "record_end_step": rec_end, "check_every": p.check_every,
-            "fill_batches": p.batches,
+            "fill_batches": p.batches, "grains_after_batch": state.n_inserted,
         },
         "clogs": _read_clogs(out / files.clogs),
         "clog_detection": {
