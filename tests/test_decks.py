@@ -71,6 +71,8 @@ def test_hertz_contact_time_matches_domain_figure() -> None:
         (dict(contacts=True, contact_steps=30_000), "contact_steps"),
         (dict(contact_steps=1000), "needs contacts=True"),
         (dict(n_particles=5000), "insertion slab"),
+        (dict(n_particles=100.5), "n_particles"),
+        (dict(fill_batch_size=0), "fill_batch_size"),
         (dict(fill_batch_size=10_000), "fit in the insertion slab"),
         (dict(arch_height_d=3.0), "wrap depth"),
         (dict(seed=0), "seed"),

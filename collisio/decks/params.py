@@ -181,6 +181,10 @@ class SiloParams:
             v = getattr(self, name)
             if not isinstance(v, int) or isinstance(v, bool) or v <= 0:
                 self._fail(name, v, "must be an integer > 0")
+        for name in ("n_particles", "fill_batch_size"):
+            v = getattr(self, name)
+            if v is not None and (not isinstance(v, int) or isinstance(v, bool) or v < 1):
+                self._fail(name, v, "must be an integer >= 1 or None")
         if not isinstance(self.flow_steps, int) or isinstance(self.flow_steps, bool) \
                 or self.flow_steps < 0:
             self._fail("flow_steps", self.flow_steps, "must be an integer >= 0")
