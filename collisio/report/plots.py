@@ -46,16 +46,22 @@ LABELS: dict[str, str] = {
 }
 
 
-def _series(ds: xr.Dataset, var: str, mu: float, dt: float) -> tuple[np.ndarray, ...]:
-    """(D/d, value, stderr) of one (μ, dt) series, NaN points dropped, sorted by D."""
-    d = _diameter(ds)
+def _series(ds: xr.Dataset, var: str, mu: float, dt: float,
+            x_var: str | None = None) -> tuple[np.ndarray, ...]:
+    """(x, value, stderr) of one (μ, dt) series, sorted by x, points where either is NaN dropped.
+
+    x is D/d, or the variable ``x_var`` of the same runs (e.g. V_c in m/s).
+    """
     sel = ds.sel(friction=mu, dt=dt)
-    x = np.asarray(sel["outlet_width"].values, dtype=float) / d
+    if x_var is None:
+        x = np.asarray(sel["outlet_width"].values, dtype=float) / _diameter(ds)
+    else:
+        x = np.asarray(sel[x_var].values, dtype=float)
     y = np.asarray(sel[var].values, dtype=float)
     err_name = f"{var}_stderr"
     e = (np.asarray(sel[err_name].values, dtype=float) if err_name in sel
          else np.full_like(y, np.nan))
-    keep = np.isfinite(y)
+    keep = np.isfinite(y) & np.isfinite(x)
     order = np.argsort(x[keep])
     return x[keep][order], y[keep][order], e[keep][order]
 
@@ -81,12 +87,7 @@ def _by_friction(ax: Any, ds: xr.Dataset, var: str, fits: Mapping[Any, Any] | No
     """Plot var against D/d (or another variable) per μ, plus the dt-check points."""
     main_dt = _main_dt(ds)
     for k, mu in enumerate(np.asarray(ds["friction"].values, dtype=float)):
-        x, y, e = _series(ds, var, mu, main_dt)
-        if x_var is not None:
-            x = _series(ds, x_var, mu, main_dt)[1]
-            keep = np.isfinite(x)
-            order = np.argsort(x[keep])
-            x, y, e = x[keep][order], y[keep][order], e[keep][order]
+        x, y, e = _series(ds, var, mu, main_dt, x_var)
         if not x.size:
             continue
         color = f"C{k % 10}"
@@ -101,9 +102,7 @@ def _by_friction(ax: Any, ds: xr.Dataset, var: str, fits: Mapping[Any, Any] | No
         if dt == main_dt:
             continue
         for mu in np.asarray(ds["friction"].values, dtype=float):
-            x, y, e = _series(ds, var, mu, dt)
-            if x_var is not None:
-                x = _series(ds, x_var, mu, dt)[1]
+            x, y, e = _series(ds, var, mu, dt, x_var)
             if x.size:
                 _errorbar(ax, x, y, e, marker="o", color="tab:orange", markersize=4,
                           label=f"μ = {mu:g}, dt = {dt:g} s")

@@ -63,3 +63,12 @@ def test_files_written_png_and_pdf(tmp_path):
             assert p.read_bytes()[:5] == b"%PDF-"
         else:
             assert imread(p)[..., :3].std() > 0.05
+
+
+def test_nan_in_one_run_drops_only_that_point():
+    ds = sweep_dataset(widths=(3e-3, 6e-3), frictions=(0.5,))
+    ds["v_c_m_per_s"].loc[{"outlet_width": 3e-3}] = float("nan")  # e.g. no exits in the band
+    fig = make_figures(ds, names=["fig5"])["fig5"]
+    b = fig.axes[1]  # Gamma* against V_c: only the D = 6 d run has both
+    assert [float(v) for v in b.lines[0].get_xdata()] == [pytest.approx((9.81 * 6e-3) ** 0.5)]
+    assert len(fig.axes[0].lines[0].get_xdata()) == 2  # Gamma* against D keeps both

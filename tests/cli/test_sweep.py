@@ -97,3 +97,25 @@ def test_sweep_user_errors(tmp_path, capsys):
     assert err.count("\n") == 1 and "run.json" in err and "Traceback" not in err
     assert main(["sweep", str(D6_FLOW_RUN), "--workers", "2", "--scheduler", "tcp://x:1"]) == 2
     assert "either --scheduler or --workers" in capsys.readouterr().err
+
+
+def test_plot_and_report_of_the_real_sweep(swept, tmp_path):
+    import re
+
+    from browser import open_page
+    from matplotlib.image import imread
+
+    out, _ = swept
+    res = CliRunner().invoke(cli, ["plot", str(out), "-f", "png", "--dpi", "60"])
+    assert res.exit_code == 0, (res.output, res.exception)
+    assert [p.rsplit("/", 1)[1] for p in res.output.split()] == [
+        "fig4.png", "fig5.png", "fig6.png", "fig7.png"]
+    res = CliRunner().invoke(cli, ["report", str(out), "-o", str(tmp_path / "report.html")])
+    assert res.exit_code == 0, (res.output, res.exception)
+    page = (tmp_path / "report.html").read_text()
+    assert "D/d = 3, 6; μ = 0.5; dt = 1e-05 s." in page
+    load = open_page(tmp_path / "report.html", tmp_path)
+    assert load.console == []
+    m = re.search(r'data-images-loaded="(\d+)" data-images-total="(\d+)"', load.dom)
+    assert m and m.group(1) == m.group(2) == "4"
+    assert imread(load.screenshot)[..., :3].std() > 0.05
