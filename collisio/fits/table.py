@@ -2,13 +2,17 @@
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from collisio.errors import ParameterError
 from collisio.fits.models import fit_eq12, fit_exit_velocity
 from collisio.fits.result import FitResult
+
+if TYPE_CHECKING:
+    import pandas as pd
+    import xarray as xr
 
 __all__ = ["table_one", "TABLE_ONE_ROWS"]
 
@@ -41,7 +45,9 @@ def _try(fn, *args, **kwargs) -> FitResult | None:
         return None
 
 
-def table_one(combined: Any, *, dt: float | None = None):
+def table_one(
+    combined: xr.Dataset, *, dt: float | None = None
+) -> tuple[pd.DataFrame, dict[float, dict[str, FitResult | None]]]:
     """Fit Eq. 12 and V_c = sqrt(gamma g D) per friction coefficient, as in Table I.
 
     Parameters

@@ -10,7 +10,7 @@ from __future__ import annotations
 import json
 from dataclasses import asdict
 from datetime import UTC, datetime
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pandas as pd
@@ -33,6 +33,9 @@ from collisio.observables.flow import FlowIntervals, clog_intervals
 from collisio.observables.janssen import janssen_profile
 from collisio.observables.kinematics import exit_speed_profile, sample_series, velocity_pdfs
 from collisio.observables.window import Window, resolve_geometry
+
+if TYPE_CHECKING:
+    import xarray as xr
 
 __all__ = ["analyze", "analyze_tables", "SUMMARY_KEYS", "TABLES"]
 
@@ -131,7 +134,7 @@ def analyze_tables(
     dt: float | None = None,
     friction: float | None = None,
     gravity: float | None = None,
-):
+) -> xr.Dataset:
     """Every observable of one run, as an ``xarray.Dataset``.
 
     Parameters
@@ -603,7 +606,9 @@ def _clog_end_times(intervals: FlowIntervals, dt: float) -> np.ndarray:
     return ends
 
 
-def analyze(store: Any, *, wall_forces: pd.DataFrame | None = None, **kwargs: Any):
+def analyze(
+    store: Any, *, wall_forces: pd.DataFrame | None = None, **kwargs: Any
+) -> xr.Dataset:
     """Observables of the run in an event store.
 
     Parameters

@@ -5,14 +5,17 @@ from __future__ import annotations
 import json
 import math
 from collections.abc import Iterable
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from collisio.errors import ParameterError
 from collisio.observables.dataset import SUMMARY_KEYS
 
-__all__ = ["summary", "combine", "SWEEP_DIMS", "PER_RUN_DIMS"]
+if TYPE_CHECKING:
+    import xarray as xr
+
+__all__ = ["summary", "combine", "SWEEP_DIMS", "PER_RUN_DIMS", "BIN_DIMS"]
 
 #: Dimensions ``combine`` stacks runs along.
 SWEEP_DIMS = ("outlet_width", "friction", "dt")
@@ -24,7 +27,7 @@ BIN_DIMS = ("u", "lag", "duration", "exit_x")
 _INT_KEYS = {"n_frames", "collisions_in_window", "n_clogs"}
 
 
-def summary(ds: Any) -> dict[str, Any]:
+def summary(ds: xr.Dataset) -> dict[str, Any]:
     """The run's scalar results, keyed as the CLI ``--json`` output.
 
     Parameters
@@ -56,7 +59,7 @@ def summary(ds: Any) -> dict[str, Any]:
     return out
 
 
-def combine(datasets: Iterable[Any], *, series: bool = False):
+def combine(datasets: Iterable[xr.Dataset], *, series: bool = False) -> xr.Dataset:
     """Stack runs along outlet width D, friction mu and time step dt.
 
     Parameters
