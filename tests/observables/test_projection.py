@@ -420,3 +420,25 @@ def test_janssen_profile_from_a_wall_force_table(scripted):
     np.testing.assert_allclose(ds.janssen_z.values, [0.5e-3, 1.5e-3])
     assert ds.janssen_force.attrs["units"] == "N"
     assert not any("Janssen" in w for w in summary(ds)["warnings"])
+
+
+def test_velocity_pdfs_of_a_scripted_two_point_distribution():
+    from scipy.stats import norm
+
+    rows = []
+    for f in range(4):
+        base = -2.0 if f % 2 == 0 else -3.0  # window mean of vz alternates -2, -3
+        rows += [(10 * f, 1, XC - 1e-3, 1e-3, 0.1, base + 1.0),
+                 (10 * f, 2, XC + 1e-3, 1e-3, -0.1, base - 1.0)]
+    ds = analyze_tables({"frames": frames_table(0, 30, 10), "samples": samples_table(rows)},
+                        make_attrs(last_step=30))
+    ks_two_point = 0.5 - norm.cdf(-1.0)  # distance of {-1, +1} to N(0, 1)
+    for key in ("vx", "vz", "vz_mean"):
+        # Every normalized value is -1 or +1: excess kurtosis -2, skewness 0.
+        assert float(ds[f"kurtosis_{key}"]) == pytest.approx(-2.0, rel=1e-12), key
+        assert float(ds[f"skewness_{key}"]) == pytest.approx(0.0, abs=1e-12), key
+        assert float(ds[f"ks_{key}"]) == pytest.approx(ks_two_point, rel=1e-12), key
+        # Half the mass in the bin holding -1 (edges are multiples of 0.25: [-1, -0.75)).
+        k = int(np.searchsorted(ds.u_bnds[:, 0].values, -1.0))
+        assert float(ds[f"pdf_{key}"][k]) == pytest.approx(0.5 / 0.25, rel=1e-12), key
+    np.testing.assert_allclose(ds.vz_window_mean.values, [-2, -3, -2, -3])
