@@ -45,6 +45,7 @@ class Parsed:
     header: FrameHeader | None
     table: ParsedTable | None
     truncated: bool = False
+    rows: int = 0  # lines read of a truncated frame
 
 
 class HeaderAt(Exception):
@@ -154,7 +155,7 @@ def stream_parsed(f: BinaryIO, *, chunk: int = CHUNK) -> Iterator[Parsed]:
                     msg = f"{e.message} (frame at step {header.step})"
                     raise BodyError(base + e.pos, msg) from None
             if eof:
-                yield Parsed(frame_offset, header, None, truncated=True)
+                yield Parsed(frame_offset, header, None, truncated=True, rows=row)
                 return
             keep = p  # the start of the first line not parsed yet
             refill(keep)

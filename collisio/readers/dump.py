@@ -35,7 +35,8 @@ import numpy as np
 from collisio.errors import DumpFormatError
 from collisio.readers._build import build_frame, check_columns
 from collisio.readers._header import FrameHeader, HeaderError, parse_header
-from collisio.readers._io import iter_raw_frames, line_of, open_bytes, read_span
+from collisio.readers._io import compression_of, iter_raw_frames, line_of, open_bytes, read_span
+from collisio.readers._parallel import ReadAhead, parallel_items
 from collisio.readers._parse import BodyError, ParsedTable, parse_body
 from collisio.readers._stream import HeaderAt, stream_parsed
 from collisio.readers.frame import Frame
@@ -231,40 +232,83 @@ class DumpTrajectory(Sequence[Frame]):
                 raise DumpFormatError(path, line_of(path, e.pos), e.message) from None
             yield item.offset, item.header, item.table, item.truncated
 
-    def _iter_file(self, k: int, parsed: bool) -> Iterator[tuple[int, FrameHeader, object]]:
+    def _parallel_items(self, k: int, threads: int) -> Iterator[tuple]:
+        """(offset, header, Frame | BodyError | None, truncated), built by worker threads."""
+        path = self.files[k]
+
+        def build(item):
+            try:
+                self._check(item.header)
+            except HeaderError:
+                return None  # the consumer raises it, in order
+            try:
+                return self._make(item.header, item.table, path)
+            except BodyError as e:
+                return BodyError(item.offset + e.pos, e.message, e.truncated)
+
+        it = parallel_items(path, threads, build)
+        while True:
+            try:
+                item = next(it)
+            except StopIteration:
+                return
+            except HeaderAt as e:
+                line = line_of(path, e.offset) + e.error.rel_line
+                raise DumpFormatError(path, line, e.error.message) from None
+            except BodyError as e:
+                raise DumpFormatError(path, line_of(path, e.pos), e.message) from None
+            yield item
+
+    def _items(self, k: int, mode: str, threads: int = 1) -> Iterator[tuple]:
+        path = self.files[k]
+        if mode == "raw":
+            with open_bytes(path) as f:
+                yield from self._raw_items(f, path)
+        elif threads > 1 and compression_of(path) is not None:
+            with ReadAhead(path) as f:
+                yield from self._parsed_items(f, path)
+        elif threads > 1:
+            yield from self._parallel_items(k, threads)
+        else:
+            with open_bytes(path) as f:
+                yield from self._parsed_items(f, path)
+
+    def _iter_file(
+        self, k: int, mode: str, threads: int = 1
+    ) -> Iterator[tuple[int, FrameHeader, object]]:
         """Frames of file `k` kept in the trajectory, with the damage policies applied.
 
-        Yields (offset, header, payload): a ParsedTable when `parsed`, else the
-        frame's bytes.
+        Yields (offset, header, payload): with ``mode="raw"`` the frame's bytes;
+        with ``mode="parsed"`` a ParsedTable, or (``threads > 1`` on a plain
+        file) the frame already built by a worker, or the BodyError it raised.
         """
         path = self.files[k]
         cut = self._cut(k)
         prev: int | None = None
         dropped: list[int] = []
-        with open_bytes(path) as f:
-            items = self._parsed_items(f, path) if parsed else self._raw_items(f, path)
-            for off, header, payload, truncated in items:
-                if truncated:
-                    self._warn_truncated(path, off, header.step if header else None)
-                    break
-                try:
-                    self._check(header)
-                except HeaderError as e:
-                    line = line_of(path, off) + e.rel_line
-                    raise DumpFormatError(path, line, e.message) from None
-                if prev is not None and header.step <= prev:
-                    raise DumpFormatError(
-                        path,
-                        line_of(path, off) + 1,
-                        f"step {header.step} follows step {prev}: steps go backwards (or "
-                        "repeat) inside one file; split the file at this line and pass both "
-                        "parts (the later part is then kept for the repeated steps)",
-                    )
-                prev = header.step
-                if cut is not None and header.step >= cut:
-                    dropped.append(header.step)
-                    continue
-                yield off, header, payload
+        items = self._items(k, mode, threads)
+        for off, header, payload, truncated in items:
+            if truncated:
+                self._warn_truncated(path, off, header.step if header else None)
+                break
+            try:
+                self._check(header)
+            except HeaderError as e:
+                line = line_of(path, off) + e.rel_line
+                raise DumpFormatError(path, line, e.message) from None
+            if prev is not None and header.step <= prev:
+                raise DumpFormatError(
+                    path,
+                    line_of(path, off) + 1,
+                    f"step {header.step} follows step {prev}: steps go backwards (or "
+                    "repeat) inside one file; split the file at this line and pass both "
+                    "parts (the later part is then kept for the repeated steps)",
+                )
+            prev = header.step
+            if cut is not None and header.step >= cut:
+                dropped.append(header.step)
+                continue
+            yield off, header, payload
         self._warn_superseded(k, dropped)
 
     @staticmethod
@@ -309,7 +353,7 @@ class DumpTrajectory(Sequence[Frame]):
         return self._index
 
     def _iter_raw_with_length(self, k: int) -> Iterator[tuple[int, int, int, int, int]]:
-        for off, header, data in self._iter_file(k, parsed=False):
+        for off, header, data in self._iter_file(k, "raw"):
             yield (k, off, len(data), header.step, header.count)
 
     def _positions(self) -> np.ndarray:
@@ -409,18 +453,20 @@ class DumpTrajectory(Sequence[Frame]):
     # ------------------------------------------------------------- iteration
     def _raw_stream(self) -> Iterator[_Raw]:
         for k in range(len(self.files)):
-            for off, header, data in self._iter_file(k, parsed=False):
+            for off, header, data in self._iter_file(k, "raw"):
                 yield _Raw(k, off, data, header, False)
 
     def _stream(self, threads: int) -> Iterator[Frame]:
-        if threads > 1:
-            return self._map(self._raw_stream(), threads)
-        return self._stream_serial()
-
-    def _stream_serial(self) -> Iterator[Frame]:
         for k in range(len(self.files)):
-            for off, header, parsed in self._iter_file(k, parsed=True):
-                yield self._build(k, off, header, parsed)
+            for off, header, payload in self._iter_file(k, "parsed", threads):
+                if isinstance(payload, ParsedTable):
+                    yield self._build(k, off, header, payload)
+                elif isinstance(payload, BodyError):
+                    path = self.files[k]
+                    msg = f"{payload.message} (frame at step {header.step})"
+                    raise DumpFormatError(path, line_of(path, payload.pos), msg)
+                else:
+                    yield payload
 
     def _records(self, positions: Iterable[int], threads: int) -> Iterator[Frame]:
         return self._map(self._raw_records(positions), threads)

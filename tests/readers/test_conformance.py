@@ -2,17 +2,27 @@
 
 from __future__ import annotations
 
+from unittest import mock
+
 import numpy as np
 import pytest
 
-from collisio.readers import open_dump, write_dump
+from collisio.readers import _parallel, open_dump, write_dump
 
 from ._data import COLS, reference_frames, shuffled
 
 REF = reference_frames()
 
 LAYOUTS = ["text", "gz", "bz2", "xz", "multi", "series", "series_gz"]
-ACCESS = ["iter", "iter_threads", "index", "negative_index", "slice", "fancy"]
+ACCESS = [
+    "iter",
+    "iter_threads",
+    "iter_threads_one_range",
+    "index",
+    "negative_index",
+    "slice",
+    "fancy",
+]
 
 
 def _write(layout: str, tmp) -> str | list[str]:
@@ -45,6 +55,9 @@ def _frames(traj, access: str):
     if access == "iter":
         return list(traj.iter_frames(threads=1)), list(range(n))
     if access == "iter_threads":
+        with mock.patch.object(_parallel, "RANGE_BYTES", 500):  # many byte ranges
+            return list(traj.iter_frames(threads=2)), list(range(n))
+    if access == "iter_threads_one_range":
         return list(traj.iter_frames(threads=2)), list(range(n))
     if access == "index":
         return [traj[i] for i in (3, 0, 6, 1)], [3, 0, 6, 1]

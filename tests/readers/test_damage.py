@@ -4,12 +4,13 @@ from __future__ import annotations
 
 import gzip
 import warnings
+from unittest import mock
 
 import numpy as np
 import pytest
 
 from collisio.errors import DumpFormatError
-from collisio.readers import DumpWarning, open_dump, write_dump
+from collisio.readers import DumpWarning, _parallel, open_dump, write_dump
 
 from ._data import COLS, reference_frames
 
@@ -21,7 +22,9 @@ def read_all(paths, mode: str, **kw):
     if mode == "stream":
         return list(traj.iter_frames(threads=1))
     if mode == "threads":
-        return list(traj.iter_frames(threads=2))
+        # byte ranges of ~300 bytes: most frames start a range of their own
+        with mock.patch.object(_parallel, "RANGE_BYTES", 300):
+            return list(traj.iter_frames(threads=2))
     return [traj[i] for i in range(len(traj))]
 
 
