@@ -451,11 +451,6 @@ class DumpTrajectory(Sequence[Frame]):
         )
 
     # ------------------------------------------------------------- iteration
-    def _raw_stream(self) -> Iterator[_Raw]:
-        for k in range(len(self.files)):
-            for off, header, data in self._iter_file(k, "raw"):
-                yield _Raw(k, off, data, header, False)
-
     def _stream(self, threads: int) -> Iterator[Frame]:
         for k in range(len(self.files)):
             for off, header, payload in self._iter_file(k, "parsed", threads):

@@ -36,8 +36,11 @@ class Frame:
     source : str
         File the frame was read from.
     precision : int or None
-        Fewest significant digits printed for any position value of this frame
-        (e.g. 6 for LIGGGHTS's default ``%g``), or None when unknown.
+        Significant digits of the positions as printed: the largest count of
+        significant digits of any position token of this frame (its columns
+        ``x``/``xu``/``xs``/``xsu`` as dumped), i.e. the printf precision, since
+        ``%g`` drops trailing zeros (6 for LIGGGHTS's default ``%g``, 15 for
+        ``%.15g``), or None when unknown (e.g. a frame built in memory).
     """
 
     step: int
