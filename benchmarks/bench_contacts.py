@@ -29,6 +29,7 @@ Usage::
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import time
 from pathlib import Path
@@ -144,6 +145,7 @@ def main(argv: list[str] | None = None) -> None:
                for a, b in pairs]
 
     ours = results["collisio find_contacts"]
+    print(f"load average: {os.getloadavg()[0]:.2f} (2 cores; other jobs slow every method)")
     print(f"contacts: {args.natoms} particles x {args.frames} frames, "
           f"{np.mean(counts):.0f} contacts/frame")
     for name, rate in results.items():

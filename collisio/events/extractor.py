@@ -217,19 +217,24 @@ class EventExtractor:
                 "diameter column; pass radius= (or a sidecar with material.diameter)")
         return np.full(frame.natoms, float(self.config.radius))
 
-    def _velocities(self, frame) -> np.ndarray:
+    @staticmethod
+    def _velocities(frame) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(vx, vy, vz)``, each shape (N,), m/s (NaN when the dump has no velocities)."""
         if all(c in frame.columns for c in ("vx", "vy", "vz")):
-            return frame.velocities
-        return np.full((frame.natoms, 3), np.nan)
+            return tuple(np.asarray(frame.columns[c], dtype=np.float64)
+                         for c in ("vx", "vy", "vz"))
+        nan = np.full(frame.natoms, np.nan)
+        return nan, nan, nan
 
-    def _kinetic_energy(self, frame, rad: np.ndarray, vel: np.ndarray) -> float:
+    def _kinetic_energy(self, frame, rad: np.ndarray, vel) -> float:
         if "mass" in frame.columns:
             m = np.asarray(frame.columns["mass"], dtype=np.float64)
         elif self.config.density is not None:
             m = self.config.density * (4.0 / 3.0) * np.pi * rad**3
         else:
             return float("nan")
-        return float(0.5 * np.sum(m * np.einsum("ij,ij->i", vel, vel)))
+        vx, vy, vz = vel
+        return float(0.5 * (np.dot(m, vx * vx) + np.dot(m, vy * vy) + np.dot(m, vz * vz)))
 
     def process(self, frame) -> None:
         """Consume one frame; its events go to the buffers (see :meth:`flush`).
@@ -281,14 +286,18 @@ class EventExtractor:
             keep = (ov > tol) | ((cand_to_prev >= 0) & (ov > -tol))
         else:
             keep = ov > 0.0
+        # cp and nv stay candidate-indexed (only begins use them): ``sel`` maps kept -> candidate
+        sel = None
         if not keep.all():
-            ci, cj, ov, cp, nv = ci[keep], cj[keep], ov[keep], cp[keep], nv[keep]
-            keys, cand_to_prev = keys[keep], cand_to_prev[keep]
+            sel = np.flatnonzero(keep)
+            ci, cj, ov = ci[sel], cj[sel], ov[sel]
+            keys, cand_to_prev = keys[sel], cand_to_prev[sel]
         prev_kept = np.zeros(self.open_keys.shape[0], dtype=bool)
         prev_kept[cand_to_prev[cand_to_prev >= 0]] = True
 
         # Membership changes against the previous frame.
-        if first:
+        same_set = ids.shape == self.prev_ids.shape and np.array_equal(ids, self.prev_ids)
+        if first or same_set:
             entered = np.zeros(ids.shape[0], dtype=bool)
         else:
             entered = ~_isin_sorted(ids, self.prev_ids)
@@ -299,18 +308,24 @@ class EventExtractor:
         else:
             b = np.flatnonzero(new)
             bi, bj = ci[b], cj[b]
+            bc = b if sel is None else sel[b]  # candidate index of each begin
             begin_flags = np.where(entered[bi] | entered[bj], FLAG_MEMBERSHIP, 0).astype(np.int8)
             begin_flags |= gap_flag
-            vn = np.einsum("ij,ij->i", vel[bi] - vel[bj], nv[b])
+            vx, vy, vz = vel
+            vn = ((vx[bi] - vx[bj]) * nv[bc, 0] + (vy[bi] - vy[bj]) * nv[bc, 1]
+                  + (vz[bi] - vz[bj]) * nv[bc, 2])
             self._emit("contact_begin", step=step, time=time, i=ids[bi], j=ids[bj],
-                       cx=cp[b, 0], cy=cp[b, 1], cz=cp[b, 2], overlap=ov[b], vn=vn,
+                       cx=cp[bc, 0], cy=cp[bc, 1], cz=cp[bc, 2], overlap=ov[b], vn=vn,
                        flags=begin_flags)
         # -- ends
         e = np.flatnonzero(~prev_kept)
         if e.size:
             ek = self.open_keys[e]
             ei, ej = ek >> 32, ek & 0xFFFFFFFF
-            left = ~(_isin_sorted(ei, ids) & _isin_sorted(ej, ids))
+            if same_set:
+                left = np.zeros(e.size, dtype=bool)
+            else:
+                left = ~(_isin_sorted(ei, ids) & _isin_sorted(ej, ids))
             eflags = self.open_flags[e] | gap_flag
             eflags = eflags | np.where(left, FLAG_MEMBERSHIP, 0).astype(np.int8)
             eb = self.open_begin[e]
@@ -338,15 +353,18 @@ class EventExtractor:
         n_exits = 0
         z = pos[:, 2]
         if cfg.base_z is not None and not first and ids.size and self.prev_ids.size:
-            loc = np.searchsorted(self.prev_ids, ids)
-            loc = np.minimum(loc, self.prev_ids.shape[0] - 1)
-            both = self.prev_ids[loc] == ids
-            crossed = both & (self.prev_z[loc] >= cfg.base_z) & (z < cfg.base_z)
+            if same_set:
+                crossed = (self.prev_z >= cfg.base_z) & (z < cfg.base_z)
+            else:
+                loc = np.searchsorted(self.prev_ids, ids)
+                loc = np.minimum(loc, self.prev_ids.shape[0] - 1)
+                both = self.prev_ids[loc] == ids
+                crossed = both & (self.prev_z[loc] >= cfg.base_z) & (z < cfg.base_z)
             x = np.flatnonzero(crossed)
             n_exits = int(x.size)
             if n_exits:
                 self._emit("exit", step=step, time=time, id=ids[x], x=pos[x, 0], y=pos[x, 1],
-                           z=pos[x, 2], vx=vel[x, 0], vy=vel[x, 1], vz=vel[x, 2])
+                           z=pos[x, 2], vx=vel[0][x], vy=vel[1][x], vz=vel[2][x])
         # -- flow
         ke = self._kinetic_energy(frame, rad, vel)
         kinds = self.clogs.update(ke, n_exits, ids.shape[0])
@@ -370,7 +388,7 @@ class EventExtractor:
                    ncontacts=keys.shape[0], kinetic_energy=ke, gap=int(gap))
         if cfg.sample_every and self.n_frames % cfg.sample_every == 0:
             self._emit("samples", step=step, time=time, id=ids, x=pos[:, 0], y=pos[:, 1],
-                       z=pos[:, 2], vx=vel[:, 0], vy=vel[:, 1], vz=vel[:, 2], radius=rad)
+                       z=pos[:, 2], vx=vel[0], vy=vel[1], vz=vel[2], radius=rad)
         self.prev_ids = ids
         self.prev_z = np.ascontiguousarray(z)
         self.last_step = step

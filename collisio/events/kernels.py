@@ -14,12 +14,15 @@ key is sorting by ``(id_i, id_j)``.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numba import njit
 
 from collisio.errors import ParameterError
 
-__all__ = ["KEY_SHIFT", "find_contacts", "match_sorted", "pair_keys", "split_keys"]
+__all__ = ["KEY_SHIFT", "find_contacts", "match_sorted", "pair_keys", "pair_tolerance_kernel",
+           "split_keys"]
 
 #: Pair keys are ``id_i << KEY_SHIFT | id_j``; ids must be below ``2**31``.
 KEY_SHIFT = 32
@@ -388,6 +391,48 @@ def _match_kernel(prev, cur):  # pragma: no cover - compiled
             a += 1
             b += 1
     return cur_to_prev, prev_kept
+
+
+@njit(cache=True)
+def _quantum(v, digits, pow10):  # pragma: no cover - compiled
+    """``10**(floor(log10|v|) - digits + 1)`` by table look-up (``pow10[k] = 10**(k - 400)``)."""
+    a = abs(v)
+    if a == 0.0 or not np.isfinite(a):
+        return 0.0
+    e2 = math.frexp(a)[1]  # a = m 2**e2, 0.5 <= m < 1
+    e = int(np.floor((e2 - 1) * 0.30102999566398120)) + 400
+    e = min(max(e, 1), pow10.shape[0] - 2)
+    while e + 1 < pow10.shape[0] and a >= pow10[e + 1]:
+        e += 1
+    while e > 0 and a < pow10[e]:
+        e -= 1
+    k = e - (digits - 1)
+    return pow10[k] if k >= 0 else 0.0
+
+
+@njit(cache=True)
+def pair_tolerance_kernel(pos, ii, jj, digits):  # pragma: no cover - compiled
+    """Rounding bound of each pair's distance; see :func:`collisio.events.precision.pair_tolerance`.
+
+    Quanta are computed once per particle that appears in a pair.
+    """
+    n = pos.shape[0]
+    pow10 = np.empty(720)
+    for k in range(720):
+        pow10[k] = 10.0 ** (k - 400)
+    q = np.full((n, 3), -1.0)
+    out = np.empty(ii.shape[0])
+    for p in range(ii.shape[0]):
+        s2 = 0.0
+        for r in (ii[p], jj[p]):
+            if q[r, 0] < 0.0:
+                for a in range(3):
+                    q[r, a] = _quantum(pos[r, a], digits, pow10)
+        for a in range(3):
+            h = 0.5 * (q[ii[p], a] + q[jj[p], a])
+            s2 += h * h
+        out[p] = np.sqrt(s2)
+    return out
 
 
 def _as3(a: np.ndarray | tuple, name: str, dtype) -> np.ndarray:

@@ -88,11 +88,14 @@ def pair_tolerance(positions: np.ndarray, i: np.ndarray, j: np.ndarray, digits: 
     Returns
     -------
     ndarray, shape (M,), float64
-        ``sqrt(sum_a ((q_i[a] + q_j[a]) / 2)**2)``, m.
+        ``sqrt(sum_a ((q_i[a] + q_j[a]) / 2)**2)``, m, with ``q`` as in
+        :func:`coordinate_quantum` (computed by a numba kernel).
     """
-    q = coordinate_quantum(positions, digits)
-    s = 0.5 * (q[i] + q[j])
-    return np.sqrt(np.einsum("ij,ij->i", s, s))
+    from collisio.events.kernels import pair_tolerance_kernel
+
+    pos = np.ascontiguousarray(positions, dtype=np.float64)
+    return pair_tolerance_kernel(pos, np.ascontiguousarray(i, dtype=np.int64),
+                                 np.ascontiguousarray(j, dtype=np.int64), int(digits))
 
 
 def resolve_correction(correction: str | None, digits: int | None) -> str:

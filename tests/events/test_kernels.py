@@ -123,3 +123,18 @@ def test_pair_keys_roundtrip_and_order():
     assert ii.tolist() == i.tolist() and jj.tolist() == j.tolist()
     with pytest.raises(ParameterError):
         pair_keys(np.array([2**31]), np.array([2**31 + 1]))
+
+
+def test_pair_tolerance_equals_numpy_formula():
+    from collisio.events.precision import coordinate_quantum, pair_tolerance
+
+    rng = np.random.default_rng(2)
+    pos = rng.uniform(-0.2, 0.2, (300, 3)) * 10.0 ** rng.integers(-3, 1, (300, 3))
+    i = rng.integers(0, 300, 500)
+    j = rng.integers(0, 300, 500)
+    for digits in (6, 8):
+        q = coordinate_quantum(pos, digits)
+        want = np.sqrt((((q[i] + q[j]) / 2) ** 2).sum(axis=1))
+        np.testing.assert_allclose(pair_tolerance(pos, i, j, digits), want, rtol=1e-12)
+    # %g of 0.025 m: quantum 1e-7 m per coordinate
+    assert coordinate_quantum(np.array([0.025]), 6)[0] == pytest.approx(1e-7, rel=1e-12)
