@@ -444,6 +444,15 @@ class DumpTrajectory(Sequence[Frame]):
             return self._stream(t)
         return self._records(self._sel, threads=t)
 
+    def close(self) -> None:
+        """Nothing stays open between reads; kept for API symmetry (and ``with``)."""
+
+    def __enter__(self) -> DumpTrajectory:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
     def __repr__(self) -> str:
         n = len(self) if self._index is not None else "?"
         return (
