@@ -68,7 +68,13 @@ def cli(ctx: click.Context, verbose: int, quiet: bool, debug: bool) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Entry point of the console script; maps user errors to one line and exit code 2."""
+    """Entry point of the console script; maps user errors to one line and exit code 2.
+
+    User errors are :class:`~collisio.errors.CollisioError` (bad input files,
+    parameters, stores) and click's usage errors (a bad flag or value): each is
+    printed as one ``collisio: error: ...`` line on stderr, without traceback
+    unless ``--debug``.  Ctrl-C exits with 130.
+    """
     debug = "--debug" in (argv if argv is not None else sys.argv[1:])
     try:
         cli.main(args=argv, prog_name="collisio", standalone_mode=False)
@@ -76,7 +82,10 @@ def main(argv: list[str] | None = None) -> int:
         click.echo("collisio: aborted", err=True)
         return 130
     except click.ClickException as exc:
-        exc.show()
+        hint = ""
+        if isinstance(exc, click.UsageError) and exc.ctx is not None:
+            hint = f" (see '{exc.ctx.command_path} --help')"
+        click.echo(f"collisio: error: {exc.format_message()}{hint}", err=True)
         return 2
     except click.exceptions.Exit as exc:
         return int(exc.exit_code or 0)

@@ -1,0 +1,79 @@
+"""Benchmark (not a test): a re-run of ``collisio analyze`` with another window or binning.
+
+Three runs of the real CLI, each in a fresh process, timed end to end (wall):
+
+1. ``first``: a fresh OUT (parse + contacts + events + store + observables);
+2. ``re-run``: the same OUT with another window and lag binning (the store is
+   reused: only the events are replayed);
+3. ``fresh``: a new OUT with those same settings (what the re-run must equal).
+
+It prints the three times, the ratio first / re-run, and whether the re-run's
+``--json`` equals the fresh run's.  Input: by default the readers' benchmark
+dump (``python benchmarks/make_dumps.py``: 10,000 particles x 200 frames,
+``%g``), else the D = 3 d fixture.
+
+Usage::
+
+    .venv/bin/python tests/cli/bench_rerun.py [--dump PATH] [--keep DIR]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[2]
+BIG = REPO / "benchmarks" / "data" / "silo_10000_g.liggghts"
+FIXTURE = REPO / "fixtures" / "silo_D3_clog" / "traj.dump.gz"
+#: Geometry of the synthetic benchmark slab (box 0..0.071 m wide, base at z = 0).
+BIG_FLAGS = ["--dt", "1e-5", "--outlet-width", "0.006", "--outlet-center", "0.0355",
+             "--base-z", "0", "--density", "2500", "--friction", "0.5"]
+OTHER = ["--window-height", "0.012", "--lag-bins-per-decade", "5"]
+
+
+def _collisio(args: list[str]) -> tuple[float, dict]:
+    exe = Path(sys.executable).with_name("collisio")
+    t0 = time.perf_counter()
+    proc = subprocess.run([str(exe), "-q", "analyze", *args, "--json"], capture_output=True,
+                          text=True, check=False)
+    elapsed = time.perf_counter() - t0
+    if proc.returncode != 0:
+        raise SystemExit(f"collisio failed ({proc.returncode}): {proc.stderr.strip()}")
+    return elapsed, json.loads(proc.stdout)
+
+
+def main(argv: list[str] | None = None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--dump", type=Path, default=None)
+    ap.add_argument("--keep", type=Path, default=None, help="keep the outputs here")
+    ns = ap.parse_args(argv)
+    dump = ns.dump or (BIG if BIG.exists() else FIXTURE)
+    flags = BIG_FLAGS if dump == BIG else []
+    work = ns.keep or Path(tempfile.mkdtemp(prefix="collisio-bench-"))
+    work.mkdir(parents=True, exist_ok=True)
+    try:
+        size = os.path.getsize(dump)
+        print(f"input {dump} ({size / 1e6:.1f} MB)")
+        t_first, _ = _collisio([str(dump), "-o", str(work / "out"), *flags])
+        t_rerun, rerun = _collisio([str(dump), "-o", str(work / "out"), *flags, *OTHER])
+        t_fresh, fresh = _collisio([str(dump), "-o", str(work / "fresh"), *flags, *OTHER])
+        rate = size / 1e6 / t_first
+        print(f"first run (fresh store)         {t_first:8.2f} s  ({rate:.1f} MB/s)")
+        print(f"re-run, other window + bins     {t_rerun:8.2f} s")
+        print(f"fresh run with those settings   {t_fresh:8.2f} s")
+        print(f"speed-up of the re-run          {t_first / t_rerun:8.1f} x  (target >= 10 x)")
+        print(f"re-run --json == fresh --json   {rerun == fresh}")
+    finally:
+        if ns.keep is None:
+            shutil.rmtree(work, ignore_errors=True)
+
+
+if __name__ == "__main__":
+    main()
