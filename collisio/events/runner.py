@@ -25,15 +25,23 @@ __all__ = ["HEAD_BYTES", "fingerprint", "run"]
 HEAD_BYTES = 65536
 
 
+def _head_hash(path: str | os.PathLike[str], nbytes: int) -> str:
+    with open(path, "rb") as fh:
+        return hashlib.sha256(fh.read(nbytes)).hexdigest()
+
+
 def fingerprint(paths: Sequence[str | os.PathLike[str]]) -> list[dict[str, Any]]:
-    """``[{"path", "size", "head_sha256"}]`` of each input file."""
+    """``[{"path", "size", "head_bytes", "head_sha256"}]`` of each input file.
+
+    ``head_sha256`` hashes the first ``head_bytes = min(size, HEAD_BYTES)`` bytes.
+    """
     out = []
     for p in paths:
         ap = Path(p).resolve()
-        with open(ap, "rb") as fh:
-            head = fh.read(HEAD_BYTES)
-        out.append({"path": str(ap), "size": ap.stat().st_size,
-                    "head_sha256": hashlib.sha256(head).hexdigest()})
+        size = ap.stat().st_size
+        nb = min(size, HEAD_BYTES)
+        out.append({"path": str(ap), "size": size, "head_bytes": nb,
+                    "head_sha256": _head_hash(ap, nb)})
     return out
 
 
@@ -45,8 +53,7 @@ def _check_grown(store_path: Path, old: list[dict[str, Any]], new: list[dict[str
         if o["path"] != n["path"]:
             raise StoreError(f"{store_path}: store was built from {o['path']}, not "
                              f"{n['path']}; analyze into a new store (or rebuild=True)")
-        if n["size"] < o["size"] or (
-                o["size"] >= HEAD_BYTES and o["head_sha256"] != n["head_sha256"]):
+        if n["size"] < o["size"] or _head_hash(n["path"], o["head_bytes"]) != o["head_sha256"]:
             raise StoreError(f"{store_path}: {n['path']} changed since the store was built "
                              "(shrunk or rewritten, not appended to); rebuild=True / --rebuild")
 
