@@ -89,6 +89,9 @@ def test_sidecar_is_complete(run) -> None:
     assert stages["record"]["steps"] == TINY.record_steps
     assert stages["flow"]["steps"] == TINY.flow_steps
     assert stages["fill"]["steps"] == len(TINY.batches) * TINY.fill_batch_steps
+    cpu = [stages[k]["cpu_seconds"] for k in ("fill", "settle", "flow", "record")]
+    assert all(c is not None and c >= 0 for c in cpu)
+    assert sum(cpu) <= info["timing"]["cpu_seconds"] + 0.05
 
 
 def test_grain_number_is_conserved_through_reintroduction(run) -> None:

@@ -125,6 +125,16 @@ def is_finished(out_dir: str | os.PathLike[str]) -> bool:
     return (Path(out_dir) / SIDECAR_NAME).is_file()
 
 
+def _process_cpu_seconds(pid: int) -> float | None:
+    """User + system CPU seconds of process ``pid`` so far (Linux ``/proc``), or None."""
+    try:
+        stat = Path(f"/proc/{pid}/stat").read_text()
+    except OSError:
+        return None
+    fields = stat[stat.rindex(")") + 2:].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
 def _estimate_total(p: SiloParams) -> int:
     return (len(p.batches) * p.fill_batch_steps + p.settle_chunk_steps + p.flow_steps
             + p.record_steps)
@@ -148,6 +158,19 @@ class _RunState:
         #: stage -> [LIGGGHTS loop seconds, steps], from the "Loop time of" lines
         self.loop_time: dict[str, list[float]] = {}
         self.cpu_seconds = 0.0
+        #: pid whose CPU time is sampled at each stage change (serial runs only)
+        self.pid: int | None = None
+        self.stage_cpu: dict[str, float] = {}
+        self._cpu_mark = 0.0
+
+    def _charge_cpu(self) -> None:
+        if self.pid is None:
+            return
+        now = _process_cpu_seconds(self.pid)
+        if now is None:
+            return
+        self.stage_cpu[self.stage] = self.stage_cpu.get(self.stage, 0.0) + now - self._cpu_mark
+        self._cpu_mark = now
 
     def feed(self, line: str) -> Progress | None:
         if not self.version and line.startswith("LIGGGHTS ("):
@@ -175,6 +198,8 @@ class _RunState:
                 ke = None
             return Progress(self.step, self.stage, self.total, ke)
         key = words[0]
+        if key in ("STAGE", "DONE"):
+            self._charge_cpu()
         if key == "STAGE":
             self.stage = words[1]
             if self.stage == "flow" and "SETTLED" in self.markers:
@@ -383,6 +408,8 @@ def simulate(params: SiloParams, out_dir: str | os.PathLike[str], *, np: int = 1
                                     stderr=subprocess.STDOUT, text=True, env=env, bufsize=1)
         except OSError as exc:
             raise SimulationError(f"cannot start LIGGGHTS ({' '.join(cmd)}): {exc}") from None
+        if np == 1:
+            state.pid = proc.pid  # stdbuf execs LIGGGHTS: the same process
         try:
             _stream(proc, state, screen, progress)
             rc = proc.wait()
@@ -521,7 +548,10 @@ def _finish(p: SiloParams, out: Path, files: DeckFiles, state: _RunState, cmd: l
                    "cpu_seconds_per_step": state.cpu_seconds / max(rec_end, 1),
                    "load_average_1min": os.getloadavg()[0],
                    "stages": {k: {"loop_seconds": v[0], "steps": int(v[1]),
-                                  "seconds_per_step": v[0] / max(v[1], 1)}
+                                  "seconds_per_step": v[0] / max(v[1], 1),
+                                  "cpu_seconds": state.stage_cpu.get(k),
+                                  "cpu_seconds_per_step": (state.stage_cpu[k] / max(v[1], 1)
+                                                           if k in state.stage_cpu else None)}
                               for k, v in state.loop_time.items()}},
         "parameters": p.to_dict(),
         "collisio_version": _version(),
