@@ -138,3 +138,18 @@ def test_pair_tolerance_equals_numpy_formula():
         np.testing.assert_allclose(pair_tolerance(pos, i, j, digits), want, rtol=1e-12)
     # %g of 0.025 m: quantum 1e-7 m per coordinate
     assert coordinate_quantum(np.array([0.025]), 6)[0] == pytest.approx(1e-7, rel=1e-12)
+
+
+def test_import_compiles_nothing():
+    import subprocess
+    import sys
+
+    code = ("import collisio.events.kernels as k\n"
+            "import collisio.events, collisio.store\n"
+            "names = [n for n in dir(k) if hasattr(getattr(k, n), 'signatures')]\n"
+            "assert names, 'no numba dispatchers found'\n"
+            "print(sum(len(getattr(k, n).signatures) for n in names))\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == "0"
