@@ -64,11 +64,15 @@ class ExtractionProgress:
     def __enter__(self) -> ExtractionProgress:
         self._t0 = time.perf_counter()
         if self.enabled:
-            from tqdm.auto import tqdm
+            import shutil
 
+            from tqdm import tqdm
+
+            # a pty without a size (e.g. under `script`) reports 0 columns: fall back to 100
+            ncols = shutil.get_terminal_size((100, 20)).columns or 100
             self._bar = tqdm(
                 total=self.total_frames, desc=self.desc, unit="frame", file=sys.stderr,
-                dynamic_ncols=True, leave=True,
+                ncols=ncols, leave=True,
                 bar_format="{l_bar}{bar}| {n_fmt}/{total_fmt} frames "
                            "[{elapsed}<{remaining}{postfix}]",
             )
@@ -97,7 +101,7 @@ class ExtractionProgress:
             nbytes = int(round(self.total_bytes * frames / self.total_frames))
         self.bytes += int(nbytes or 0)
         if self._bar is not None:
-            self._bar.set_postfix_str(f", {self.mb_per_s:.0f} MB/s", refresh=False)
+            self._bar.set_postfix_str(f"{self.mb_per_s:.1f} MB/s", refresh=False)
             self._bar.update(frames)
 
     def __call__(self, frames_done: int, frames_total: int | None = None) -> None:

@@ -161,3 +161,36 @@ def test_fixture_info_json():
     assert info["columns"] == ["id", "type", "x", "y", "z", "vx", "vy", "vz", "fx", "fy", "fz",
                                "omegax", "omegay", "omegaz", "radius"]
     assert (info["natoms_min"], info["natoms_max"]) == (68, 74)  # grains in the record region
+
+
+def test_progress_bar_on_a_real_terminal(run_dir, tmp_path):
+    """Under a pseudo-terminal (120 columns) the bar shows frames, MB/s and the ETA field."""
+    import fcntl
+    import os
+    import pty
+    import struct
+    import sys
+    import termios
+
+    exe = str(Path(sys.executable).with_name("collisio"))
+    args = [exe, "analyze", str(run_dir / "dump.liggghts"), "-o", str(tmp_path / "o"),
+            "--dt", "1e-5", *FLAGS]
+    pid, fd = pty.fork()
+    if pid == 0:  # pragma: no cover - the child
+        os.execv(exe, args)
+    fcntl.ioctl(fd, termios.TIOCSWINSZ, struct.pack("HHHH", 30, 120, 0, 0))
+    chunks = []
+    while True:
+        try:
+            data = os.read(fd, 65536)
+        except OSError:
+            break
+        if not data:
+            break
+        chunks.append(data)
+    _, status = os.waitpid(pid, 0)
+    assert os.waitstatus_to_exitcode(status) == 0
+    screen = b"".join(chunks).decode(errors="replace").replace("\r", "\n")
+    final = [ln for ln in screen.splitlines() if ln.startswith("extracting: 100%")]
+    assert final, screen
+    assert "30/30 frames [" in final[-1] and "<00:00" in final[-1] and "MB/s]" in final[-1]
