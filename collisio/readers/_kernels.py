@@ -170,6 +170,23 @@ def eisel_lemire(mant, q):
 
 
 @njit(cache=True, nogil=True)
+def _digits(buf, p, mant):
+    """Accumulate the decimal digits from `p` into `mant`, two per step (a shorter
+    dependency chain of multiplications); return the end and the new `mant`."""
+    ten = np.uint64(10)
+    hundred = np.uint64(100)
+    while True:
+        a = np.int64(buf[p]) - 48
+        if a < 0 or a > 9:
+            return p, mant
+        b = np.int64(buf[p + 1]) - 48  # safe: a digit is never the buffer's last byte
+        if b < 0 or b > 9:
+            return p + 1, mant * ten + np.uint64(a)
+        mant = mant * hundred + np.uint64(a * 10 + b)
+        p += 2
+
+
+@njit(cache=True, nogil=True)
 def _is_sep(ch):
     return ch == 32 or ch == 9 or ch == 13  # space, tab, CR
 
@@ -239,8 +256,6 @@ def parse_table(buf, start, row0, nrows, ncols, out, maxmant, fb_start, fb_end, 
     nfb = nfb0
     k = row0 * ncols
     two53 = np.uint64(9007199254740992)
-    ten = np.uint64(10)
-    zero = np.uint64(0)
     for r in range(row0, nrows):
         if p >= n:
             return ERR_EOF, r, p, nfb
@@ -256,26 +271,27 @@ def parse_table(buf, start, row0, nrows, ncols, out, maxmant, fb_start, fb_end, 
             if neg or ch == 43:
                 p += 1
             mant = np.uint64(0)
-            ndig = 0  # digit characters
-            nsig = 0  # significant digits: those from the first non-zero one on
             q = 0
-            d = np.int64(buf[p]) - 48
-            while d >= 0 and d <= 9:
-                mant = mant * ten + np.uint64(d)
-                ndig += 1
-                nsig += mant != zero
+            d0 = p
+            while buf[p] == 48:  # leading zeros: no significant digit yet
                 p += 1
-                d = np.int64(buf[p]) - 48
-            if d == -2:  # '.'
+            s0 = p
+            p, mant = _digits(buf, p, mant)
+            nsig = p - s0  # significant digits (trailing zeros included)
+            if buf[p] == 46:  # '.'
                 p += 1
-                d = np.int64(buf[p]) - 48
-                while d >= 0 and d <= 9:
-                    mant = mant * ten + np.uint64(d)
-                    ndig += 1
-                    nsig += mant != zero
-                    q -= 1
-                    p += 1
-                    d = np.int64(buf[p]) - 48
+                if nsig == 0:  # "0.000123": zeros after the point are not significant
+                    s0 = p
+                    while buf[p] == 48:
+                        p += 1
+                    q -= p - s0
+                s1 = p
+                p, mant = _digits(buf, p, mant)
+                q -= p - s1
+                nsig += p - s1
+                ndig = p - d0 - 1  # digit characters (without the point)
+            else:
+                ndig = p - d0
             if ndig == 0:
                 return ERR_BAD_NUMBER, r, tok, nfb
             ch = buf[p]
