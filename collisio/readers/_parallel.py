@@ -140,20 +140,22 @@ def parallel_items(
     with ThreadPoolExecutor(max_workers=threads) as pool:
         pending: deque = deque()
         it = iter(ranges)
-        for r in it:
-            pending.append(pool.submit(_parse_range, path, r[0], r[1], build))
-            if len(pending) >= 2 * threads:
-                break
-        while pending:
-            items, err = pending.popleft().result()
-            nxt = next(it, None)
-            if nxt is not None:
-                pending.append(pool.submit(_parse_range, path, nxt[0], nxt[1], build))
-            yield from items
-            if err is not None:
-                for fut in pending:
-                    fut.cancel()
-                raise err
+        try:
+            for r in it:
+                pending.append(pool.submit(_parse_range, path, r[0], r[1], build))
+                if len(pending) >= 2 * threads:
+                    break
+            while pending:
+                items, err = pending.popleft().result()
+                nxt = next(it, None)
+                if nxt is not None:
+                    pending.append(pool.submit(_parse_range, path, nxt[0], nxt[1], build))
+                yield from items
+                if err is not None:
+                    raise err
+        finally:  # an error, or the caller stopped early: drop the work not started
+            for fut in pending:
+                fut.cancel()
 
 
 class ReadAhead:
