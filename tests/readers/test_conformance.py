@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import threading
 from unittest import mock
 
 import numpy as np
@@ -115,3 +116,16 @@ class TestConformance:
         a = [f.step for f in opened]
         b = [f.step for f in opened]
         assert a == b == [f.step for f in REF]
+
+    def test_early_stop_leaves_no_threads(self, opened):
+        before = threading.active_count()
+        it = opened.iter_frames(threads=2)
+        assert next(it).step == REF[0].step
+        it.close()
+        assert threading.active_count() == before
+
+
+def test_multi_file_order_is_by_first_step(tmp_path):
+    paths = _write("multi", tmp_path)
+    traj = open_dump(list(reversed(paths)))
+    assert [p.rsplit("/", 1)[1] for p in traj.files] == ["run_c.dump", "run_b.dump", "run_a.dump"]
