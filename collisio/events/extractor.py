@@ -32,7 +32,7 @@ import numpy as np
 from collisio.errors import DumpFormatError, ParameterError
 from collisio.events.clogs import CLOG_ENERGY, ClogDetector, sidecar_flow_events
 from collisio.events.guards import DataQualityWarning
-from collisio.events.kernels import find_contacts, match_sorted, pair_keys
+from collisio.events.kernels import contact_geometry, find_contacts, match_sorted, pair_keys
 from collisio.events.precision import DEFAULT_WIDTH, max_quantum, pair_tolerance
 from collisio.events.schema import (
     FLAG_GAP,
@@ -257,7 +257,16 @@ class EventExtractor:
         if ids.size > 1 and not np.all(ids[1:] > ids[:-1]):
             raise DumpFormatError(where, None,
                                   f"frame at step {step}: ids are not strictly increasing")
-        pos = frame.positions
+        if frame.tilt is not None and np.any(np.asarray(frame.tilt) != 0) and any(frame.periodic):
+            raise DumpFormatError(
+                where, None,
+                f"frame at step {step}: triclinic box (tilt {tuple(frame.tilt)}) with periodic "
+                "axes; minimum images across a tilted box are not supported: dump an "
+                "orthogonal box or make the tilted axes non-periodic")
+        try:
+            pos = frame.positions
+        except KeyError as exc:
+            raise DumpFormatError(where, None, str(exc.args[0])) from None
         rad = self._radius(frame)
         vel = self._velocities(frame)
         time = step * cfg.dt
@@ -278,16 +287,18 @@ class EventExtractor:
             margin = cfg.width * 2.0 * max_quantum(pos, frame.box, digits)
         else:
             margin = 0.0
-        ci, cj, ov, cp, nv = find_contacts(pos, rad, frame.box, frame.periodic, margin)
-        keys = pair_keys(ids[ci], ids[cj])
+        try:
+            ci, cj, ov, _, _ = find_contacts(pos, rad, frame.box, frame.periodic, margin,
+                                             geometry=False)
+            keys = pair_keys(ids[ci], ids[cj])
+        except ParameterError as exc:
+            raise DumpFormatError(where, None, f"frame at step {step}: {exc}") from None
         cand_to_prev, _ = match_sorted(self.open_keys, keys)
         if cfg.correction == "hysteresis":
             tol = cfg.width * pair_tolerance(pos, ci, cj, digits)
             keep = (ov > tol) | ((cand_to_prev >= 0) & (ov > -tol))
         else:
             keep = ov > 0.0
-        # cp and nv stay candidate-indexed (only begins use them): ``sel`` maps kept -> candidate
-        sel = None
         if not keep.all():
             sel = np.flatnonzero(keep)
             ci, cj, ov = ci[sel], cj[sel], ov[sel]
@@ -308,14 +319,14 @@ class EventExtractor:
         else:
             b = np.flatnonzero(new)
             bi, bj = ci[b], cj[b]
-            bc = b if sel is None else sel[b]  # candidate index of each begin
+            cp, nv = contact_geometry(pos, rad, frame.box, frame.periodic, bi, bj)
             begin_flags = np.where(entered[bi] | entered[bj], FLAG_MEMBERSHIP, 0).astype(np.int8)
             begin_flags |= gap_flag
             vx, vy, vz = vel
-            vn = ((vx[bi] - vx[bj]) * nv[bc, 0] + (vy[bi] - vy[bj]) * nv[bc, 1]
-                  + (vz[bi] - vz[bj]) * nv[bc, 2])
+            vn = ((vx[bi] - vx[bj]) * nv[:, 0] + (vy[bi] - vy[bj]) * nv[:, 1]
+                  + (vz[bi] - vz[bj]) * nv[:, 2])
             self._emit("contact_begin", step=step, time=time, i=ids[bi], j=ids[bj],
-                       cx=cp[bc, 0], cy=cp[bc, 1], cz=cp[bc, 2], overlap=ov[b], vn=vn,
+                       cx=cp[:, 0], cy=cp[:, 1], cz=cp[:, 2], overlap=ov[b], vn=vn,
                        flags=begin_flags)
         # -- ends
         e = np.flatnonzero(~prev_kept)

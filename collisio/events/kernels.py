@@ -1,7 +1,7 @@
 """numba kernels: contact search with a cell list, and a sorted-merge diff of contact sets.
 
 Both kernels take arrays and return arrays.  They are decorated with
-``@njit(cache=True)`` and therefore compile on their first call (never at
+``@njit(cache=True, nogil=True)`` and therefore compile on their first call (never at
 import); the compiled code is cached on disk beside this module.  The public
 wrappers (:func:`find_contacts`, :func:`match_sorted`) validate their input and
 carry the documentation; the ``_*_kernel`` functions are the compiled tier.
@@ -21,22 +21,22 @@ from numba import njit
 
 from collisio.errors import ParameterError
 
-__all__ = ["KEY_SHIFT", "find_contacts", "match_sorted", "pair_keys", "pair_tolerance_kernel",
-           "split_keys"]
+__all__ = ["KEY_SHIFT", "contact_geometry", "find_contacts", "match_sorted", "pair_keys",
+           "pair_tolerance_kernel", "split_keys"]
 
 #: Pair keys are ``id_i << KEY_SHIFT | id_j``; ids must be below ``2**31``.
 KEY_SHIFT = 32
 _MAX_ID = 2**31 - 1
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _grow(a, n):  # pragma: no cover - compiled
     out = np.empty((n,) + a.shape[1:], dtype=a.dtype)
     out[: a.shape[0]] = a
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _bin(pos, lo, length, periodic, origin, csize, ncell, perm, w, cell):  # pragma: no cover
     """Wrap positions into the box on periodic axes (into ``w``) and bin them (``cell``)."""
     inv_l = np.zeros(3)
@@ -62,7 +62,7 @@ def _bin(pos, lo, length, periodic, origin, csize, ncell, perm, w, cell):  # pra
         cell[i] = (k0 * ncell[p1] + k1) * ncell[p2] + k2
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _gather(cell, start, w, radius, half_margin, perm, n1, n2, order, s0, s1, s2, sr, c0a, c1a,
             c2a):  # pragma: no cover - compiled
     """Counting sort by cell: ``order`` and the cell-sorted coordinates, radii and cells."""
@@ -85,7 +85,7 @@ def _gather(cell, start, w, radius, half_margin, perm, n1, n2, order, s0, s1, s2
         c2a[t] = c % n2
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _strip_search(s0, s1, s2, sr, start, c0a, c1a, c2a, n0, n1, n2, L0, L1, L2, w0, w1, w2,
                   m0, m1, m2, pa, pb):  # pragma: no cover - compiled
     """Pairs (in cell-sorted order) closer than ``sr[a] + sr[b]``.
@@ -197,7 +197,7 @@ def _strip_search(s0, s1, s2, sr, start, c0a, c1a, c2a, n0, n1, n2, L0, L1, L2, 
     return k
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _contacts_kernel(pos, radius, lo, hi, periodic, margin):  # pragma: no cover - compiled
     """Cell-list contact search; see :func:`find_contacts` for the contract."""
     n = pos.shape[0]
@@ -304,13 +304,30 @@ def _contacts_kernel(pos, radius, lo, hi, periodic, margin):  # pragma: no cover
     jj = np.empty(k, dtype=np.int64)
     _sort_pairs(order, pa, pb, k, n, ii, jj)
     ov = np.empty(k)
-    cp = np.empty((k, 3))
-    nv = np.empty((k, 3))
-    _pair_geometry(w, radius, ii, jj, lo, length, periodic, ov, cp, nv)
-    return ii, jj, ov, cp, nv
+    _pair_overlap(w, radius, ii, jj, length, periodic, ov)
+    return ii, jj, ov
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
+def _pair_overlap(w, radius, ii, jj, length, periodic, ov):  # pragma: no cover - compiled
+    """``r_i + r_j - |x_j - x_i|`` (minimum image) of each pair."""
+    inv_l = np.zeros(3)
+    for a in range(3):
+        if periodic[a]:
+            inv_l[a] = 1.0 / length[a]
+    for p in range(ii.shape[0]):
+        i = ii[p]
+        j = jj[p]
+        d2 = 0.0
+        for a in range(3):
+            dd = w[j, a] - w[i, a]
+            if periodic[a]:
+                dd -= np.rint(dd * inv_l[a]) * length[a]
+            d2 += dd * dd
+        ov[p] = radius[i] + radius[j] - np.sqrt(d2)
+
+
+@njit(cache=True, nogil=True)
 def _sort_pairs(order, pa, pb, k, n, ii, jj):  # pragma: no cover - compiled
     """Map cell-sorted pairs to rows (i < j), counting-sort by i, insertion-sort j per i."""
     rs = np.zeros(n + 1, dtype=np.int64)
@@ -338,7 +355,7 @@ def _sort_pairs(order, pa, pb, k, n, ii, jj):  # pragma: no cover - compiled
             jj[q + 1] = tj
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _pair_geometry(w, radius, ii, jj, lo, length, periodic, ov, cp, nv):  # pragma: no cover
     """Overlap, contact point (midpoint between the surfaces) and unit normal of each pair."""
     d = np.empty(3)
@@ -369,7 +386,7 @@ def _pair_geometry(w, radius, ii, jj, lo, length, periodic, ov, cp, nv):  # prag
             cp[p, a] = v
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _match_kernel(prev, cur):  # pragma: no cover - compiled
     """Sorted merge; see :func:`match_sorted`."""
     n = prev.shape[0]
@@ -393,7 +410,7 @@ def _match_kernel(prev, cur):  # pragma: no cover - compiled
     return cur_to_prev, prev_kept
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _quantum(v, digits, pow10):  # pragma: no cover - compiled
     """``10**(floor(log10|v|) - digits + 1)`` by table look-up (``pow10[k] = 10**(k - 400)``)."""
     a = abs(v)
@@ -410,7 +427,7 @@ def _quantum(v, digits, pow10):  # pragma: no cover - compiled
     return pow10[k] if k >= 0 else 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def pair_tolerance_kernel(pos, ii, jj, digits):  # pragma: no cover - compiled
     """Rounding bound of each pair's distance; see :func:`collisio.events.precision.pair_tolerance`.
 
@@ -448,7 +465,8 @@ def find_contacts(
     box: np.ndarray,
     periodic: tuple[bool, bool, bool] | np.ndarray = (False, False, False),
     margin: float = 0.0,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    geometry: bool = True,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray | None, np.ndarray | None]:
     """Find every pair of spheres closer than ``r_i + r_j + margin``.
 
     Parameters
@@ -466,6 +484,9 @@ def find_contacts(
     margin : float, optional
         Extra distance added to the radius sum, m (>= 0).  0 gives exactly the
         contacts ``|x_i - x_j| < r_i + r_j``.
+    geometry : bool, optional
+        Also return the contact points and normals (else None, None; see
+        :func:`contact_geometry` to get them for a subset of the pairs).
 
     Returns
     -------
@@ -513,7 +534,65 @@ def find_contacts(
                 f"periodic axis {'xyz'[a]} is {hi[a] - lo[a]:.6g} m long, less than twice the "
                 f"contact cut-off {cut:.6g} m; a pair could touch through two images"
             )
-    return _contacts_kernel(pos, rad, lo, hi, per, float(margin))
+    i, j, ov = _contacts_kernel(pos, rad, lo, hi, per, float(margin))
+    if not geometry:
+        return i, j, ov, None, None
+    cp, nv = _geometry(pos, rad, lo, hi, per, i, j)
+    return i, j, ov, cp, nv
+
+
+def _geometry(pos, rad, lo, hi, per, i, j):
+    m = i.shape[0]
+    cp = np.empty((m, 3))
+    nv = np.empty((m, 3))
+    ov = np.empty(m)
+    length = hi - lo
+    w = pos
+    if per.any():  # wrap into the box along periodic axes, as the search does
+        w = pos.copy()
+        for a in np.flatnonzero(per):
+            w[:, a] = lo[a] + np.mod(pos[:, a] - lo[a], length[a])
+    _pair_geometry(w, rad, i, j, lo, length, per, ov, cp, nv)
+    return cp, nv
+
+
+def contact_geometry(
+    positions: np.ndarray,
+    radius: np.ndarray,
+    box: np.ndarray,
+    periodic: tuple[bool, bool, bool] | np.ndarray,
+    i: np.ndarray,
+    j: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Contact point and unit normal of selected pairs (e.g. only the new contacts).
+
+    Parameters
+    ----------
+    positions : ndarray, shape (N, 3), float64
+        Centres, m.
+    radius : ndarray, shape (N,), float64
+        Radii, m.
+    box : ndarray, shape (3, 2)
+        Box bounds, m.
+    periodic : sequence of 3 bool
+        Periodic axes.
+    i, j : ndarray, shape (M,), int64
+        Row indices of the pairs.
+
+    Returns
+    -------
+    contact_point : ndarray, shape (M, 3), float64
+        As in :func:`find_contacts`, m.
+    normal : ndarray, shape (M, 3), float64
+        Unit vector from i to j (minimum image).
+    """
+    pos = np.ascontiguousarray(positions, dtype=np.float64)
+    rad = np.ascontiguousarray(radius, dtype=np.float64)
+    b = np.asarray(box, dtype=np.float64)
+    per = np.ascontiguousarray(np.asarray(periodic, dtype=bool))
+    return _geometry(pos, rad, np.ascontiguousarray(b[:, 0]), np.ascontiguousarray(b[:, 1]),
+                     per, np.ascontiguousarray(i, dtype=np.int64),
+                     np.ascontiguousarray(j, dtype=np.int64))
 
 
 def match_sorted(prev: np.ndarray, cur: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -221,3 +221,19 @@ def test_bad_input_errors(tmp_path):
         extract(nor, tmp_path / "c", dt=1e-5, geometry={}, material={})
     with pytest.raises(ParameterError, match="correction"):
         extract(fr, tmp_path / "d", dt=1e-5, correction="magic")
+
+
+def test_frame_errors_name_the_frame(tmp_path):
+    big = [frame(0, [1, 2**31 + 5], [[0.002, 0.005, 0.005], [0.0029, 0.005, 0.005]])]
+    with pytest.raises(DumpFormatError, match=r"hand: frame at step 0: particle ids must lie"):
+        extract(big, tmp_path / "a", dt=1e-5, geometry={}, material={})
+    f = frame(0, [1, 2], [[0.002, 0.005, 0.005], [0.0029, 0.005, 0.005]],
+              periodic=(True, False, False))
+    tilted = Frame(step=0, box=f.box, periodic=f.periodic, ids=f.ids, columns=f.columns,
+                   tilt=np.array([0.001, 0.0, 0.0]), source="tri")
+    with pytest.raises(DumpFormatError, match="triclinic box"):
+        extract([tilted], tmp_path / "b", dt=1e-5, geometry={}, material={})
+    thin = frame(0, [1, 2], [[0.002, 0.005, 0.005], [0.0029, 0.005, 0.005]],
+                 periodic=(True, False, False), box=np.array([[0, 0.0015], [0, 0.01], [0, 0.01]]))
+    with pytest.raises(DumpFormatError, match="step 0: periodic axis x"):
+        extract([thin], tmp_path / "c", dt=1e-5, geometry={}, material={})

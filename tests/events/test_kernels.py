@@ -153,3 +153,20 @@ def test_import_compiles_nothing():
                          timeout=120)
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip() == "0"
+
+
+def test_geometry_off_and_subset_geometry():
+    from collisio.events.kernels import contact_geometry
+
+    per = (False, True, True)
+    pos, r, box = _random_system(3, 600, per, True)
+    full = find_contacts(pos, r, box, per)
+    i, j, ov, cp, nv = find_contacts(pos, r, box, per, geometry=False)
+    assert cp is None and nv is None
+    np.testing.assert_array_equal(i, full[0])
+    np.testing.assert_array_equal(ov, full[2])
+    sub = np.arange(0, i.size, 3)
+    want = naive.contacts(pos, r, box, per)
+    cps, nvs = contact_geometry(pos, r, box, per, i[sub], j[sub])
+    np.testing.assert_allclose(cps, want[3][sub], atol=1e-15)
+    np.testing.assert_allclose(nvs, want[4][sub], atol=1e-12)
