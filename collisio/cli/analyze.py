@@ -15,7 +15,13 @@ import os
 
 import click
 
-from collisio.cli.options import analysis_options, geometry_options, settings_from_kwargs
+from collisio.cli.options import (
+    analysis_options,
+    extraction_from_kwargs,
+    extraction_options,
+    geometry_options,
+    settings_from_kwargs,
+)
 from collisio.cli.pipeline import analyze_run
 from collisio.cli.progress import ExtractionProgress, progress_enabled
 from collisio.cli.runparams import resolve_run_parameters
@@ -33,21 +39,14 @@ log = logging.getLogger(__name__)
               help="run.json to use (default: beside, or one folder above, the dumps).")
 @geometry_options
 @analysis_options
-@click.option("--sample-every", type=int, default=None,
-              help="Store all particle states every this many frames (for φ, temperature "
-                   "and PDFs; the events layer's default is 100).")
-@click.option("--correction", type=click.Choice(["auto", "hysteresis", "none"]), default="auto",
-              show_default=True, help="Precision correction of contacts (auto: below 10 digits).")
-@click.option("--rebuild", is_flag=True,
-              help="Rebuild the event store if it was made from other inputs or options.")
+@extraction_options
 @click.option("--json", "json_output", is_flag=True,
               help="Print the summary as one JSON object (SI keys) and nothing else.")
 @click.pass_context
 def command(ctx: click.Context, dumps: tuple[str, ...], out_dir: str, sidecar: str | None,
             dt: float | None, outlet_width: float | None, outlet_center: float | None,
             base_z: float | None, diameter: float | None, density: float | None,
-            friction: float | None, sample_every: int | None, correction: str, rebuild: bool,
-            json_output: bool, **kwargs: object) -> None:
+            friction: float | None, json_output: bool, **kwargs: object) -> None:
     """Analyze the trajectory dump files DUMPS (files or globs) of one run.
 
     Geometry and material come from the run.json sidecar beside the dumps; for
@@ -57,16 +56,12 @@ def command(ctx: click.Context, dumps: tuple[str, ...], out_dir: str, sidecar: s
     from collisio.report.summary import format_summary_table
 
     settings = settings_from_kwargs(kwargs)
+    extraction = extraction_from_kwargs(kwargs)
     paths = expand_paths(list(dumps))
     params = resolve_run_parameters(paths, dt=dt, outlet_width=outlet_width,
                                     outlet_center=outlet_center, base_z=base_z,
                                     diameter=diameter, density=density, friction=friction,
                                     sidecar=sidecar)
-    extraction: dict[str, object] = {"correction": correction, "rebuild": rebuild}
-    if sample_every is not None:
-        if sample_every < 0:
-            raise click.BadParameter("must be >= 0", param_hint="--sample-every")
-        extraction["sample_every"] = sample_every
     for name, source in params.sources.items():
         log.info("%s from %s", name, source)
     quiet = bool((ctx.obj or {}).get("quiet"))

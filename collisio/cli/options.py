@@ -9,7 +9,8 @@ import click
 
 from collisio.cli.pipeline import AnalysisSettings
 
-__all__ = ["geometry_options", "analysis_options", "settings_from_kwargs"]
+__all__ = ["geometry_options", "analysis_options", "extraction_options", "settings_from_kwargs",
+           "extraction_from_kwargs"]
 
 F = Callable[..., Any]
 
@@ -58,6 +59,29 @@ analysis_options = _stack(
     click.option("--include-flagged", is_flag=True,
                  help="Also count collisions of particles entering/leaving the dumped set."),
 )
+
+#: Options of the event extraction; changing them later needs --rebuild.
+extraction_options = _stack(
+    click.option("--sample-every", type=click.IntRange(min=0), default=None,
+                 help="Store all particle states every this many frames (for φ, temperature "
+                      "and PDFs; the events layer's default is 100)."),
+    click.option("--correction", type=click.Choice(["auto", "hysteresis", "none"]),
+                 default="auto", show_default=True,
+                 help="Precision correction of contacts (auto: below 10 digits)."),
+    click.option("--rebuild", is_flag=True,
+                 help="Rebuild an event store made from other inputs or options."),
+)
+
+
+def extraction_from_kwargs(kwargs: dict[str, Any]) -> dict[str, Any]:
+    """Pop the extraction options into keywords of :func:`collisio.events.run`."""
+    out: dict[str, Any] = {"correction": kwargs.pop("correction"),
+                           "rebuild": kwargs.pop("rebuild")}
+    every = kwargs.pop("sample_every")
+    if every is not None:
+        out["sample_every"] = every
+    return out
+
 
 _SETTING_KEYS = ("window_width", "window_height", "window_offset_x", "window_offset_z",
                  "window_rule", "vc_band", "lag_bins_per_decade", "u_bin_width",

@@ -141,7 +141,8 @@ def _record(dump_paths: list[str], params: RunParameters, settings: AnalysisSett
 def _store_record(dump_paths: list[str], params: RunParameters,
                   extraction: dict[str, Any]) -> dict[str, Any]:
     """What the event store depends on: inputs (size, mtime), parameters, extraction options."""
-    opts = {k: v for k, v in sorted(extraction.items()) if k != "rebuild"}
+    opts = {"correction": "auto", **{k: v for k, v in extraction.items() if k != "rebuild"}}
+    opts = dict(sorted(opts.items()))
     return json.loads(json.dumps({"inputs": input_fingerprint(dump_paths),
                                   "parameters": params.overrides(), "extraction": opts}))
 
@@ -158,16 +159,16 @@ def _texts(record: list[warnings.WarningMessage]) -> list[str]:
 
 
 def is_done(out_dir: str | os.PathLike[str], dump_paths: list[str], params: RunParameters,
-            settings: AnalysisSettings) -> bool:
-    """True when ``out_dir`` holds results of these inputs, parameters and settings."""
-    p = Path(out_dir) / SUMMARY_NAME
-    if not (p.is_file() and (Path(out_dir) / DATASET_NAME).is_file()):
+            settings: AnalysisSettings, extraction: dict[str, Any] | None = None) -> bool:
+    """True when ``out_dir`` holds results of these inputs, parameters, settings and
+    extraction options (``rebuild`` is never done)."""
+    extraction = dict(extraction or {})
+    if extraction.get("rebuild") or not (Path(out_dir) / DATASET_NAME).is_file():
         return False
-    try:
-        done = json.loads(p.read_text())
-    except (OSError, json.JSONDecodeError):
-        return False
-    return done.get("record") == json.loads(json.dumps(_record(dump_paths, params, settings)))
+    done = _read_summary(Path(out_dir))
+    return (done.get("record") == json.loads(json.dumps(_record(dump_paths, params, settings)))
+            and done.get("store", {}).get("record") == _store_record(dump_paths, params,
+                                                                     extraction))
 
 
 def _atomic_write_text(path: Path, text: str) -> None:

@@ -27,7 +27,12 @@ from typing import Any
 
 import click
 
-from collisio.cli.options import analysis_options, settings_from_kwargs
+from collisio.cli.options import (
+    analysis_options,
+    extraction_from_kwargs,
+    extraction_options,
+    settings_from_kwargs,
+)
 from collisio.cli.pipeline import AnalysisSettings, analyze_run, is_done
 from collisio.errors import CollisioError, ParameterError, SidecarError
 
@@ -85,13 +90,15 @@ def find_runs(run_dirs: list[str], out_dir: str | os.PathLike[str]) -> list[RunS
     return specs
 
 
-def analyze_task(spec: RunSpec, settings: dict[str, Any]) -> dict[str, Any]:
+def analyze_task(spec: RunSpec, settings: dict[str, Any],
+                 extraction: dict[str, Any] | None = None) -> dict[str, Any]:
     """Analyze one run (executed on a dask worker); returns a small picklable record."""
     from collisio.cli.runparams import resolve_run_parameters
 
     t0 = time.perf_counter()
     params = resolve_run_parameters(list(spec.dumps), sidecar=Path(spec.run_dir) / "run.json")
-    result = analyze_run(list(spec.dumps), spec.out_dir, params, AnalysisSettings(**settings))
+    result = analyze_run(list(spec.dumps), spec.out_dir, params, AnalysisSettings(**settings),
+                         extraction=extraction)
     return {"name": spec.name, "out_dir": spec.out_dir, "seconds": time.perf_counter() - t0,
             "summary": result.summary, "pid": os.getpid()}
 
@@ -131,8 +138,9 @@ def _client(scheduler: str | None, workers: int):
 
 
 def sweep(run_dirs: list[str], out_dir: str | os.PathLike[str], *,
-          settings: AnalysisSettings | None = None, scheduler: str | None = None,
-          workers: int = 2, progress: bool = False) -> SweepResult:
+          settings: AnalysisSettings | None = None, extraction: dict[str, Any] | None = None,
+          scheduler: str | None = None, workers: int = 2,
+          progress: bool = False) -> SweepResult:
     """Analyze runs in parallel, then combine and fit them.
 
     Parameters
@@ -143,6 +151,9 @@ def sweep(run_dirs: list[str], out_dir: str | os.PathLike[str], *,
         Output folder: ``runs/<name>/``, ``combined.nc``, ``table1.json``.
     settings : AnalysisSettings, optional
         Window and binning, the same for every run.
+    extraction : dict, optional
+        Event-extraction options for :func:`collisio.events.run` (``sample_every``,
+        ``correction``, ``rebuild``), the same for every run.
     scheduler : str, optional
         Address of an existing dask scheduler; default a new LocalCluster.
     workers : int
@@ -165,7 +176,8 @@ def sweep(run_dirs: list[str], out_dir: str | os.PathLike[str], *,
     todo, skipped = [], []
     for s in specs:
         params = resolve_run_parameters(list(s.dumps), sidecar=Path(s.run_dir) / "run.json")
-        (skipped if is_done(s.out_dir, list(s.dumps), params, settings) else todo).append(s)
+        done = is_done(s.out_dir, list(s.dumps), params, settings, extraction)
+        (skipped if done else todo).append(s)
     analyzed: list[str] = []
     failed: dict[str, str] = {}
     pids: set[int] = set()
@@ -174,8 +186,8 @@ def sweep(run_dirs: list[str], out_dir: str | os.PathLike[str], *,
 
         client, cluster = _client(scheduler, workers)
         try:
-            futures = {client.submit(analyze_task, s, settings.to_dict(), key=f"analyze-{s.name}",
-                                     pure=False): s for s in todo}
+            futures = {client.submit(analyze_task, s, settings.to_dict(), extraction,
+                                     key=f"analyze-{s.name}", pure=False): s for s in todo}
             bar = None
             if progress:
                 from tqdm.auto import tqdm
@@ -240,6 +252,7 @@ def _combine_and_fit(specs: list[RunSpec], out: Path) -> tuple[Path, Path, list[
 @click.option("--workers", type=int, default=None,
               help="Worker processes of the LocalCluster (default: the CPU count).")
 @analysis_options
+@extraction_options
 @click.option("--json", "json_output", is_flag=True, help="Print the outcome as one JSON object.")
 @click.pass_context
 def command(ctx: click.Context, run_dirs: tuple[str, ...], out_dir: str, scheduler: str | None,
@@ -250,8 +263,10 @@ def command(ctx: click.Context, run_dirs: tuple[str, ...], out_dir: str, schedul
     if scheduler and workers:
         raise click.UsageError("give either --scheduler or --workers, not both")
     settings = settings_from_kwargs(kwargs)
+    extraction = extraction_from_kwargs(kwargs)
     quiet = bool((ctx.obj or {}).get("quiet"))
-    res = sweep(list(run_dirs), out_dir, settings=settings, scheduler=scheduler,
+    res = sweep(list(run_dirs), out_dir, settings=settings, extraction=extraction,
+                scheduler=scheduler,
                 workers=workers or (os.cpu_count() or 1),
                 progress=progress_enabled(quiet=quiet, json_output=json_output))
     outcome = {"analyzed": res.analyzed, "skipped": res.skipped, "failed": res.failed,

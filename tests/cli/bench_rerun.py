@@ -8,9 +8,13 @@ Three runs of the real CLI, each in a fresh process, timed end to end (wall):
 3. ``fresh``: a new OUT with those same settings (what the re-run must equal).
 
 It prints the three times, the ratio first / re-run, and whether the re-run's
-``--json`` equals the fresh run's.  Input: by default the readers' benchmark
-dump (``python benchmarks/make_dumps.py``: 10,000 particles x 200 frames,
-``%g``), else the D = 3 d fixture.
+``--json`` equals the fresh run's.  Then the same first run / re-run pair in ONE
+process with the imports already warm (``analyze_run``), which separates the
+work from the interpreter's start-up and imports (numpy, pandas, xarray,
+scipy.stats: seconds on a loaded machine) that every CLI call pays.
+
+Input: by default the readers' benchmark dump (``python benchmarks/make_dumps.py``:
+10,000 particles x 200 frames, ``%g``), else the D = 3 d fixture.
 
 Usage::
 
@@ -49,6 +53,28 @@ def _collisio(args: list[str]) -> tuple[float, dict]:
     return elapsed, json.loads(proc.stdout)
 
 
+def _in_process(dump: Path, flags: list[str], work: Path) -> None:
+    from collisio.cli.pipeline import AnalysisSettings, analyze_run
+    from collisio.cli.runparams import resolve_run_parameters
+
+    kw = {k.lstrip("-").replace("-", "_"): float(v) for k, v in zip(flags[::2], flags[1::2],
+                                                                    strict=True)}
+    kw["outlet_center"] = kw.pop("outlet_center", None)
+    params = resolve_run_parameters([str(dump)], **{k: v for k, v in kw.items()
+                                                   if v is not None})
+    other = AnalysisSettings(window_height=0.012, lag_bins_per_decade=5)
+    analyze_run([str(FIXTURE)], work / "warm", resolve_run_parameters([str(FIXTURE)]))
+    t0 = time.perf_counter()
+    first = analyze_run([str(dump)], work / "inproc", params)
+    t1 = time.perf_counter()
+    again = analyze_run([str(dump)], work / "inproc", params, other)
+    t2 = time.perf_counter()
+    print(f"in one process, imports warm: first {t1 - t0:.2f} s (events "
+          f"{first.extract_seconds:.2f} s), re-run {t2 - t1:.2f} s (events "
+          f"{again.extract_seconds:.2f} s, {again.frames_extracted} frames parsed): "
+          f"{(t1 - t0) / (t2 - t1):.1f} x")
+
+
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--dump", type=Path, default=None)
@@ -70,6 +96,7 @@ def main(argv: list[str] | None = None) -> None:
         print(f"fresh run with those settings   {t_fresh:8.2f} s")
         print(f"speed-up of the re-run          {t_first / t_rerun:8.1f} x  (target >= 10 x)")
         print(f"re-run --json == fresh --json   {rerun == fresh}")
+        _in_process(dump, flags, work)
     finally:
         if ns.keep is None:
             shutil.rmtree(work, ignore_errors=True)

@@ -119,3 +119,20 @@ def test_plot_and_report_of_the_real_sweep(swept, tmp_path):
     m = re.search(r'data-images-loaded="(\d+)" data-images-total="(\d+)"', load.dom)
     assert m and m.group(1) == m.group(2) == "4"
     assert imread(load.screenshot)[..., :3].std() > 0.05
+
+
+def test_done_depends_on_extraction_options(swept):
+    from datafiles import D6_FLOW_TRAJ
+
+    from collisio.cli.pipeline import AnalysisSettings, is_done
+    from collisio.cli.runparams import resolve_run_parameters
+
+    out, _ = swept
+    run_out = out / "runs" / "silo_D6_flow"
+    dumps = [str(D6_FLOW_TRAJ.resolve())]
+    params = resolve_run_parameters(dumps, sidecar=D6_FLOW_RUN / "run.json")
+    assert is_done(run_out, dumps, params, AnalysisSettings())
+    assert is_done(run_out, dumps, params, AnalysisSettings(), {"correction": "auto"})
+    assert not is_done(run_out, dumps, params, AnalysisSettings(), {"sample_every": 10})
+    assert not is_done(run_out, dumps, params, AnalysisSettings(), {"rebuild": True})
+    assert not is_done(run_out, dumps, params, AnalysisSettings(window_height=0.01))
