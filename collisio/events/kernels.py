@@ -412,12 +412,12 @@ def _match_kernel(prev, cur):  # pragma: no cover - compiled
 
 @njit(cache=True, nogil=True)
 def _quantum(v, digits, pow10):  # pragma: no cover - compiled
-    """``10**(floor(log10|v|) - digits + 1)`` by table look-up (``pow10[k] = 10**(k - 400)``)."""
+    """``10**(floor(log10|v|) - digits + 1)`` by table look-up (``pow10[k] = 10**(k - 330)``)."""
     a = abs(v)
     if a == 0.0 or not np.isfinite(a):
         return 0.0
     e2 = math.frexp(a)[1]  # a = m 2**e2, 0.5 <= m < 1
-    e = int(np.floor((e2 - 1) * 0.30102999566398120)) + 400
+    e = int(np.floor((e2 - 1) * 0.30102999566398120)) + 330
     e = min(max(e, 1), pow10.shape[0] - 2)
     while e + 1 < pow10.shape[0] and a >= pow10[e + 1]:
         e += 1
@@ -428,27 +428,34 @@ def _quantum(v, digits, pow10):  # pragma: no cover - compiled
 
 
 @njit(cache=True, nogil=True)
-def pair_tolerance_kernel(pos, ii, jj, digits):  # pragma: no cover - compiled
+def _tolerance_loop(pos, ii, jj, digits, pow10, q, out):  # pragma: no cover - compiled
+    for p in range(ii.shape[0]):
+        i = ii[p]
+        j = jj[p]
+        if q[i, 0] < 0.0:
+            for a in range(3):
+                q[i, a] = _quantum(pos[i, a], digits, pow10)
+        if q[j, 0] < 0.0:
+            for a in range(3):
+                q[j, a] = _quantum(pos[j, a], digits, pow10)
+        h0 = 0.5 * (q[i, 0] + q[j, 0])
+        h1 = 0.5 * (q[i, 1] + q[j, 1])
+        h2 = 0.5 * (q[i, 2] + q[j, 2])
+        out[p] = np.sqrt(h0 * h0 + h1 * h1 + h2 * h2)
+
+
+_POW10 = 10.0 ** (np.arange(639) - 330.0)  # 1e-330 (0 after underflow) .. 1e308
+
+
+def pair_tolerance_kernel(pos: np.ndarray, ii: np.ndarray, jj: np.ndarray,
+                          digits: int) -> np.ndarray:
     """Rounding bound of each pair's distance; see :func:`collisio.events.precision.pair_tolerance`.
 
-    Quanta are computed once per particle that appears in a pair.
+    Quanta are computed once per particle that appears in a pair (numba).
     """
-    n = pos.shape[0]
-    pow10 = np.empty(720)
-    for k in range(720):
-        pow10[k] = 10.0 ** (k - 400)
-    q = np.full((n, 3), -1.0)
+    q = np.full((pos.shape[0], 3), -1.0)
     out = np.empty(ii.shape[0])
-    for p in range(ii.shape[0]):
-        s2 = 0.0
-        for r in (ii[p], jj[p]):
-            if q[r, 0] < 0.0:
-                for a in range(3):
-                    q[r, a] = _quantum(pos[r, a], digits, pow10)
-        for a in range(3):
-            h = 0.5 * (q[ii[p], a] + q[jj[p], a])
-            s2 += h * h
-        out[p] = np.sqrt(s2)
+    _tolerance_loop(pos, ii, jj, int(digits), _POW10, q, out)
     return out
 
 
