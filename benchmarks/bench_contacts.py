@@ -65,14 +65,13 @@ def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--natoms", type=int, default=10_000)
     ap.add_argument("--frames", type=int, default=20)
-    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--repeat", type=int, default=7, help="interleaved rounds")
     ap.add_argument("--interval", type=int, default=20,
                     help="steps between frames in the synthetic flow (changes the diffs)")
     args = ap.parse_args(argv)
     data = load(args.natoms, args.frames, args.interval)
     radius = float(data[0][2][0])
     n_pf = args.natoms * args.frames
-    results: dict[str, float] = {}
 
     # warm-up (compilation is not timed)
     ids, pos, rad, box, per = data[0]
@@ -83,7 +82,7 @@ def main(argv: list[str] | None = None) -> None:
             i, j, *_ = find_contacts(pos, rad, box, per)
             pair_keys(ids[i], ids[j])
 
-    results["collisio find_contacts"] = n_pf / best(run_collisio, args.repeat)
+    methods = {"collisio find_contacts": run_collisio}
     counts = [len(find_contacts(p, r, b, q)[0]) for _, p, r, b, q in data]
 
     from scipy.spatial import cKDTree
@@ -98,7 +97,7 @@ def main(argv: list[str] | None = None) -> None:
             tree = cKDTree(np.mod(pos - lo, size), boxsize=size)
             tree.query_pairs(2 * radius, output_type="ndarray")
 
-    results["scipy cKDTree query_pairs"] = n_pf / best(run_ckdtree, args.repeat)
+    methods["scipy cKDTree query_pairs"] = run_ckdtree
 
     try:
         from ovito.data import CutoffNeighborFinder, DataCollection
@@ -120,7 +119,15 @@ def main(argv: list[str] | None = None) -> None:
             for dc in colls:
                 CutoffNeighborFinder(2 * radius, dc).find_all()
 
-        results["OVITO CutoffNeighborFinder"] = n_pf / best(run_ovito, args.repeat)
+        methods["OVITO CutoffNeighborFinder"] = run_ovito
+
+    # Interleaved rounds: every method runs once per round, the best round counts, so
+    # that a burst of load from other jobs does not favour one method.
+    times = {name: [] for name in methods}
+    for _ in range(args.repeat):
+        for name, fn in methods.items():
+            times[name].append(best(fn, 1))
+    results = {name: n_pf / min(ts) for name, ts in times.items()}
 
     # ---- diffs
     keys = []
