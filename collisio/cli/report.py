@@ -59,12 +59,47 @@ def build_report(results: str, out: str | None = None, title: str | None = None)
                                              else str(i) for i in inputs)[:500]
         except (TypeError, ValueError):
             provenance["inputs"] = str(ds.attrs["inputs"])[:500]
+    runs = _runs_table(ds) if res.is_sweep else None
     content = ReportContent(
         title=title or ("collisio sweep report" if res.is_sweep else "collisio run report"),
         figures=embedded, summary=summary_rows(summ) if summ else (),
         table1={k: FitValue(v, e) for k, (v, e) in res.table1.items()},
-        notes=notes, provenance=provenance)
+        notes=notes, provenance=provenance, runs=runs)
     return write_report(content, out or res.path.parent / "report.html")
+
+
+#: Columns of the runs table of a sweep: (header, variable); values ± stderr.
+RUN_COLUMNS = (("Γ (s⁻¹)", "gamma_per_s"), ("φ", "phi"), ("Γ* (s⁻¹ mm⁻²)", "gamma_star_per_s_mm2"),
+               ("V_c (m/s)", "v_c_m_per_s"), ("T (m²/s²)", "granular_temperature"),
+               ("T_L* (s mm²)", "t_l_star"))
+
+
+def _runs_table(ds):
+    """One row per run of a combined dataset: D/d, μ, dt, then the main values ± errors."""
+    import numpy as np
+
+    from collisio.report.html import format_value
+    from collisio.report.stack import _diameter
+
+    d = _diameter(ds)
+    headers = ["D/d", "μ", "dt (s)", *[h for h, _ in RUN_COLUMNS], "collisions", "clogs"]
+    rows = []
+    for w in ds["outlet_width"].values:
+        for mu in ds["friction"].values:
+            for dt in ds["dt"].values:
+                one = ds.sel(outlet_width=w, friction=mu, dt=dt)
+                if "n_frames" in one and not np.isfinite(float(one["n_frames"])):
+                    continue  # this combination was not run
+                cells = [f"{w / d:g}", f"{mu:g}", f"{dt:g}"]
+                for _, var in RUN_COLUMNS:
+                    err = f"{var}_stderr"
+                    e = float(one[err]) if err in one else None
+                    cells.append(format_value(float(one[var]), e) if var in one else "n/a")
+                for var in ("collisions_in_window", "n_clogs"):
+                    v = float(one[var]) if var in one else float("nan")
+                    cells.append(f"{v:.0f}" if np.isfinite(v) else "n/a")
+                rows.append(cells)
+    return headers, rows
 
 
 @click.command("report", short_help="Write a self-contained HTML report.")

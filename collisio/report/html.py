@@ -62,11 +62,16 @@ class FitValue:
 
 @dataclass
 class ReportContent:
-    """Everything :func:`render_report` puts on the page."""
+    """Everything :func:`render_report` puts on the page.
+
+    ``runs`` is an optional table of the runs of a sweep: ``(headers, rows)``
+    where each row is a list of already formatted cells.
+    """
 
     title: str
     figures: Sequence[EmbeddedFigure] = ()
     summary: Sequence[SummaryRow] = ()
+    runs: tuple[Sequence[str], Sequence[Sequence[str]]] | None = None
     table1: dict[tuple[str, float], FitValue] = field(default_factory=dict)
     notes: Sequence[str] = ()
     provenance: dict[str, str] = field(default_factory=dict)
@@ -181,6 +186,12 @@ def render_report(content: ReportContent) -> str:
         parts.append(f'<ul class="meta">{items}</ul>')
     if content.summary:
         parts += ["<h2>Summary</h2>", _summary_table(content.summary)]
+    if content.runs is not None:
+        headers, rows = content.runs
+        head = "".join(f"<th>{_esc(h)}</th>" for h in headers)
+        body = "".join("<tr>" + "".join(f"<td>{_esc(c)}</td>" for c in row) + "</tr>"
+                       for row in rows)
+        parts += ["<h2>Runs</h2>", f'<table id="runs"><tr>{head}</tr>{body}</table>']
     parts += ["<h2>Table I beside the paper</h2>",
               f'<p class="meta">Paper: {_esc(PAPER_CITATION)}. Its set-up: {_esc(PAPER_SETUP)}. '
               "Fits of Eq. (12), f = a(1 + b e<sup>−x/c</sup>); “—” where collisio has no fit "

@@ -114,6 +114,12 @@ def test_plot_and_report_of_the_real_sweep(swept, tmp_path):
     assert res.exit_code == 0, (res.output, res.exception)
     page = (tmp_path / "report.html").read_text()
     assert "D/d = 3, 6; μ = 0.5; dt = 1e-05 s." in page
+    combined = xr.load_dataset(out / "combined.nc")
+    n6 = int(combined["collisions_in_window"].sel(outlet_width=0.006).squeeze())
+    runs = page[page.index('<table id="runs">'):]
+    rows = runs[:runs.index("</table>")].split("<tr>")[2:]
+    assert [r.split("</td>")[0].removeprefix("<td>") for r in rows] == ["3", "6"]  # D/d
+    assert rows[1].split("</td>")[-3].removeprefix("<td>") == str(n6)  # collisions
     load = open_page(tmp_path / "report.html", tmp_path)
     assert load.console == []
     m = re.search(r'data-images-loaded="(\d+)" data-images-total="(\d+)"', load.dom)
