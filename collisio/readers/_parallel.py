@@ -26,7 +26,7 @@ from collisio.readers._stream import Parsed, stream_parsed
 
 __all__ = ["RANGE_BYTES", "ReadAhead", "frame_ranges", "parallel_items"]
 
-RANGE_BYTES = 16 << 20
+RANGE_BYTES = 4 << 20
 _NL_MARKER = b"\n" + MARKER
 
 

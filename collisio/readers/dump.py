@@ -130,7 +130,7 @@ class DumpTrajectory(Sequence[Frame]):
         self._first = tuple(h for h, _, _ in firsts)
         self._index: dict[str, np.ndarray] | None = None
         self._sel = None
-        self._warned: set[int] = set()
+        self._warned: set[tuple[str, object]] = set()  # warnings given once
         self._first_frame: Frame | None = None
 
     # ------------------------------------------------------------------ headers
@@ -174,7 +174,7 @@ class DumpTrajectory(Sequence[Frame]):
         return build_frame(header, parsed, path)
 
     def _warn_truncated(self, path: str, off: int, step: int | None) -> None:
-        key = hash(("trunc", path))
+        key = ("truncated", path)
         if key in self._warned:
             return
         self._warned.add(key)
@@ -187,9 +187,9 @@ class DumpTrajectory(Sequence[Frame]):
         )
 
     def _warn_superseded(self, k: int, steps: list[int]) -> None:
-        if k in self._warned or not steps:
+        if ("superseded", k) in self._warned or not steps:
             return
-        self._warned.add(k)
+        self._warned.add(("superseded", k))
         warnings.warn(
             f"{self.files[k]}: its frames at steps {steps[0]}..{steps[-1]} ({len(steps)} "
             f"frames) are repeated by {self.files[k + 1]} (a restart?); keeping the later "
