@@ -73,6 +73,7 @@ def test_hertz_contact_time_matches_domain_figure() -> None:
         (dict(n_particles=5000), "insertion slab"),
         (dict(n_particles=100.5), "n_particles"),
         (dict(fill_batch_size=0), "fill_batch_size"),
+        (dict(fill_batch_steps=1000), "slab height"),
         (dict(fill_batch_size=10_000), "fit in the insertion slab"),
         (dict(arch_height_d=3.0), "wrap depth"),
         (dict(seed=0), "seed"),

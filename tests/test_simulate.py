@@ -246,7 +246,7 @@ def test_liggghts_error_text_reaches_the_user(tmp_path, liggghts_bin, monkeypatc
 
 def test_unsettled_packing_is_a_simulation_error(tmp_path, liggghts_bin) -> None:
     # one short settle chunk right after the last batch: the grains are still falling
-    p = TINY.replace(fill_batch_steps=500, settle_chunk_steps=100, settle_max_steps=100)
+    p = TINY.replace(fill_batch_steps=1500, settle_chunk_steps=100, settle_max_steps=100)
     with pytest.raises(SimulationError) as info:
         simulate(p, tmp_path / "unsettled", liggghts=liggghts_bin)
     msg = str(info.value)

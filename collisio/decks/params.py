@@ -254,6 +254,14 @@ class SiloParams:
             self._fail("n_particles", n,
                        f"the pile (~{pile_d:.0f} d) would reach the insertion slab; raise "
                        f"silo_height_d (now {self.silo_height_d:g}) or insert fewer grains")
+        t = self.fill_batch_steps * self.dt
+        fallen = self.fill_speed * t + 0.5 * self.gravity * t * t
+        if fallen < (self.fill_slab_d + 1.0) * self.diameter:
+            # insert/pack tops the slab up to the batch size: grains still in it would be counted
+            self._fail("fill_batch_steps", self.fill_batch_steps,
+                       f"a batch falls only {fallen / self.diameter:.1f} d in that time, less than "
+                       f"the slab height + 1 d ({self.fill_slab_d + 1.0:g} d); raise "
+                       "fill_batch_steps or fill_speed")
         if self.batch_size > self.max_batch_size:
             self._fail("fill_batch_size", self.fill_batch_size,
                        f"at most {self.max_batch_size} grains fit in the insertion slab")

@@ -10,6 +10,7 @@ so its presence marks a finished run.
 from __future__ import annotations
 
 import contextlib
+import logging
 import os
 import re
 import resource
@@ -34,6 +35,8 @@ from collisio.decks.deck import (
 from collisio.decks.params import SiloParams
 from collisio.errors import ParameterError, SimulationError
 from collisio.sidecar import SIDECAR_NAME, write_sidecar
+
+log = logging.getLogger(__name__)
 
 __all__ = ["Progress", "simulate", "is_finished", "liggghts_command", "parse_screen_line"]
 
@@ -444,7 +447,9 @@ def _finish(p: SiloParams, out: Path, files: DeckFiles, state: _RunState, cmd: l
     n_filled = int(mk["FILLED"][1])
     if n_filled != p.n_total:
         # insert/pack could not place a batch: the run is real but not what was asked.
-        state.warnings.append(f"collisio: inserted {n_filled} grains, {p.n_total} requested")
+        msg = f"{out}: inserted {n_filled} grains, {p.n_total} requested"
+        log.warning(msg)
+        state.warnings.append("collisio: " + msg)
     if n_final != n_filled:
         raise SimulationError(f"{out}: grain number changed from {n_filled} to {n_final}; "
                               "the periodic re-introduction lost grains")
