@@ -99,11 +99,49 @@ def table1_rows(ds: Any) -> list[dict[str, Any]]:
     return rows
 
 
+def crossover_fits(ds: Any) -> dict[tuple[str, float], Any]:
+    """Γ ∝ D^α1 below a crossover and D^α2 above (Fig. 4), per friction, D in mm.
+
+    ``{("gamma_D", μ): FitResult or str}`` (the str says why there is no fit:
+    it needs at least 5 outlet widths with Γ > 0).
+    """
+    from collisio.errors import CollisioError
+    from collisio.fits import fit_power_crossover
+    from collisio.report.stack import as_stacked
+
+    ds = as_stacked(ds)
+    dt = _main_dt(ds)
+    out: dict[tuple[str, float], Any] = {}
+    for mu in np.asarray(ds["friction"].values, dtype=float):
+        sel = ds.sel(friction=mu, dt=dt)
+        d_mm = np.asarray(sel["outlet_width"].values, dtype=float) * 1e3
+        y, e = _column(sel, "gamma_per_s")
+        keep = np.isfinite(y) & (y > 0)
+        try:
+            out[("gamma_D", float(mu))] = fit_power_crossover(
+                d_mm[keep], y[keep], None if e is None else e[keep])
+        except CollisioError as exc:
+            out[("gamma_D", float(mu))] = f"{type(exc).__name__}: {exc}"
+    return out
+
+
+def _column(sel: Any, name: str) -> tuple[np.ndarray, np.ndarray | None]:
+    """(values, stderr or None); the errors are used only if every point has a positive one."""
+    y = np.asarray(sel[name].values, dtype=float)
+    err = f"{name}_stderr"
+    e = np.asarray(sel[err].values, dtype=float) if err in sel else None
+    ok = np.isfinite(y)
+    if e is not None and not np.all(np.isfinite(e[ok]) & (e[ok] > 0)):
+        e = None
+    return y, e
+
+
 def plot_fits(ds: Any) -> dict[tuple[str, float], SICurve]:
     """The successful fits as curves taking SI abscissae, for :mod:`collisio.report.plots`."""
-    scale = {"phi_D": 1e3, "gamma_star_D": 1e3, "gamma_star_vc": 1.0, "vc_D": 1.0}
-    return {k: SICurve(f, scale[k[0]]) for k, f in fit_sweep(ds).items()
-            if not isinstance(f, str)}
+    scale = {"phi_D": 1e3, "gamma_star_D": 1e3, "gamma_star_vc": 1.0, "vc_D": 1.0,
+             "gamma_D": 1e3}
+    fits = {**fit_sweep(ds), **crossover_fits(ds)}
+    return {k: SICurve(f, scale[k[0]]) for k, f in fits.items() if not isinstance(f, str)}
 
 
 def format_table1(rows: list[dict[str, Any]]) -> str:

@@ -122,13 +122,13 @@ def fig4(ds: xr.Dataset, fits: Mapping[Any, Any] | None = None) -> Figure:
     ds : xarray.Dataset
         One run or a combined sweep (see :func:`as_stacked`).
     fits : mapping, optional
-        ``{(fit_key, mu): FitResult}``; ``"phi_D"`` curves are drawn in the
-        inset (their ``predict`` takes D in m).
+        ``{(fit_key, mu): curve}`` with ``curve.predict(D in m)``: ``"gamma_D"``
+        (the Γ ∝ D^α crossover) on the main axes, ``"phi_D"`` (Eq. 12) in the inset.
     """
     ds = as_stacked(ds)
     fig = Figure(figsize=(6.4, 4.8), layout="constrained")
     ax = fig.add_subplot()
-    _by_friction(ax, ds, "gamma_per_s")
+    _by_friction(ax, ds, "gamma_per_s", fits=fits, fit_key="gamma_D")
     ax.set_xscale("log")
     ax.set_yscale("log")
     _d_ticks(ax, ds)

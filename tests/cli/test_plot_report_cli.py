@@ -90,3 +90,20 @@ def test_results_user_errors(tmp_path, capsys, cmd):
     assert main([cmd, str(tmp_path)]) == 2  # exists, but holds no results
     err = capsys.readouterr().err
     assert "holds neither combined.nc nor observables.nc" in err and "Traceback" not in err
+
+
+def test_fit_curves_drawn_in_fig4():
+    from collisio.report.fitcurves import crossover_fits, plot_fits
+    from collisio.report.plots import make_figures
+
+    ds = sweep_dataset(widths=WIDTHS, frictions=(0.5,))
+    fit = crossover_fits(ds)[("gamma_D", 0.5)]
+    # synthetic Gamma = 600 (D/mm)^2 phi(D): locally steeper than D^2 below, ~D^2 above
+    assert fit.params["alpha1"] > fit.params["alpha2"] > 1.9
+    fig = make_figures(ds, fits=plot_fits(ds), names=["fig4"])["fig4"]
+    main_ax, inset = fig.axes[0], fig.axes[0].child_axes[0]
+    assert len(main_ax.lines) >= 2 and len(inset.lines) >= 2  # points + fitted curve each
+    curve = main_ax.lines[-1]
+    assert curve.get_xdata()[0] == pytest.approx(3.0) and curve.get_xdata()[-1] == 12.0
+    few = crossover_fits(sweep_dataset(widths=(3e-3, 6e-3), frictions=(0.5,)))
+    assert isinstance(few[("gamma_D", 0.5)], str)
