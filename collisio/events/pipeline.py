@@ -137,6 +137,12 @@ def _extract(frames, st, *, dt, geometry, material, sidecar, correction, precisi
         raise ParameterError("the time step is unknown: pass dt= (or --dt), or a sidecar")
     geometry = dict(geometry if geometry is not None else sc.get("geometry") or {})
     material = dict(material if material is not None else sc.get("material") or {})
+    for key, want in (("vertical_axis", "z"), ("horizontal_axis", "x")):
+        if geometry.get(key, want) != want:
+            raise ParameterError(
+                f"geometry.{key} is {geometry[key]!r}: the event engine assumes the bundled "
+                f"silo's axes (x across, y depth, z vertical, gravity along -z); rotate the "
+                "dump or the sidecar geometry to that frame")
     if radius is None and material.get("diameter") is not None:
         radius = float(material["diameter"]) / 2
     state = st.checkpoint()

@@ -17,11 +17,24 @@ and the pair state follows
 * a contact **begins** when ``overlap > +k * tol``;
 * an open contact **continues** while ``overlap > -k * tol``;
 
-with ``k = width`` (default :data:`DEFAULT_WIDTH`).  Noise alone can never
+with ``k = width`` (default :data:`DEFAULT_WIDTH`; at the first frame a pair
+counts as open only above ``+k tol``).  Noise alone can never
 switch a contact on and off again, since that needs a change of the measured
 overlap by more than ``2 k tol >= 2 tol``.  The price: collisions whose true
 peak overlap stays below about ``(k + 1) tol`` are not counted, and begin and
 end times shift by at most the frames the overlap takes to cross ``k tol``.
+
+Measured on the two real LIGGGHTS fixtures (``%.15g``) re-printed with ``%g``
+through the readers' writer (collision counts over the recorded frames):
+
+==============  ==========  ============  =========================
+run             full        raw ``%g``    hysteresis, k = 1 (default)
+==============  ==========  ============  =========================
+D = 3 d, clog   28          34 (+21 %)    27 (-3.6 %)
+D = 6 d, flow   397         469 (+18 %)   390 (-1.8 %)
+==============  ==========  ============  =========================
+
+Wider bands lose more real collisions (k = 2: -10.7 % and -3.8 %).
 """
 
 from __future__ import annotations
