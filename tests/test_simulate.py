@@ -123,6 +123,25 @@ def test_grains_leave_only_after_the_outlet_opens(run) -> None:
     assert np.count_nonzero(after[:, 4]) > 10
 
 
+def test_grains_cross_the_base_only_through_the_outlet(run) -> None:
+    """Every downward crossing of z = base_z between consecutive frames is inside the outlet."""
+    g = run["info"]["geometry"]
+    frames = _frames(run["dir"] / "traj.dump.gz")
+    prev: dict[str, tuple[float, float]] = {}
+    crossings = []
+    for _, rows in frames:
+        cur = {r[0]: (float(r[2]), float(r[4])) for r in rows}
+        for pid, (x, z) in cur.items():
+            if pid in prev and prev[pid][1] >= g["base_z"] > z:
+                crossings.append(x)
+        prev = cur
+    assert len(crossings) >= 3
+    offsets = np.abs(np.array(crossings) - g["outlet_center_x"])
+    # a grain centre passes the hole only where the grain fits, |x - xc| < D/2 - r, give or
+    # take the overlap of a contact with the outlet's edge (< 20 um)
+    assert offsets.max() < g["outlet_width"] / 2 - 0.5e-3 + 2e-5
+
+
 def test_settle_criterion_met_before_opening(run) -> None:
     e, st = run["energy"], run["info"]["stages"]
     at_open = e[e[:, 0] == st["open_step"]]
