@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 import signal
@@ -28,6 +29,11 @@ N_FRAMES = 60
 def tables(path) -> dict[str, pd.DataFrame]:
     st = EventStore.open(path)
     return {name: st.table(name) for name in TABLES}
+
+
+def file_hashes(path) -> dict[str, str]:
+    return {f.name: hashlib.sha256(f.read_bytes()).hexdigest()
+            for f in sorted(Path(path).iterdir()) if f.name != "lock"}
 
 
 def assert_same_store(a, b) -> None:
@@ -126,6 +132,7 @@ def test_orphan_segment_is_discarded(tmp_path, reference):
     extract(frames, path, **OPTS)
     assert not list(path.glob(".*tmp*"))
     assert_same_store(path, reference)
+    assert file_hashes(path) == file_hashes(reference)
 
 
 def _run_writer(path, pause):
@@ -162,3 +169,4 @@ def test_kill_9_anywhere_then_resume_is_identical(tmp_path, reference):
     proc = _run_writer(path, pause=0.0)
     assert proc.wait(timeout=120) == 0, proc.stderr.read().decode()
     assert_same_store(path, reference)
+    assert file_hashes(path) == file_hashes(reference)  # byte for byte
