@@ -238,6 +238,9 @@ def analyze_run(
         extract_warnings = list(previous["store"].get("warnings", []))
         extracted = {"frames": 0, "skipped": int(previous["store"].get("n_frames", 0))}
     else:
+        # An extraction is about to change the store: until it and the observables are
+        # complete, no summary may vouch for the store (nor mark the run as done).
+        (out / SUMMARY_NAME).unlink(missing_ok=True)
         with warnings.catch_warnings(record=True) as record:
             warnings.simplefilter("always")
             extracted = _extract(dump_paths, out / STORE_DIR, params, extraction, progress)

@@ -194,3 +194,22 @@ def test_progress_bar_on_a_real_terminal(run_dir, tmp_path):
     final = [ln for ln in screen.splitlines() if ln.startswith("extracting: 100%")]
     assert final, screen
     assert "30/30 frames [" in final[-1] and "<00:00" in final[-1] and "MB/s]" in final[-1]
+
+
+def test_interrupted_extraction_never_takes_the_fast_path(run_dir, tmp_path, monkeypatch):
+    """A failed (or killed) extraction leaves no summary.json that could vouch for the store."""
+    import collisio.cli.pipeline as pipeline
+
+    dump = str(run_dir / "dump.liggghts")
+    out = tmp_path / "out"
+    _analyze([dump, "-o", str(out), "--dt", "1e-5", *FLAGS])
+    assert (out / "summary.json").is_file()
+
+    def crash(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(pipeline, "_extract", crash)
+    res = CliRunner().invoke(cli, ["analyze", dump, "-o", str(out), "--dt", "1e-5", *FLAGS,
+                                   "--rebuild"])
+    assert res.exit_code != 0
+    assert not (out / "summary.json").exists()  # the next run must call the extraction
