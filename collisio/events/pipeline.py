@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import itertools
 import os
+import queue
+import threading
 import warnings
 from collections.abc import Callable, Iterable
 from typing import Any
@@ -54,6 +56,7 @@ def extract(
     segment_frames: int = DEFAULT_SEGMENT_FRAMES,
     inputs: list[dict[str, Any]] | None = None,
     progress: Callable[[int, int | None], None] | None = None,
+    prefetch: int = 2,
 ) -> dict[str, Any]:
     """Extract the event tables of a frame stream into a store.
 
@@ -98,6 +101,8 @@ def extract(
         Input files (``path``, ``size``) recorded in the attrs.
     progress : callable, optional
         Called as ``progress(frames_done, frames_total_or_None)`` after each frame.
+    prefetch : int
+        Frames read ahead in a worker thread (0: read in the calling thread).
 
     Returns
     -------
@@ -122,7 +127,7 @@ def extract(
                         sidecar=sidecar, correction=correction, precision=precision,
                         width=width, sample_every=sample_every, dump_interval=dump_interval,
                         radius=radius, clog_energy=clog_energy, segment_frames=segment_frames,
-                        inputs=inputs, progress=progress)
+                        inputs=inputs, progress=progress, prefetch=prefetch)
     finally:
         if own:
             st.close()
@@ -130,7 +135,7 @@ def extract(
 
 def _extract(frames, st, *, dt, geometry, material, sidecar, correction, precision, width,
              sample_every, dump_interval, radius, clog_energy, segment_frames, inputs,
-             progress) -> dict[str, Any]:
+             progress, prefetch) -> dict[str, Any]:
     sc = sidecar or {}
     dt = dt if dt is not None else sc.get("dt")
     if dt is None:
@@ -229,9 +234,21 @@ def _extract(frames, st, *, dt, geometry, material, sidecar, correction, precisi
     ex = (EventExtractor(config) if state is None
           else EventExtractor.from_state(config, state))
     total = len(frames) - skipped if hasattr(frames, "__len__") else None
+    n_before = ex.n_frames
+    ahead = _prefetched(it, prefetch) if prefetch > 0 else it
+    try:
+        _loop(itertools.chain(head, ahead), ex, st, segment_frames, progress, total)
+    finally:
+        close = getattr(ahead, "close", None)
+        if close is not None:
+            close()
+    return {"frames": ex.n_frames - n_before, "skipped": skipped, "attrs": st.attrs}
+
+
+def _loop(stream, ex, st, segment_frames, progress, total) -> None:
     done = 0
     seg_first: int | None = None
-    for frame in itertools.chain(head, it):
+    for frame in stream:
         if seg_first is None:
             seg_first = int(frame.step)
         ex.process(frame)
@@ -247,7 +264,51 @@ def _extract(frames, st, *, dt, geometry, material, sidecar, correction, precisi
         n = ex.buffered_frames
         st.commit(ex.flush(), ex.state(), first_step=seg_first, last_step=ex.last_step,
                   n_frames=n)
-    return {"frames": done, "skipped": skipped, "attrs": st.attrs}
+
+
+def _prefetched(iterable: Iterable[Any], depth: int):
+    """Iterate ``iterable`` in a worker thread, ``depth`` items ahead of the consumer.
+
+    The readers' parse kernel and the event kernels release the GIL, so parsing
+    frame t+1 overlaps the events of frame t.  Exceptions of the worker are
+    re-raised here; closing the generator stops and joins the worker.
+    """
+    q: queue.Queue = queue.Queue(maxsize=depth)
+    stop = threading.Event()
+    done = object()
+
+    def work() -> None:
+        try:
+            for item in iterable:
+                while not stop.is_set():
+                    try:
+                        q.put((True, item), timeout=0.1)
+                        break
+                    except queue.Full:
+                        continue
+                if stop.is_set():
+                    return
+            q.put((True, done))
+        except BaseException as exc:  # forwarded to the consumer
+            q.put((False, exc))
+
+    th = threading.Thread(target=work, name="collisio-prefetch", daemon=True)
+    th.start()
+    try:
+        while True:
+            ok, item = q.get()
+            if not ok:
+                raise item
+            if item is done:
+                return
+            yield item
+    finally:
+        stop.set()
+        while th.is_alive():
+            try:
+                q.get_nowait()
+            except queue.Empty:
+                th.join(timeout=0.05)
 
 
 def file_inputs(paths: Iterable[str | os.PathLike[str]]) -> list[dict[str, Any]]:

@@ -237,3 +237,24 @@ def test_frame_errors_name_the_frame(tmp_path):
                  periodic=(True, False, False), box=np.array([[0, 0.0015], [0, 0.01], [0, 0.01]]))
     with pytest.raises(DumpFormatError, match="step 0: periodic axis x"):
         extract([thin], tmp_path / "c", dt=1e-5, geometry={}, material={})
+
+
+def test_prefetch_forwards_reader_errors_and_stops(tmp_path):
+    import threading
+
+    def frames():
+        yield from pair_frames([0.0035, 0.0029, 0.0035])
+        raise DumpFormatError("broken.dump", 7, "truncated frame")
+
+    with pytest.raises(DumpFormatError, match="broken.dump:7: truncated frame"):
+        extract(frames(), tmp_path / "a", dt=1e-5, geometry={}, material={})
+    fr = pair_frames([0.0035, 0.0035, 0.0035])
+    bad = [*fr, frame(1, [1, 2], [[0.002, 0.005, 0.005], [0.0035, 0.005, 0.005]])]
+    with pytest.raises(DumpFormatError, match="increasing step order"):
+        extract(iter(bad * 50), tmp_path / "b", dt=1e-5, geometry={}, material={})
+    assert not [t for t in threading.enumerate() if t.name == "collisio-prefetch"]
+    # the same tables with and without read-ahead
+    xs = [0.0035, 0.00295, 0.0029, 0.0031, 0.0035]
+    a = run(pair_frames(xs), tmp_path / "c", prefetch=0).table("contact_end")
+    b = run(pair_frames(xs), tmp_path / "d", prefetch=3).table("contact_end")
+    assert a.equals(b) and len(a) == 1
