@@ -108,10 +108,21 @@ def _by_friction(ax: Any, ds: xr.Dataset, var: str, fits: Mapping[Any, Any] | No
                           label=f"μ = {mu:g}, dt = {dt:g} s")
 
 
-def _legend(ax: Any) -> None:
+def _non_positive(ds: xr.Dataset, var: str) -> list[str]:
+    """Runs whose finite ``var`` is <= 0 (a log axis cannot show them), as labels."""
+    out = []
+    for mu in np.asarray(ds["friction"].values, dtype=float):
+        for dt in np.asarray(ds["dt"].values, dtype=float):
+            x, y, _ = _series(ds, var, mu, dt)
+            out += [f"Γ = {v:g} at D/d = {xx:g} (μ = {mu:g}, dt = {dt:g} s)"
+                    for xx, v in zip(x, y, strict=True) if v <= 0]
+    return out
+
+
+def _legend(ax: Any, loc: str = "best") -> None:
     handles, _ = ax.get_legend_handles_labels()
     if handles:
-        ax.legend(fontsize="small", frameon=False)
+        ax.legend(fontsize="small", frameon=False, loc=loc)
 
 
 def fig4(ds: xr.Dataset, fits: Mapping[Any, Any] | None = None) -> Figure:
@@ -135,8 +146,12 @@ def fig4(ds: xr.Dataset, fits: Mapping[Any, Any] | None = None) -> Figure:
     ax.set_xlabel(LABELS["D"])
     ax.set_ylabel(LABELS["gamma"])
     ax.set_title("Fig. 4 analogue: collision frequency")
-    _legend(ax)
-    inset = ax.inset_axes((0.64, 0.18, 0.33, 0.3))
+    _legend(ax, "lower right")
+    hidden = _non_positive(ds, "gamma_per_s")
+    if hidden:
+        ax.text(0.02, 0.02, "not on the log axis: " + "; ".join(hidden), fontsize="x-small",
+                transform=ax.transAxes, va="bottom")
+    inset = ax.inset_axes((0.17, 0.6, 0.3, 0.3))  # upper left: Γ grows with D
     _by_friction(inset, ds, "phi", fits=fits, fit_key="phi_D")
     inset.set_xlabel(LABELS["D"], fontsize="x-small")
     inset.set_ylabel(LABELS["phi"], fontsize="x-small")
@@ -166,9 +181,10 @@ def fig5(ds: xr.Dataset, fits: Mapping[Any, Any] | None = None) -> Figure:
     c.set_xlabel(LABELS["D"])
     c.set_ylabel(LABELS["v_c"])
     c.set_title("(c) exit velocity at the outlet centre")
-    for ax in (a, b, c):
+    for ax in (a, b):
         _legend(ax)
-    inset = c.inset_axes((0.64, 0.18, 0.33, 0.3))
+    _legend(c, "lower right")
+    inset = c.inset_axes((0.17, 0.6, 0.3, 0.3))  # upper left: V_c grows with D
     _by_friction(inset, ds, "granular_temperature")
     inset.set_xlabel(LABELS["D"], fontsize="x-small")
     inset.set_ylabel(LABELS["temperature"], fontsize="x-small")

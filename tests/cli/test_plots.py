@@ -72,3 +72,11 @@ def test_nan_in_one_run_drops_only_that_point():
     b = fig.axes[1]  # Gamma* against V_c: only the D = 6 d run has both
     assert [float(v) for v in b.lines[0].get_xdata()] == [pytest.approx((9.81 * 6e-3) ** 0.5)]
     assert len(fig.axes[0].lines[0].get_xdata()) == 2  # Gamma* against D keeps both
+
+
+def test_zero_gamma_is_said_not_hidden():
+    ds = sweep_dataset(widths=(3e-3, 6e-3), frictions=(0.5,))
+    ds["gamma_per_s"].loc[{"outlet_width": 3e-3}] = 0.0  # e.g. a run clogged all along
+    ax = make_figures(ds, names=["fig4"])["fig4"].axes[0]
+    assert [t.get_text() for t in ax.texts] == [
+        "not on the log axis: Γ = 0 at D/d = 3 (μ = 0.5, dt = 1e-05 s)"]
