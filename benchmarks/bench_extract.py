@@ -18,7 +18,7 @@ before timing):
 Usage::
 
     python benchmarks/bench_extract.py [--dump benchmarks/data/silo_10000_g.liggghts]
-                                       [--frames N] [--threads 1]
+                                       [--frames N] [--threads 1] [--repeat 3]
 """
 
 from __future__ import annotations
@@ -82,6 +82,7 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--dump", type=Path, default=DEFAULT)
     ap.add_argument("--frames", type=int, default=None, help="first N frames only")
     ap.add_argument("--threads", type=int, default=1, help="reader parse threads")
+    ap.add_argument("--repeat", type=int, default=3, help="interleaved rounds")
     args = ap.parse_args(argv)
     if not args.dump.exists():
         raise SystemExit(f"{args.dump} is missing: run python benchmarks/make_dumps.py first")
@@ -90,11 +91,17 @@ def main(argv: list[str] | None = None) -> None:
         while fh.read(1 << 24):
             pass
     load0 = f"{os.getloadavg()[0]:.2f}"
-    t_c, info = run_collisio(args.dump, args.frames, args.threads)
-    try:
-        t_o, n_o = run_ovito(args.dump, args.frames)
-    except ImportError:
-        t_o, n_o = float("nan"), 0
+    # interleaved rounds, best round per method (bursts of load from other jobs hit both)
+    t_c = t_o = float("inf")
+    n_o = 0
+    for _ in range(args.repeat):
+        t, info = run_collisio(args.dump, args.frames, args.threads)
+        t_c = min(t_c, t)
+        try:
+            t, n_o = run_ovito(args.dump, args.frames)
+            t_o = min(t_o, t)
+        except ImportError:
+            t_o, n_o = float("nan"), 0
     frac = info["frames"] / n_o if n_o else 1.0
     mb = size / 1e6 * (frac if args.frames else 1.0)
     print(f"load average before: {load0}, after: {os.getloadavg()[0]:.2f} (2 cores shared)")

@@ -372,9 +372,7 @@ class EventStore:
     def clear(self) -> None:
         """Delete every segment and the manifest (a rebuild); keeps the lock."""
         self._need_writer()
-        (self.path / MANIFEST).unlink(missing_ok=True)
-        _fsync_dir(self.path)
-        for f in self.path.iterdir():
-            if f.name.startswith("seg-") or ".tmp-" in f.name:
-                f.unlink(missing_ok=True)
-        self._manifest = {"store_version": STORE_VERSION, "attrs": None, "segments": []}
+        # First commit an empty manifest (atomic), then delete the now-orphan segments:
+        # a crash in between leaves a valid empty store whose orphans the next open removes.
+        self._write_manifest({"store_version": STORE_VERSION, "attrs": None, "segments": []})
+        self._remove_orphans()

@@ -170,3 +170,15 @@ def test_kill_9_anywhere_then_resume_is_identical(tmp_path, reference):
     assert proc.wait(timeout=120) == 0, proc.stderr.read().decode()
     assert_same_store(path, reference)
     assert file_hashes(path) == file_hashes(reference)  # byte for byte
+
+
+def test_clear_is_crash_safe_and_store_reusable(tmp_path):
+    path = tmp_path / "c"
+    frames = gas_frames(8, **GAS)
+    extract(frames, path, **OPTS)
+    with EventStore.open(path, "a") as st:
+        st.clear()
+        assert st.is_empty and not list(path.glob("seg-*"))
+    assert EventStore.open(path).attrs["n_frames"] == 0
+    r = extract(frames, path, **OPTS)
+    assert r["frames"] == 8 and EventStore.open(path).attrs["n_segments"] == 2
