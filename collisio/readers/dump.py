@@ -212,9 +212,15 @@ class DumpTrajectory(Sequence[Frame]):
                     yield off, None, None, True
                     return
                 raise DumpFormatError(path, line_of(path, off) + e.rel_line, e.message) from None
-            if last and not self._complete(data, header):
-                yield off, header, None, True
-                return
+            if last:
+                # blanks after the final newline are not a truncated line
+                tail = bytes(data[-256:])
+                blank = len(tail) - len(tail.rstrip(b" \t\r"))
+                if blank and tail[: len(tail) - blank].endswith(b"\n"):
+                    data = data[: len(data) - blank]
+                if not self._complete(data, header):
+                    yield off, header, None, True
+                    return
             yield off, header, data, False
 
     def _parsed_items(self, f: BinaryIO, path: str) -> Iterator[tuple]:

@@ -301,3 +301,19 @@ def test_dump_local_given_to_open_dump(tmp_path):
         open_dump(str(p))
     assert e.value.line == 9
     assert "read it with collisio.readers.open_local_dump" in e.value.reason
+
+
+@pytest.mark.parametrize("mode", MODES)
+def test_crlf_tabs_and_trailing_spaces_read_normally(tmp_path, frames, mode):
+    path = tmp_path / "d.dump"
+    text = write_text(path, frames)
+    mangled = "\r\n".join(
+        (line if line.startswith("ITEM") else line.replace(" ", "\t ", 1)) + "  "
+        for line in text.split("\n")
+    )
+    path.write_bytes(mangled.encode())
+    got = read_all(str(path), mode)
+    assert [f.step for f in got] == [f.step for f in frames]
+    for g, f in zip(got, frames, strict=True):
+        np.testing.assert_array_equal(g.columns["x"], f.columns["x"])
+        np.testing.assert_array_equal(g.ids, f.ids)
