@@ -79,14 +79,26 @@ def test_second_sweep_skips_without_a_cluster(swept, monkeypatch):
     assert res.combined_path == out / "combined.nc"
 
 
-def test_existing_scheduler_address(tmp_path):
+def test_existing_scheduler_address_and_a_failing_run(tmp_path):
+    """On a cluster given by address; a run with a malformed dump fails alone, named."""
+    import shutil
+
     from distributed import LocalCluster
 
+    broken = tmp_path / "broken_run"
+    broken.mkdir()
+    shutil.copy(D6_FLOW_RUN / "run.json", broken / "run.json")
+    (broken / "traj.dump.gz").write_text("ITEM: TIMESTEP\n119000\nITEM: NUMBER OF ATOMS\nx\n")
     with LocalCluster(n_workers=1, threads_per_worker=1, processes=True,
                       dashboard_address=":0", silence_logs=logging.ERROR) as cluster:
-        res = sweep([str(D6_FLOW_RUN)], tmp_path, scheduler=cluster.scheduler_address)
-        assert res.analyzed == ["silo_D6_flow"]
-        assert res.worker_pids and os.getpid() not in res.worker_pids
+        res = sweep([str(D6_FLOW_RUN), str(broken)], tmp_path / "out",
+                    scheduler=cluster.scheduler_address)
+    assert res.analyzed == ["silo_D6_flow"]
+    assert res.worker_pids and os.getpid() not in res.worker_pids
+    assert list(res.failed) == ["broken_run"]
+    assert res.failed["broken_run"].startswith("DumpFormatError: ")
+    assert str(broken / "traj.dump.gz") in res.failed["broken_run"]
+    assert res.combined_path is not None  # the good run is still combined
 
 
 def test_sweep_user_errors(tmp_path, capsys):
