@@ -206,3 +206,34 @@ def test_17g_dump_needs_few_fallbacks():
     assert status == K.OK and digits[0] == 17
     assert nfb < 0.01 * vals.size
     assert same_bits(out, np.array([float(f"{v:.17g}") for v in vals]))
+
+
+@settings(max_examples=500, deadline=None)
+@given(st.integers(0, 2**64 - 1), st.integers(0, 2**64 - 1))
+def test_mul64_is_the_full_128_bit_product(a, b):
+    hi, lo = K._mul64(np.uint64(a), np.uint64(b))
+    assert (int(hi) << 64) | int(lo) == a * b  # Python ints are the twin
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.integers(1, 2**64 - 1))
+def test_clz64_counts_leading_zero_bits(x):
+    assert K._clz64(np.uint64(x)) == 64 - x.bit_length()
+
+
+def test_power_table_is_truncated_normalised_powers_of_ten():
+    hi, lo = K._power_table()
+    for q in (-348, -27, -1, 0, 1, 27, 55, 347):
+        m = (int(hi[q + 348]) << 64) | int(lo[q + 348])
+        assert 1 << 127 <= m < 1 << 128
+        # m * 2**e <= 10**q < (m + 1) * 2**e for the e that normalises m
+        if q >= 0:
+            e = (10**q).bit_length() - 128
+            lo_ok = m * 2**e <= 10**q if e >= 0 else m <= 10**q * 2**-e
+            hi_ok = 10**q < (m + 1) * 2**e if e >= 0 else 10**q * 2**-e < m + 1
+        else:
+            d = 10**-q
+            e = -(d.bit_length() + 127)  # 10**q = 1/d, and 2**127 <= 2**-e / d < 2**128
+            lo_ok = m * d <= 2**-e
+            hi_ok = 2**-e < (m + 1) * d
+        assert lo_ok and hi_ok, q
