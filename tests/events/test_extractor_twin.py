@@ -9,6 +9,8 @@ begins, ends, durations, peaks and flags with plain Python.
 from __future__ import annotations
 
 import numpy as np
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from collisio.events import extract
 from collisio.readers.frame import Frame
@@ -79,3 +81,38 @@ def test_extractor_equals_set_twin(tmp_path):
     np.testing.assert_allclose(e["duration"].values, [r[4] for r in te], rtol=1e-12)
     np.testing.assert_allclose(e["peak_overlap"].values, [r[5] for r in te], atol=1e-15)
     assert st.table("frames")["gap"].sum() == 1
+
+
+@settings(max_examples=25, deadline=None,
+          suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(seed=st.integers(0, 10_000), n=st.integers(2, 120), n_frames=st.integers(1, 8),
+       drop=st.floats(0.0, 0.3), periodic_z=st.booleans(), steps=st.lists(
+           st.integers(1, 3), min_size=8, max_size=8))
+def test_extractor_equals_twin_property(tmp_path_factory, seed, n, n_frames, drop, periodic_z,
+                                        steps):
+    rng = np.random.default_rng(seed)
+    box = np.array([[0.0, 0.006], [0.0, 0.006], [0.0, 0.006]])
+    per = (False, False, periodic_z)
+    pos = rng.random((n, 3)) * 0.006
+    vel = rng.normal(0, 0.05, (n, 3))
+    frames, step = [], 0
+    for k in range(n_frames):
+        x = pos + vel * step * 1e-3
+        x[:, 2] = np.mod(x[:, 2], 0.006) if periodic_z else x[:, 2]
+        keep = rng.random(n) >= drop
+        ids = np.arange(1, n + 1)[keep]
+        frames.append(Frame(step=step, box=box, periodic=per, ids=ids,
+                            columns={"x": x[keep, 0], "y": x[keep, 1], "z": x[keep, 2],
+                                     "radius": np.full(keep.sum(), 0.0005)}, source="h"))
+        step += steps[k]
+    path = tmp_path_factory.mktemp("p") / "s"
+    extract(frames, path, dt=1e-5, geometry={}, material={}, dump_interval=1, segment_frames=3,
+            prefetch=0)
+    stt = EventStore.open(path)
+    b, e = stt.table("contact_begin"), stt.table("contact_end")
+    tb, te = _twin(frames, 1e-5, 1)
+    assert b[["step", "i", "j", "flags"]].values.tolist() == [[r[0], r[1], r[2], r[4]]
+                                                              for r in tb]
+    assert e[["step", "i", "j", "begin_step", "flags"]].values.tolist() == [
+        [r[0], r[1], r[2], r[3], r[6]] for r in te]
+    np.testing.assert_allclose(e["peak_overlap"].values, [r[5] for r in te], atol=1e-15)
