@@ -136,7 +136,7 @@ def case_params(case: Case, *, size: str = "paper", seed: int = 1,
         if height >= 200:
             # A 200 d silo needs ~60 batches with the default 8 d slab; a 16 d slab halves
             # the filling (measured by the decks engineer; the combination validates).
-            kw.update(fill_slab_d=16.0, fill_batch_steps=5000)
+            kw.update(fill_slab_d=16.0, fill_batch_steps=5000 * scale)
     elif size == "small":
         kw = dict(silo_width_d=20.0, silo_height_d=40.0, flow_steps=20_000 * scale,
                   record_steps=2_000 * scale, sparse_every=1_000 * scale)
