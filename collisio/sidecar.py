@@ -37,6 +37,14 @@ Schema (``sidecar_version`` 1)::
     }
 
 Paths in ``dumps`` are relative to the sidecar's folder.
+
+The decks also write fields beyond the required ones, which readers may use when
+present: ``geometry.walls``, ``material.contact_model``, ``dumps.*.columns`` and
+``dumps.*.sorted``, ``dumps.contacts.{compute, filter, rows, rows_before_filter,
+frames}``, ``dumps.walls.{units, meaning}``, ``stages.{fill_end_step, settle_step,
+check_every, fill_batches, grains_after_batch}``, ``clogs[].z_lowest_in_outlet``,
+``clog_detection``, ``liggghts.{log, np, warnings}`` and ``timing`` (wall and CPU
+seconds per stage).
 """
 
 from __future__ import annotations
