@@ -180,6 +180,7 @@ class EventExtractor:
     # -------------------------------------------------------------- buffers
     def _reset_buffers(self) -> None:
         self._buf: dict[str, list[dict[str, np.ndarray]]] = {t: [] for t in TABLES}
+        self._frame_rows: list[tuple] = []  # the frames table, one tuple per frame
         self.buffered_frames = 0
 
     def _emit(self, table: str, **cols: Any) -> None:
@@ -198,6 +199,10 @@ class EventExtractor:
 
     def flush(self) -> dict[str, dict[str, np.ndarray]]:
         """Return the tables of the frames processed since the last flush, and clear them."""
+        if self._frame_rows:
+            cols = list(zip(*self._frame_rows, strict=True))
+            self._buf["frames"] = [{c: np.asarray(v, dtype=dt) for (c, dt, _, _), v
+                                    in zip(TABLES["frames"], cols, strict=True)}]
         tables = {}
         for t, parts in self._buf.items():
             if parts:
@@ -314,10 +319,10 @@ class EventExtractor:
             entered = ~_isin_sorted(ids, self.prev_ids)
         new = cand_to_prev < 0
         # -- begins
-        if first:
+        b = np.flatnonzero(new)
+        if first or b.size == 0:
             begin_flags = np.zeros(0, dtype=np.int8)
         else:
-            b = np.flatnonzero(new)
             bi, bj = ci[b], cj[b]
             cp, nv = contact_geometry(pos, rad, frame.box, frame.periodic, bi, bj)
             begin_flags = np.where(entered[bi] | entered[bj], FLAG_MEMBERSHIP, 0).astype(np.int8)
@@ -395,8 +400,7 @@ class EventExtractor:
                        kind=sc[k0:k1, 1], source=_SOURCE_SIDECAR)
             self.sidecar_next = k1
         # -- frames and samples
-        self._emit("frames", step=np.array([step]), time=time, natoms=ids.shape[0],
-                   ncontacts=keys.shape[0], kinetic_energy=ke, gap=int(gap))
+        self._frame_rows.append((step, time, ids.shape[0], keys.shape[0], ke, int(gap)))
         if cfg.sample_every and self.n_frames % cfg.sample_every == 0:
             self._emit("samples", step=step, time=time, id=ids, x=pos[:, 0], y=pos[:, 1],
                        z=pos[:, 2], vx=vel[0], vy=vel[1], vz=vel[2], radius=rad)
