@@ -7,8 +7,10 @@ radius; all times are wall-clock minima over repeats, on one core.
 
 Methods (particle-frames/s = particles x frames / s):
 
-* ``collisio``: :func:`collisio.events.find_contacts` (cell list, numba) ->
-  sorted (i, j) + overlap + contact point + normal, then the int64 pair keys.
+* ``collisio``: :func:`collisio.events.find_contacts` (cell list, numba, one
+  core, a work-array ``ContactWorkspace`` reused across frames as the
+  extractor does) -> sorted (i, j) + overlap + contact point + normal, then the
+  int64 pair keys.
 * ``cKDTree``: ``scipy.spatial.cKDTree(pos, boxsize=...)`` build +
   ``query_pairs(2R, output_type="ndarray")`` -> unsorted pairs, nothing else.
 * ``OVITO``: ``CutoffNeighborFinder(2R, data)`` build + ``find_all()`` ->
@@ -41,6 +43,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from make_dumps import frames as synthetic_frames  # noqa: E402
 
 from collisio.events import find_contacts, match_sorted, pair_keys  # noqa: E402
+from collisio.events.kernels import ContactWorkspace  # noqa: E402
 
 
 def load(natoms: int, nframes: int, interval: int):
@@ -77,9 +80,11 @@ def main(argv: list[str] | None = None) -> None:
     ids, pos, rad, box, per = data[0]
     find_contacts(pos, rad, box, per)
 
+    ws = ContactWorkspace()  # reused across frames, as the extractor does
+
     def run_collisio():
         for ids, pos, rad, box, per in data:
-            i, j, *_ = find_contacts(pos, rad, box, per)
+            i, j, *_ = find_contacts(pos, rad, box, per, workspace=ws)
             pair_keys(ids[i], ids[j])
 
     methods = {"collisio find_contacts": run_collisio}

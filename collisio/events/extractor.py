@@ -32,7 +32,13 @@ import numpy as np
 from collisio.errors import DumpFormatError, ParameterError
 from collisio.events.clogs import CLOG_ENERGY, ClogDetector, sidecar_flow_events
 from collisio.events.guards import DataQualityWarning
-from collisio.events.kernels import contact_geometry, find_contacts, match_sorted, pair_keys
+from collisio.events.kernels import (
+    ContactWorkspace,
+    contact_geometry,
+    find_contacts,
+    match_sorted,
+    pair_keys,
+)
 from collisio.events.precision import DEFAULT_WIDTH, max_quantum, pair_tolerance
 from collisio.events.schema import (
     FLAG_GAP,
@@ -145,6 +151,7 @@ class EventExtractor:
         self._sidecar = sidecar_flow_events(config.sidecar_clogs)
         self.sidecar_next = 0
         self._warned_precision = False
+        self._workspace = ContactWorkspace()
         self._reset_buffers()
 
     # ---------------------------------------------------------------- state
@@ -294,7 +301,7 @@ class EventExtractor:
             margin = 0.0
         try:
             ci, cj, ov, _, _ = find_contacts(pos, rad, frame.box, frame.periodic, margin,
-                                             geometry=False)
+                                             geometry=False, workspace=self._workspace)
             keys = pair_keys(ids[ci], ids[cj])
         except ParameterError as exc:
             raise DumpFormatError(where, None, f"frame at step {step}: {exc}") from None

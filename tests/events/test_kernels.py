@@ -92,7 +92,7 @@ def test_contacts_bad_input():
     with pytest.raises(ParameterError, match="twice the contact cut-off"):
         find_contacts(np.zeros((2, 3)), np.full(2, 0.0005),
                       np.array([[0, 0.0015], [0, 1], [0, 1]]), (True, False, False))
-    with pytest.raises(ParameterError, match="NaN"):
+    with pytest.raises(ParameterError, match="NaN or inf"):
         find_contacts(np.full((2, 3), np.nan), np.full(2, 0.0005), np.zeros((3, 2)))
 
 
@@ -170,3 +170,21 @@ def test_geometry_off_and_subset_geometry():
     cps, nvs = contact_geometry(pos, r, box, per, i[sub], j[sub])
     np.testing.assert_allclose(cps, want[3][sub], atol=1e-15)
     np.testing.assert_allclose(nvs, want[4][sub], atol=1e-12)
+
+
+def test_workspace_reuse_and_pair_buffer_growth():
+    from collisio.events.kernels import ContactWorkspace
+
+    ws = ContactWorkspace()
+    rng = np.random.default_rng(8)
+    for n, span in ((50, 0.0004), (700, 0.02), (30, 0.0003), (900, 0.012)):
+        # span 0.4 mm: every pair of 50 spheres overlaps, 1225 pairs > the 4n + 16 buffer
+        pos = rng.random((n, 3)) * span
+        r = np.full(n, 0.0005)
+        box = np.array([[0, 0.03]] * 3)
+        got = find_contacts(pos, r, box, (False, False, False), workspace=ws)
+        want = naive.contacts(pos, r, box, (False, False, False))
+        np.testing.assert_array_equal(got[0], want[0])
+        np.testing.assert_array_equal(got[1], want[1])
+        np.testing.assert_allclose(got[2], want[2], atol=1e-15)
+    assert ws.pairs.shape[0] >= 2 * 1225
