@@ -12,6 +12,7 @@ before timing):
   everything from the text to committed netCDF4 segments (contacts with the
   %g hysteresis correction, begins/ends, exits, frames table, samples every
   100 frames);
+* ``collisio read``: the reader alone (the floor of the extraction);
 * ``OVITO read``: ``ovito.io.import_file(path)`` then
   ``pipeline.compute(frame)`` for every frame (parsing only, no contacts).
 
@@ -65,6 +66,17 @@ def run_collisio(path: Path, n_frames: int | None, threads: int) -> tuple[float,
     return dt, info
 
 
+def run_read(path: Path, n_frames: int | None, threads: int) -> float:
+    """collisio's reader alone (the floor of the extraction)."""
+    from collisio.readers import open_dump
+
+    t = time.perf_counter()
+    traj = open_dump(str(path), threads=threads)
+    for _ in traj if n_frames is None else traj[:n_frames]:
+        pass
+    return time.perf_counter() - t
+
+
 def run_ovito(path: Path, n_frames: int | None) -> tuple[float, int]:
     from ovito.io import import_file
 
@@ -92,11 +104,12 @@ def main(argv: list[str] | None = None) -> None:
             pass
     load0 = f"{os.getloadavg()[0]:.2f}"
     # interleaved rounds, best round per method (bursts of load from other jobs hit both)
-    t_c = t_o = float("inf")
+    t_c = t_o = t_r = float("inf")
     n_o = 0
     for _ in range(args.repeat):
         t, info = run_collisio(args.dump, args.frames, args.threads)
         t_c = min(t_c, t)
+        t_r = min(t_r, run_read(args.dump, args.frames, args.threads))
         try:
             t, n_o = run_ovito(args.dump, args.frames)
             t_o = min(t_o, t)
@@ -109,6 +122,8 @@ def main(argv: list[str] | None = None) -> None:
           f"{info['begins']} collisions, correction={info['correction']}")
     print(f"  collisio extract (parse+contacts+events+store) {t_c:7.2f} s  "
           f"{mb / t_c:6.1f} MB/s  {info['frames'] / t_c:6.1f} frames/s")
+    print(f"  collisio open_dump (read only)                 {t_r:7.2f} s  "
+          f"{mb / t_r:6.1f} MB/s  {info['frames'] / t_r:6.1f} frames/s")
     print(f"  OVITO import_file + compute (read only)        {t_o:7.2f} s  "
           f"{mb / t_o:6.1f} MB/s  {n_o / t_o:6.1f} frames/s")
     print(f"  OVITO read time / collisio extract time = {t_o / t_c:.2f}")

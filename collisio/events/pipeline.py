@@ -56,7 +56,7 @@ def extract(
     segment_frames: int = DEFAULT_SEGMENT_FRAMES,
     inputs: list[dict[str, Any]] | None = None,
     progress: Callable[[int, int | None], None] | None = None,
-    prefetch: int = 2,
+    prefetch: int = 0,
 ) -> dict[str, Any]:
     """Extract the event tables of a frame stream into a store.
 
@@ -102,7 +102,9 @@ def extract(
     progress : callable, optional
         Called as ``progress(frames_done, frames_total_or_None)`` after each frame.
     prefetch : int
-        Frames read ahead in a worker thread (0: read in the calling thread).
+        Frames read ahead in a worker thread (0, the default: read in the
+        calling thread).  Measured on the 2-core test machine under load it
+        gave no gain; it can help where a core is free.
 
     Returns
     -------

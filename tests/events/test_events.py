@@ -247,11 +247,12 @@ def test_prefetch_forwards_reader_errors_and_stops(tmp_path):
         raise DumpFormatError("broken.dump", 7, "truncated frame")
 
     with pytest.raises(DumpFormatError, match="broken.dump:7: truncated frame"):
-        extract(frames(), tmp_path / "a", dt=1e-5, geometry={}, material={})
+        extract(frames(), tmp_path / "a", dt=1e-5, geometry={}, material={}, prefetch=2)
     fr = pair_frames([0.0035, 0.0035, 0.0035])
     bad = [*fr, frame(1, [1, 2], [[0.002, 0.005, 0.005], [0.0035, 0.005, 0.005]])]
     with pytest.raises(DumpFormatError, match="increasing step order"):
-        extract(iter(bad * 50), tmp_path / "b", dt=1e-5, geometry={}, material={})
+        extract(iter(bad * 50), tmp_path / "b", dt=1e-5, geometry={}, material={},
+                prefetch=2)
     assert not [t for t in threading.enumerate() if t.name == "collisio-prefetch"]
     # the same tables with and without read-ahead
     xs = [0.0035, 0.00295, 0.0029, 0.0031, 0.0035]
