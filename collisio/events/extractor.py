@@ -36,8 +36,8 @@ from collisio.events.kernels import (
     ContactWorkspace,
     contact_geometry,
     find_contacts,
-    match_sorted,
     pair_keys,
+    update_contacts,
 )
 from collisio.events.precision import DEFAULT_WIDTH, max_quantum, pair_tolerance
 from collisio.events.schema import (
@@ -305,18 +305,18 @@ class EventExtractor:
             keys = pair_keys(ids[ci], ids[cj])
         except ParameterError as exc:
             raise DumpFormatError(where, None, f"frame at step {step}: {exc}") from None
-        cand_to_prev, _ = match_sorted(self.open_keys, keys)
+        tol = np.zeros(ov.shape[0])
         if cfg.correction == "hysteresis":
-            tol = cfg.width * pair_tolerance(pos, ci, cj, digits)
-            keep = (ov > tol) | ((cand_to_prev >= 0) & (ov > -tol))
-        else:
-            keep = ov > 0.0
-        if not keep.all():
-            sel = np.flatnonzero(keep)
-            ci, cj, ov = ci[sel], cj[sel], ov[sel]
-            keys, cand_to_prev = keys[sel], cand_to_prev[sel]
-        prev_kept = np.zeros(self.open_keys.shape[0], dtype=bool)
-        prev_kept[cand_to_prev[cand_to_prev >= 0]] = True
+            # only pairs within the margin can be decided by the tolerance: |ov| > margin
+            # >= width * tol means ov > tol <=> ov > -tol <=> ov > 0
+            near = np.flatnonzero(np.abs(ov) <= margin)
+            if near.size:
+                tol[near] = cfg.width * pair_tolerance(pos, ci[near], cj[near], digits)
+        sel, n_begin, n_peak, n_flags, b, e = update_contacts(
+            self.open_keys, self.open_begin, self.open_peak, self.open_flags, keys, ov, tol,
+            step, first, FLAG_OPEN_AT_START)
+        if sel.shape[0] != keys.shape[0]:
+            ci, cj, ov, keys = ci[sel], cj[sel], ov[sel], keys[sel]
 
         # Membership changes against the previous frame.
         same_set = ids.shape == self.prev_ids.shape and np.array_equal(ids, self.prev_ids)
@@ -324,9 +324,7 @@ class EventExtractor:
             entered = np.zeros(ids.shape[0], dtype=bool)
         else:
             entered = ~_isin_sorted(ids, self.prev_ids)
-        new = cand_to_prev < 0
-        # -- begins
-        b = np.flatnonzero(new)
+        # -- begins (b: rows of the open contacts that began at this frame)
         if first or b.size == 0:
             begin_flags = np.zeros(0, dtype=np.int8)
         else:
@@ -340,8 +338,7 @@ class EventExtractor:
             self._emit("contact_begin", step=step, time=time, i=ids[bi], j=ids[bj],
                        cx=cp[:, 0], cy=cp[:, 1], cz=cp[:, 2], overlap=ov[b], vn=vn,
                        flags=begin_flags)
-        # -- ends
-        e = np.flatnonzero(~prev_kept)
+        # -- ends (e: rows of the previous open contacts that ended)
         if e.size:
             ek = self.open_keys[e]
             ei, ej = ek >> 32, ek & 0xFFFFFFFF
@@ -355,21 +352,8 @@ class EventExtractor:
             dur = np.where(eb >= 0, (step - eb) * cfg.dt, np.nan)
             self._emit("contact_end", step=step, time=time, i=ei, j=ej, begin_step=eb,
                        duration=dur, peak_overlap=self.open_peak[e], flags=eflags)
-        # -- open contacts after this frame
-        old = np.maximum(cand_to_prev, 0)
-        if first:
-            self.open_begin = np.full(keys.shape[0], -1, dtype=np.int64)
-            self.open_peak = ov.copy()
-            self.open_flags = np.full(keys.shape[0], FLAG_OPEN_AT_START, dtype=np.int8)
-        else:
-            has_old = self.open_keys.shape[0] > 0
-            ob = self.open_begin[old] if has_old else np.zeros(keys.shape[0], np.int64)
-            op = self.open_peak[old] if has_old else np.zeros(keys.shape[0])
-            of = self.open_flags[old] if has_old else np.zeros(keys.shape[0], np.int8)
-            self.open_begin = np.where(new, step, ob)
-            self.open_peak = np.where(new, ov, np.maximum(op, ov))
-            # Only "open at start" travels from a contact's begin to its end.
-            self.open_flags = np.where(new, 0, of).astype(np.int8)
+        # -- open contacts after this frame ("open at start" travels from begin to end)
+        self.open_begin, self.open_peak, self.open_flags = n_begin, n_peak, n_flags
         self.open_keys = keys
 
         # -- exits

@@ -22,7 +22,7 @@ from numba import njit
 from collisio.errors import ParameterError
 
 __all__ = ["KEY_SHIFT", "ContactWorkspace", "contact_geometry", "find_contacts", "match_sorted",
-           "pair_keys", "pair_tolerance_kernel", "split_keys"]
+           "pair_keys", "pair_tolerance_kernel", "split_keys", "update_contacts"]
 
 #: Pair keys are ``id_i << KEY_SHIFT | id_j``; ids must be below ``2**31``.
 KEY_SHIFT = 32
@@ -506,6 +506,108 @@ def pair_tolerance_kernel(pos: np.ndarray, ii: np.ndarray, jj: np.ndarray,
     out = np.empty(ii.shape[0])
     _tolerance_loop(pos, ii, jj, int(digits), _POW10, q, out)
     return out
+
+
+@njit(cache=True, nogil=True)
+def _update_kernel(prev_keys, prev_begin, prev_peak, prev_flags, keys, ov, tol, step, first,
+                   open_flag, sel, new_begin, new_peak, new_flags, begins,
+                   ends):  # pragma: no cover - compiled
+    """Merge step of :func:`update_contacts`; returns the counts (kept, begins, ends)."""
+    n = prev_keys.shape[0]
+    m = keys.shape[0]
+    kept_prev = np.zeros(n, dtype=np.bool_)
+    a = 0
+    mk = 0
+    nb = 0
+    for b in range(m):
+        kb = keys[b]
+        while a < n and prev_keys[a] < kb:
+            a += 1
+        matched = a < n and prev_keys[a] == kb
+        if matched:
+            if ov[b] > -tol[b]:
+                kept_prev[a] = True
+                sel[mk] = b
+                new_begin[mk] = prev_begin[a]
+                pk = prev_peak[a]
+                new_peak[mk] = pk if pk > ov[b] else ov[b]
+                new_flags[mk] = prev_flags[a]
+                mk += 1
+        elif ov[b] > tol[b]:
+            sel[mk] = b
+            new_peak[mk] = ov[b]
+            if first:
+                new_begin[mk] = -1
+                new_flags[mk] = open_flag
+            else:
+                new_begin[mk] = step
+                new_flags[mk] = 0
+                begins[nb] = mk
+                nb += 1
+            mk += 1
+    ne = 0
+    for a in range(n):
+        if not kept_prev[a]:
+            ends[ne] = a
+            ne += 1
+    return mk, nb, ne
+
+
+def update_contacts(prev_keys: np.ndarray, prev_begin: np.ndarray, prev_peak: np.ndarray,
+                    prev_flags: np.ndarray, keys: np.ndarray, overlap: np.ndarray,
+                    tol: np.ndarray, step: int, first: bool, open_flag: int = 4):
+    """Advance the open-contact set by one frame (one sorted merge).
+
+    Parameters
+    ----------
+    prev_keys : ndarray, shape (n,), int64
+        Open contacts after the previous frame, strictly increasing keys.
+    prev_begin, prev_peak, prev_flags : ndarray, shape (n,)
+        Their begin step (int64, -1 unknown), peak overlap (m) and flags (int8).
+    keys : ndarray, shape (m,), int64
+        Candidate pairs of this frame, strictly increasing.
+    overlap : ndarray, shape (m,), float64
+        Their overlaps, m.
+    tol : ndarray, shape (m,), float64
+        Hysteresis half-width per candidate, m (0: plain ``overlap > 0``).  A
+        candidate is open if ``overlap > tol`` (new) or ``overlap > -tol``
+        (open at the previous frame).
+    step : int
+        This frame's step (the begin step of new contacts).
+    first : bool
+        First frame: new contacts get begin -1 and ``open_flag``, and are not begins.
+    open_flag : int
+        Flags of contacts open at the first frame.
+
+    Returns
+    -------
+    sel : ndarray, shape (k,), int64
+        Candidate index of each open contact (its row in ``keys``).
+    begin, peak, flags : ndarray, shape (k,)
+        State of the open contacts.
+    begins : ndarray, int64
+        Indices into ``sel`` of the contacts that began at this frame.
+    ends : ndarray, int64
+        Indices into ``prev_keys`` of the contacts that ended.
+    """
+    m = keys.shape[0]
+    n = prev_keys.shape[0]
+    sel = np.empty(m, dtype=np.int64)
+    nbeg = np.empty(m, dtype=np.int64)
+    npk = np.empty(m)
+    nfl = np.empty(m, dtype=np.int8)
+    begins = np.empty(m, dtype=np.int64)
+    ends = np.empty(n, dtype=np.int64)
+    mk, nb, ne = _update_kernel(
+        np.ascontiguousarray(prev_keys, dtype=np.int64),
+        np.ascontiguousarray(prev_begin, dtype=np.int64),
+        np.ascontiguousarray(prev_peak, dtype=np.float64),
+        np.ascontiguousarray(prev_flags, dtype=np.int8),
+        np.ascontiguousarray(keys, dtype=np.int64),
+        np.ascontiguousarray(overlap, dtype=np.float64),
+        np.ascontiguousarray(tol, dtype=np.float64), int(step), bool(first), np.int8(open_flag),
+        sel, nbeg, npk, nfl, begins, ends)
+    return sel[:mk], nbeg[:mk], npk[:mk], nfl[:mk], begins[:nb], ends[:ne]
 
 
 def _as3(a: np.ndarray | tuple, name: str, dtype) -> np.ndarray:

@@ -40,3 +40,29 @@ def match(prev, cur):
     curset = {int(k) for k in cur}
     prev_kept = np.array([int(k) in curset for k in prev], dtype=bool)
     return cur_to_prev, prev_kept
+
+
+def update(prev_keys, prev_begin, prev_peak, prev_flags, keys, ov, tol, step, first, open_flag=4):
+    """Dictionary twin of ``update_contacts``: same return values."""
+    prev = {int(k): t for t, k in enumerate(prev_keys)}
+    sel, beg, peak, flags, begins = [], [], [], [], []
+    kept = set()
+    for b, k in enumerate(keys):
+        a = prev.get(int(k))
+        if a is not None and ov[b] > -tol[b]:
+            kept.add(a)
+            sel.append(b)
+            beg.append(prev_begin[a])
+            peak.append(max(prev_peak[a], ov[b]))
+            flags.append(prev_flags[a])
+        elif a is None and ov[b] > tol[b]:
+            if not first:
+                begins.append(len(sel))
+            sel.append(b)
+            beg.append(-1 if first else step)
+            peak.append(ov[b])
+            flags.append(open_flag if first else 0)
+    ends = [a for a in range(len(prev_keys)) if a not in kept]
+    return (np.array(sel, dtype=np.int64), np.array(beg, dtype=np.int64), np.array(peak),
+            np.array(flags, dtype=np.int8), np.array(begins, dtype=np.int64),
+            np.array(ends, dtype=np.int64))

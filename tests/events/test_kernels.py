@@ -188,3 +188,24 @@ def test_workspace_reuse_and_pair_buffer_growth():
         np.testing.assert_array_equal(got[1], want[1])
         np.testing.assert_allclose(got[2], want[2], atol=1e-15)
     assert ws.pairs.shape[0] >= 2 * 1225
+
+
+@settings(max_examples=80, deadline=None)
+@given(st.lists(st.integers(0, 60), max_size=40, unique=True),
+       st.lists(st.integers(0, 60), max_size=40, unique=True),
+       st.integers(0, 2**31), st.booleans(), st.booleans())
+def test_update_contacts_equals_naive(prev, cur, seed, first, hyst):
+    from collisio.events.kernels import update_contacts
+
+    rng = np.random.default_rng(seed)
+    pk = np.array(sorted(prev), dtype=np.int64)
+    ck = np.array(sorted(cur), dtype=np.int64)
+    pb = rng.integers(-1, 50, pk.size)
+    pp = rng.uniform(0, 1e-5, pk.size)
+    pf = rng.integers(0, 5, pk.size).astype(np.int8)
+    ov = rng.uniform(-2e-7, 2e-7, ck.size)
+    tol = rng.uniform(0, 1e-7, ck.size) if hyst else np.zeros(ck.size)
+    got = update_contacts(pk, pb, pp, pf, ck, ov, tol, 77, first)
+    want = naive.update(pk, pb, pp, pf, ck, ov, tol, 77, first)
+    for g, w in zip(got, want, strict=True):
+        np.testing.assert_array_equal(g, w)
