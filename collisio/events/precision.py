@@ -34,7 +34,10 @@ D = 3 d, clog   28          34 (+21 %)    27 (-3.6 %)
 D = 6 d, flow   397         469 (+18 %)   390 (-1.8 %)
 ==============  ==========  ============  =========================
 
-Wider bands lose more real collisions (k = 2: -10.7 % and -3.8 %).
+Event by event (same pair, begin within 3 frames), the corrected D = 6 d
+collisions recover 97.5 % of the full-precision ones and 99.2 % of them are
+real (D = 3 d: 89 % and 93 % of 28).  Wider bands lose more real collisions
+(k = 2: -10.7 % and -3.8 %).
 """
 
 from __future__ import annotations

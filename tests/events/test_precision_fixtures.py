@@ -3,7 +3,9 @@
 The D = 6 d fixture is printed at %.15g (the reference count); re-printing the
 same frames with LIGGGHTS's default %g (6 digits) inflates the collision count
 by rounding flips, and the default hysteresis correction brings it back.
-Measured here: full 397, raw %g 469 (+18.1 %), corrected 390 (-1.8 %).
+Measured here: full 397, raw %g 469 (+18.1 %), corrected 390 (-1.8 %); event by
+event (same pair, begin within 3 frames) the corrected collisions recover 97.5 % of
+the full-precision ones and 99.2 % of them are real.
 """
 
 from __future__ import annotations
@@ -15,6 +17,21 @@ from datafiles import D6_FLOW_SIDECAR, D6_FLOW_TRAJ
 
 from collisio.events import DataQualityWarning, extract
 from collisio.store import EventStore
+
+
+def _matched(full, other, frames: int = 3) -> int:
+    """Collisions of ``other`` that match one of ``full`` (same pair, begin within frames)."""
+    by_pair: dict[tuple[int, int], list[int]] = {}
+    for r in full.itertuples():
+        by_pair.setdefault((r.i, r.j), []).append(r.step)
+    used, n = set(), 0
+    for r in other.itertuples():
+        for s in by_pair.get((r.i, r.j), []):
+            if abs(s - r.step) <= frames and (r.i, r.j, s) not in used:
+                used.add((r.i, r.j, s))
+                n += 1
+                break
+    return n
 
 
 def _count(frames, path, sidecar, **kw) -> int:
@@ -44,3 +61,7 @@ def test_g_reprint_inflation_and_correction(tmp_path):
     assert full > 300  # 397 on the fixture as built
     assert raw / full - 1 > 0.10  # measured +18.1 %
     assert abs(fixed / full - 1) < 0.05  # measured -1.8 %
+    f = EventStore.open(tmp_path / "full").table("contact_begin")
+    c = EventStore.open(tmp_path / "fixed").table("contact_begin")
+    m = _matched(f, c)
+    assert m / full > 0.95 and m / fixed > 0.95  # measured recall 0.975, precision 0.992
