@@ -182,3 +182,19 @@ def test_clear_is_crash_safe_and_store_reusable(tmp_path):
     assert EventStore.open(path).attrs["n_frames"] == 0
     r = extract(frames, path, **OPTS)
     assert r["frames"] == 8 and EventStore.open(path).attrs["n_segments"] == 2
+
+
+def test_open_refuses_foreign_folders_and_bad_modes(tmp_path):
+    (tmp_path / "data").mkdir()
+    (tmp_path / "data" / "notes.txt").write_text("not a store")
+    with pytest.raises(StoreError, match="not empty and is not an event store"):
+        EventStore.open(tmp_path / "data", "a")
+    (tmp_path / "file").write_text("x")
+    with pytest.raises(StoreError, match="not a folder"):
+        EventStore.open(tmp_path / "file", "a")
+    with pytest.raises(StoreError, match="mode must be"):
+        EventStore.open(tmp_path / "s", "w")
+    (tmp_path / "bad").mkdir()
+    (tmp_path / "bad" / "manifest.json").write_text("{not json")
+    with pytest.raises(StoreError, match="unreadable manifest"):
+        EventStore.open(tmp_path / "bad")
