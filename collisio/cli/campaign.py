@@ -24,12 +24,14 @@ given by ``--scheduler ADDRESS``.  Each LIGGGHTS runs serially, or with
 
 from __future__ import annotations
 
+import contextlib
+import fcntl
 import json
 import logging
 import os
 import shutil
 import time
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
@@ -186,17 +188,46 @@ def run_case(case: Case, root: str | os.PathLike[str], *, work: str | os.PathLik
     Returns
     -------
     dict
-        ``{"case", "status" ("done" | "analyzed" | "skipped"), "result", "seconds",
-        "summary"}``.
+        ``{"case", "status" ("done" | "analyzed" | "skipped" | "busy"), "result",
+        "seconds", "summary"}``; "busy" when another campaign process holds the
+        case's lock (``WORK/<case>.lock``), so two campaigns can share a folder.
     """
+    root = Path(root)
+    result = root / "results" / f"{case.name}.nc"
+    case_dir = (Path(work) if work is not None else root / "work") / case.name
+    case_dir.parent.mkdir(parents=True, exist_ok=True)
+    with _case_lock(case_dir.with_name(case.name + ".lock")) as mine:
+        if not mine:
+            return {"case": case.name, "status": "busy",
+                    "error": "another campaign process is running this case"}
+        return _run_case_locked(case, root, result, case_dir, size=size, np=np,
+                                keep_dumps=keep_dumps, seed=seed, reanalyze=reanalyze,
+                                overrides=overrides)
+
+
+@contextlib.contextmanager
+def _case_lock(path: Path) -> Iterator[bool]:
+    """Hold an exclusive ``flock`` on ``path``; yields False if another process holds it."""
+    with path.open("a") as fh:
+        try:
+            fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            yield False
+            return
+        try:
+            yield True
+        finally:
+            fcntl.flock(fh, fcntl.LOCK_UN)
+
+
+def _run_case_locked(case: Case, root: Path, result: Path, case_dir: Path, *, size: str,
+                     np: int, keep_dumps: bool, seed: int, reanalyze: bool,
+                     overrides: dict[str, Any] | None) -> dict[str, Any]:
     from collisio.cli.pipeline import analyze_run
     from collisio.cli.runparams import resolve_run_parameters
     from collisio.decks.simulate import is_finished, simulate
     from collisio.sidecar import load_sidecar
 
-    root = Path(root)
-    result = root / "results" / f"{case.name}.nc"
-    case_dir = (Path(work) if work is not None else root / "work") / case.name
     run_dir = case_dir / "run"
     have_run = is_finished(run_dir)
     if result.is_file() and not (reanalyze and have_run):
@@ -238,6 +269,7 @@ def run_campaign(cases: Iterable[Case], root: str | os.PathLike[str], *, size: s
                  work: str | os.PathLike[str] | None = None, workers: int = 2,
                  scheduler: str | None = None, np: int = 1, keep_dumps: bool = False,
                  seed: int = 1, reanalyze: bool = False,
+                 overrides: dict[str, Any] | None = None,
                  on_result: Callable[[dict[str, Any]], None] | None = None
                  ) -> list[dict[str, Any]]:
     """Run every case not yet done, in parallel on dask.distributed.
@@ -251,7 +283,7 @@ def run_campaign(cases: Iterable[Case], root: str | os.PathLike[str], *, size: s
         Processes of the LocalCluster (ignored with ``scheduler``).
     scheduler : str, optional
         Address of an existing dask scheduler.
-    work, np, keep_dumps, size, seed, reanalyze
+    work, np, keep_dumps, size, seed, reanalyze, overrides
         See :func:`run_case`.
     on_result : callable, optional
         Called with each case's record as it finishes.
@@ -282,14 +314,15 @@ def run_campaign(cases: Iterable[Case], root: str | os.PathLike[str], *, size: s
     cluster = None
     if scheduler is None:
         cluster = LocalCluster(n_workers=min(workers, len(pending)), threads_per_worker=1,
-                               processes=True, dashboard_address=None)
+                               processes=True, dashboard_address=":0")
         client = Client(cluster)
     else:
         client = Client(scheduler)
     try:
         futs = {client.submit(run_case, c, str(root), work=None if work is None else str(work),
                               size=size, np=np, keep_dumps=keep_dumps, seed=seed,
-                              reanalyze=reanalyze, pure=False, key=f"case-{c.name}"): c
+                              reanalyze=reanalyze, overrides=overrides, pure=False,
+                              key=f"case-{c.name}"): c
                 for c in pending}
         for fut in as_completed(futs):
             case = futs[fut]
@@ -336,6 +369,8 @@ def command(root: str, grid: str, size: str, only: tuple[str, ...], workers: int
     Finished cases (ROOT/results/CASE.nc) are skipped; interrupted ones restart
     cleanly.  Run the same command again to continue.
     """
+    if not logging.getLogger().isEnabledFor(logging.INFO):
+        logging.getLogger("distributed").setLevel(logging.WARNING)
     cases = paper_grid() if grid == "paper" else quick_grid()
     if only:
         names = {c.name: c for c in cases}
@@ -362,7 +397,8 @@ def command(root: str, grid: str, size: str, only: tuple[str, ...], workers: int
                         scheduler=scheduler, np=np_, keep_dumps=keep_dumps, seed=seed,
                         reanalyze=reanalyze, on_result=report)
     n_failed = sum(r["status"] == "failed" for r in recs)
-    click.echo(f"campaign: {sum(r['status'] != 'failed' for r in recs)}/{len(recs)} cases "
+    n_ok = sum(r["status"] in ("done", "analyzed", "skipped") for r in recs)
+    click.echo(f"campaign: {n_ok}/{len(recs)} cases "
                f"done in {rootp / 'results'}" + (f"; {n_failed} failed" if n_failed else ""))
     if n_failed:
         raise SystemExit(1)
