@@ -88,16 +88,17 @@ def _gather(cell, start, w, radius, half_margin, perm, n1, n2, order, s0, s1, s2
 
 @njit(cache=True, nogil=True)
 def _strip_search(s0, s1, s2, sr, start, c0a, c1a, c2a, n0, n1, n2, L0, L1, L2, w0, w1, w2,
-                  m0, m1, m2, pa, pb):  # pragma: no cover - compiled
+                  m0, m1, m2, pa, pb, pd):  # pragma: no cover - compiled
     """Pairs (in cell-sorted order) closer than ``sr[a] + sr[b]``.
 
     Cells are sorted with the last axis fastest, so the neighbour cells of a
     particle along that axis form a contiguous *strip* of particles.  The half
     shell is the forward part of the particle's own strip plus the strips at
     (d0, d1) in (0, 1), (1, -1), (1, 0), (1, 1).  Writes at most ``len(pa)``
-    pairs into ``pa``/``pb`` and returns the number found (larger when the
-    buffers were too short: call again with longer ones).  The output buffers
-    come from the caller: allocating them here makes numba's loop 3x slower.
+    pairs into ``pa``/``pb`` (squared distances into ``pd``) and returns the
+    number found (larger when the buffers were too short: call again with
+    longer ones).  The output buffers come from the caller: allocating them
+    here makes numba's loop 3x slower.
     """
     n = s0.shape[0]
     sd0 = np.array([0, 0, 1, 1, 1])
@@ -179,10 +180,12 @@ def _strip_search(s0, s1, s2, sr, start, c0a, c1a, c2a, n0, n1, n2, L0, L1, L2, 
                         dy -= np.rint(dy * m1) * L1
                         dz -= np.rint(dz * m2) * L2
                         cut = ra + sr[tb]
-                        if dx * dx + dy * dy + dz * dz < cut * cut:
+                        d2 = dx * dx + dy * dy + dz * dz
+                        if d2 < cut * cut:
                             if k < cap:
                                 pa[k] = ta
                                 pb[k] = tb
+                                pd[k] = d2
                             k += 1
                 else:
                     for tb in range(tb0, tb1):
@@ -190,23 +193,26 @@ def _strip_search(s0, s1, s2, sr, start, c0a, c1a, c2a, n0, n1, n2, L0, L1, L2, 
                         dy = s1[tb] - ys
                         dz = s2[tb] - zs
                         cut = ra + sr[tb]
-                        if dx * dx + dy * dy + dz * dz < cut * cut:
+                        d2 = dx * dx + dy * dy + dz * dz
+                        if d2 < cut * cut:
                             if k < cap:
                                 pa[k] = ta
                                 pb[k] = tb
+                                pd[k] = d2
                             k += 1
     return k
 
 
 @njit(cache=True, nogil=True)
-def _contacts_kernel(pos, radius, lo, hi, periodic, margin, fws, iws, pws):  # pragma: no cover
+def _contacts_kernel(pos, radius, lo, hi, periodic, margin, fws, iws, pws,
+                     dws):  # pragma: no cover - compiled
     """Cell-list contact search; see :func:`find_contacts` for the contract.
 
-    ``fws`` (>= 7N float64), ``iws`` (>= 10N + 131 int64) and ``pws`` (pair
-    buffer, 2 * capacity int64) are caller-owned work arrays reused across
-    frames (fresh allocations cost page faults).  Returns ``(i, j, overlap, k)``;
-    when ``k`` exceeds the pair capacity the arrays are empty and the caller
-    must call again with ``pws`` of at least ``2 k``.
+    ``fws`` (>= 7N float64), ``iws`` (>= 10N + 131 int64), ``pws`` (pair
+    buffer, 2 * capacity int64) and ``dws`` (capacity float64) are caller-owned
+    work arrays reused across frames (fresh allocations cost page faults).
+    Returns ``(i, j, overlap, k)``; when ``k`` exceeds the pair capacity the
+    arrays are empty and the caller must call again with buffers for ``k`` pairs.
     """
     n = pos.shape[0]
     rmax = 0.0
@@ -306,43 +312,27 @@ def _contacts_kernel(pos, radius, lo, hi, periodic, margin, fws, iws, pws):  # p
     cap = pws.shape[0] // 2
     pa = pws[:cap]
     pb = pws[cap: 2 * cap]
+    pd = dws[:cap]
     k = _strip_search(s0, s1, s2, sr, start, c0a, c1a, c2a, n0, n1, n2, L0, L1, L2,
-                      w0, w1, w2, m0, m1, m2, pa, pb)
+                      w0, w1, w2, m0, m1, m2, pa, pb, pd)
     if k > cap:
         e = np.empty(0, dtype=np.int64)
         return e, e.copy(), np.empty(0), k
     ii = np.empty(k, dtype=np.int64)
     jj = np.empty(k, dtype=np.int64)
-    _sort_pairs(order, pa, pb, k, n, ii, jj, rs, fill)
     ov = np.empty(k)
-    _pair_overlap(w, radius, ii, jj, length, periodic, ov)
+    _sort_pairs(order, pa, pb, pd, k, n, ii, jj, ov, rs, fill)
+    for p in range(k):
+        ov[p] = radius[ii[p]] + radius[jj[p]] - np.sqrt(ov[p])
     return ii, jj, ov, k
 
 
 @njit(cache=True, nogil=True)
-def _pair_overlap(w, radius, ii, jj, length, periodic, ov):  # pragma: no cover - compiled
-    """``r_i + r_j - |x_j - x_i|`` (minimum image) of each pair."""
-    inv_l = np.zeros(3)
-    for a in range(3):
-        if periodic[a]:
-            inv_l[a] = 1.0 / length[a]
-    for p in range(ii.shape[0]):
-        i = ii[p]
-        j = jj[p]
-        d2 = 0.0
-        for a in range(3):
-            dd = w[j, a] - w[i, a]
-            if periodic[a]:
-                dd -= np.rint(dd * inv_l[a]) * length[a]
-            d2 += dd * dd
-        ov[p] = radius[i] + radius[j] - np.sqrt(d2)
-
-
-@njit(cache=True, nogil=True)
-def _sort_pairs(order, pa, pb, k, n, ii, jj, rs, fill):  # pragma: no cover - compiled
+def _sort_pairs(order, pa, pb, pd, k, n, ii, jj, dd, rs, fill):  # pragma: no cover - compiled
     """Map cell-sorted pairs to rows (i < j), counting-sort by i, insertion-sort j per i.
 
-    ``rs`` (n + 1) and ``fill`` (>= n) are work arrays.
+    ``pd`` (squared distances) travels with the pairs into ``dd``.  ``rs``
+    (n + 1) and ``fill`` (>= n) are work arrays.
     """
     rs[:] = 0
     for p in range(k):
@@ -358,15 +348,19 @@ def _sort_pairs(order, pa, pb, k, n, ii, jj, rs, fill):  # pragma: no cover - co
         t = fill[oa]
         ii[t] = oa
         jj[t] = ob
+        dd[t] = pd[p]
         fill[oa] += 1
     for i in range(n):
         for p in range(rs[i] + 1, rs[i + 1]):
             tj = jj[p]
+            td = dd[p]
             q = p - 1
             while q >= rs[i] and jj[q] > tj:
                 jj[q + 1] = jj[q]
+                dd[q + 1] = dd[q]
                 q -= 1
             jj[q + 1] = tj
+            dd[q + 1] = td
 
 
 @njit(cache=True, nogil=True)
@@ -624,6 +618,7 @@ class ContactWorkspace:
         self.fws = np.empty(0)
         self.iws = np.empty(0, dtype=np.int64)
         self.pairs = np.empty(0, dtype=np.int64)
+        self.dist2 = np.empty(0)
 
     def buffers(self, n: int) -> tuple[np.ndarray, np.ndarray]:
         """Float and int work arrays for ``n`` particles (and a pair buffer of >= 4n pairs)."""
@@ -632,12 +627,14 @@ class ContactWorkspace:
         if self.iws.shape[0] < 12 * n + 140:
             self.iws = np.empty(int((12 * n + 140) * 1.25), dtype=np.int64)
         if self.pairs.shape[0] < 2 * (4 * n + 16):
-            self.pairs = np.empty(2 * (4 * n + 16), dtype=np.int64)
+            self.grow_pairs(4 * n + 16)
         return self.fws, self.iws
 
     def grow_pairs(self, k: int) -> None:
         """Make room for ``k`` pairs."""
-        self.pairs = np.empty(2 * int(k * 1.25 + 16), dtype=np.int64)
+        cap = int(k * 1.25 + 16)
+        self.pairs = np.empty(2 * cap, dtype=np.int64)
+        self.dist2 = np.empty(cap)
 
 
 def find_contacts(
@@ -724,7 +721,7 @@ def find_contacts(
     fws, iws = ws.buffers(pos.shape[0])
     while True:
         i, j, ov, k = _contacts_kernel(pos, rad, lo, hi, per, float(margin), fws, iws,
-                                       ws.pairs)
+                                       ws.pairs, ws.dist2)
         if k <= ws.pairs.shape[0] // 2:
             break
         ws.grow_pairs(k)
