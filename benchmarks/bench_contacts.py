@@ -10,7 +10,9 @@ Methods (particle-frames/s = particles x frames / s):
 * ``collisio``: :func:`collisio.events.find_contacts` (cell list, numba, one
   core, a work-array ``ContactWorkspace`` reused across frames as the
   extractor does) -> sorted (i, j) + overlap + contact point + normal, then the
-  int64 pair keys.
+  int64 pair keys; and the same with ``geometry=False`` (sorted pairs +
+  overlaps + keys, what the extractor computes for every contact; it gets
+  the contact point and normal of the new contacts only).
 * ``cKDTree``: ``scipy.spatial.cKDTree(pos, boxsize=...)`` build +
   ``query_pairs(2R, output_type="ndarray")`` -> unsorted pairs, nothing else.
 * ``OVITO``: ``CutoffNeighborFinder(2R, data)`` build + ``find_all()`` ->
@@ -87,7 +89,13 @@ def main(argv: list[str] | None = None) -> None:
             i, j, *_ = find_contacts(pos, rad, box, per, workspace=ws)
             pair_keys(ids[i], ids[j])
 
-    methods = {"collisio find_contacts": run_collisio}
+    def run_collisio_pairs():
+        for ids, pos, rad, box, per in data:
+            i, j, *_ = find_contacts(pos, rad, box, per, geometry=False, workspace=ws)
+            pair_keys(ids[i], ids[j])
+
+    methods = {"collisio find_contacts": run_collisio,
+               "collisio, pairs + overlap only": run_collisio_pairs}
     counts = [len(find_contacts(p, r, b, q)[0]) for _, p, r, b, q in data]
 
     from scipy.spatial import cKDTree
@@ -160,8 +168,10 @@ def main(argv: list[str] | None = None) -> None:
     print(f"load average: {os.getloadavg()[0]:.2f} (2 cores; other jobs slow every method)")
     print(f"contacts: {args.natoms} particles x {args.frames} frames, "
           f"{np.mean(counts):.0f} contacts/frame")
+    lean = results["collisio, pairs + overlap only"]
+    print(f"  {'method':32s} {'particle-frames/s':>17s}   full / this   pairs-only / this")
     for name, rate in results.items():
-        print(f"  {name:32s} {rate:10.3e} particle-frames/s   collisio / this = {ours / rate:5.2f}")
+        print(f"  {name:32s} {rate:17.3e}   {ours / rate:11.2f}   {lean / rate:17.2f}")
     print(f"diffs: {len(pairs)} frame pairs, {np.mean([len(k) for k in keys]):.0f} keys, "
           f"{np.mean(changed):.0f} begins+ends per pair")
     print(f"  collisio match_sorted  {t_merge / len(pairs) * 1e6:8.1f} us/diff")
