@@ -20,12 +20,13 @@ FIXTURES = Path(__file__).resolve().parent.parent / "fixtures"
 D3_CLOG_RUN = FIXTURES / "silo_D3_clog"
 #: Its sidecar (geometry, dt, dump intervals, stages, the clog log with the removal step).
 D3_CLOG_SIDECAR = D3_CLOG_RUN / "run.json"
-#: Every-step region dump, steps 157500..163000 (5501 frames): flow, arrest (~step 158100),
-#: the clog detected at step 162000, the arch (4 grains) removed between 162000 and 162001,
-#: and the flow resuming.
+#: Every-step region dump, steps 157500..166000 (8501 frames): the outlet region at rest
+#: (the previous removal, at step 152000, did not restart the flow), the clog detected at
+#: step 162000, the arch (4 grains) removed between 162000 and 162001, and the flow resuming
+#: (grains leave through the outlet until the end).
 D3_CLOG_TRAJ = D3_CLOG_RUN / "traj.dump.gz"
 #: LIGGGHTS's own contact list (dump local of compute pair/gran/local), steps
-#: 157500..159000 (1501 frames, flow and arrest), filtered to the pairs whose two grains are
+#: 157500..159000 (1501 frames), filtered to the pairs whose two grains are
 #: both in the trajectory frame of that step.
 D3_CLOG_CONTACTS = D3_CLOG_RUN / "contacts.dump.gz"
 #: Whole-silo dump every 10000 steps from the opening (step 58000) to the end (630 grains).

@@ -20,7 +20,7 @@ def test_fixtures_walkthrough(tmp_path):
     out = proc.stdout
     assert out.splitlines()[0].startswith("1501 frames, steps 119000..120500 every 1, 15 ")
     assert "D = 6 d (flows): 1501 frames extracted, 0 already stored" in out
-    assert "D = 3 d (clogs): 5501 frames extracted, 0 already stored" in out
+    assert "D = 3 d (clogs): 8501 frames extracted, 0 already stored" in out
     assert "in the D x D window" in out and "Table I" in out
     for n in (4, 5, 6, 7):
         png = tmp_path / "figures" / f"fig{n}.png"

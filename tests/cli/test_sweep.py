@@ -38,7 +38,7 @@ def test_sweep_analyzes_on_worker_processes(swept):
     assert outcome["skipped"] == [] and outcome["failed"] == {}
     for name in outcome["analyzed"]:
         saved = json.loads((out / "runs" / name / "summary.json").read_text())
-        assert saved["summary"]["n_frames"] == {"silo_D3_clog": 5501, "silo_D6_flow": 1501}[name]
+        assert saved["summary"]["n_frames"] == {"silo_D3_clog": 8501, "silo_D6_flow": 1501}[name]
 
 
 def test_combined_equals_each_run(swept):

@@ -88,7 +88,7 @@ def _need(path: Path) -> str:
 
 @pytest.mark.parametrize(
     ("traj", "first", "n", "natoms"),
-    [(D.D6_FLOW_TRAJ, 119000, 1501, (60, 80)), (D.D3_CLOG_TRAJ, 157500, 5501, (10, 30))],
+    [(D.D6_FLOW_TRAJ, 119000, 1501, (60, 80)), (D.D3_CLOG_TRAJ, 157500, 8501, (10, 30))],
 )
 def test_fixture_trajectories(traj, first, n, natoms):
     t = open_dump(_need(traj), require=("x", "y", "z", "radius"))
