@@ -187,6 +187,19 @@ def _extract(dump_paths: list[str], store_dir: Path, params: RunParameters,
                       progress=progress, **extraction)
 
 
+def _wall_forces(sidecar: dict[str, Any] | None) -> Any:
+    """The wall-force table of a run with a wall dump in its sidecar (Janssen), else None."""
+    walls = (sidecar or {}).get("dumps", {}).get("walls") or {}
+    files = [Path(sidecar["_dir"]) / f for f in walls.get("files", [])] if walls else []
+    if not files or not all(f.is_file() for f in files):
+        return None
+    from collisio.observables import wall_forces_from_frames
+    from collisio.readers import open_dump
+
+    first = (sidecar.get("stages") or {}).get("open_step")
+    return wall_forces_from_frames(open_dump([str(f) for f in files]), first_step=first)
+
+
 def analyze_run(
     dump_paths: list[str],
     out_dir: str | os.PathLike[str],
@@ -254,6 +267,7 @@ def analyze_run(
                             offset_x=settings.window_offset_x, offset_z=settings.window_offset_z,
                             rule=settings.window_rule)  # type: ignore[arg-type]
             ds = analyze(store, window=window, vc_band=settings.vc_band,
+                         wall_forces=_wall_forces(params.sidecar),
                          include_flagged=settings.include_flagged,
                          lag_edges=settings.lag_edges(), duration_edges=settings.lag_edges(),
                          u_edges=settings.u_edges(), **params.overrides())
