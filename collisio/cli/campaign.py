@@ -361,9 +361,16 @@ def run_campaign(cases: Iterable[Case], root: str | os.PathLike[str], *, size: s
               help="Analyze kept simulations again and replace their results.")
 @click.option("--seed", type=int, default=1, show_default=True)
 @click.option("--list", "list_only", is_flag=True, help="List the cases and their state.")
+@click.option("--write-up", "write_up", type=click.Path(dir_okay=False), default=None,
+              metavar="DOC", help="Only write the reproduction page (Table I, figures) from the "
+              "finished cases to DOC (e.g. docs/reproduction.md); run nothing.")
+@click.option("--figures", type=click.Path(file_okay=False), default=None,
+              help="Folder for the write-up's figures (default: DOC's folder / "
+              "figures/reproduction).")
 def command(root: str, grid: str, size: str, only: tuple[str, ...], workers: int,
             scheduler: str | None, np_: int, work: str | None, keep_dumps: bool,
-            reanalyze: bool, seed: int, list_only: bool) -> None:
+            reanalyze: bool, seed: int, list_only: bool, write_up: str | None,
+            figures: str | None) -> None:
     """Run the paper's simulation grid into ROOT (default results/campaign), resumably.
 
     Finished cases (ROOT/results/CASE.nc) are skipped; interrupted ones restart
@@ -380,6 +387,13 @@ def command(root: str, grid: str, size: str, only: tuple[str, ...], workers: int
                                  f"see `collisio campaign --list`")
         cases = [names[n] for n in only]
     rootp = Path(root)
+    if write_up:
+        from collisio.cli.reproduction import write_reproduction
+
+        figdir = Path(figures) if figures else Path(write_up).parent / "figures" / "reproduction"
+        page = write_reproduction(rootp, write_up, figdir, planned=[c.name for c in cases])
+        click.echo(f"wrote {page} and the figures in {figdir}")
+        return
     if list_only:
         for c in cases:
             wdir = (Path(work) if work else rootp / "work") / c.name

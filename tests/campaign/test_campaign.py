@@ -71,6 +71,19 @@ def test_run_case_then_skip_then_clean_restart(tmp_path, liggghts_bin) -> None:
     again = xr.open_dataset(root / "results" / f"{other.name}.nc")
     assert int(again["collisions_in_window"]) == n_first
     again.close()
+    # the write-up combines the finished cases and says what is left
+    from collisio.cli.reproduction import write_reproduction
+
+    page = write_reproduction(root, tmp_path / "docs" / "repro.md", tmp_path / "docs" / "fig",
+                              planned=[case.name, other.name, "D5_mu0.5_dt1e-05"])
+    text = page.read_text()
+    assert "## Cases finished: 2 of 3" in text
+    assert case.name in text and other.name in text
+    assert "Still to run (1): `D5_mu0.5_dt1e-05`" in text
+    assert "| φ(D): a | 0.25 | — (no fit from 1 run(s)" in text  # one D per mu: no Eq. 12
+    assert (root / "combined.nc").is_file() and (root / "table1.json").is_file()
+    assert sorted(p.name for p in (tmp_path / "docs" / "fig").glob("*.png")) == [
+        "fig4.png", "fig5.png", "fig6.png", "fig7.png"]
 
 
 def test_case_lock_refuses_a_second_process(tmp_path) -> None:
