@@ -22,7 +22,7 @@ from collisio.cli.options import (
     geometry_options,
     settings_from_kwargs,
 )
-from collisio.cli.pipeline import analyze_run
+from collisio.cli.pipeline import analyze_run, known_dump_diameter
 from collisio.cli.progress import ExtractionProgress, progress_enabled
 from collisio.cli.runparams import resolve_run_parameters
 
@@ -61,7 +61,8 @@ def command(ctx: click.Context, dumps: tuple[str, ...], out_dir: str, sidecar: s
     params = resolve_run_parameters(paths, dt=dt, outlet_width=outlet_width,
                                     outlet_center=outlet_center, base_z=base_z,
                                     diameter=diameter, density=density, friction=friction,
-                                    sidecar=sidecar)
+                                    sidecar=sidecar,
+                                    dump_diameter=known_dump_diameter(out_dir, paths))
     for name, source in params.sources.items():
         log.info("%s from %s", name, source)
     quiet = bool((ctx.obj or {}).get("quiet"))

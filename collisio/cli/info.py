@@ -12,7 +12,6 @@ import os
 from typing import Any
 
 import click
-import numpy as np
 
 __all__ = ["command", "describe_dumps"]
 
@@ -37,6 +36,8 @@ def describe_dumps(paths: list[str]) -> dict[str, Any]:
         ``precision`` (significant digits of positions), ``natoms_min``,
         ``natoms_max``.
     """
+    import numpy as np
+
     from collisio.readers import open_dump
 
     traj = open_dump(paths)

@@ -27,15 +27,16 @@ import warnings
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
-
-import numpy as np
+from typing import TYPE_CHECKING, Any
 
 from collisio.cli.runparams import RunParameters
 from collisio.errors import ParameterError
 
+if TYPE_CHECKING:
+    import numpy as np
+
 __all__ = ["AnalysisSettings", "AnalysisResult", "STORE_DIR", "DATASET_NAME", "SUMMARY_NAME",
-           "analyze_run", "input_fingerprint", "is_done"]
+           "analyze_run", "input_fingerprint", "is_done", "known_dump_diameter"]
 
 log = logging.getLogger(__name__)
 
@@ -86,11 +87,15 @@ class AnalysisSettings:
 
     def lag_edges(self) -> np.ndarray:
         """Log-bin edges of the lag PDFs, s: 1e-6 .. 1e2 with this many bins per decade."""
+        import numpy as np
+
         n = 8 * self.lag_bins_per_decade
         return np.logspace(-6.0, 2.0, n + 1)
 
     def u_edges(self) -> np.ndarray:
         """Edges of the normalized-velocity bins (1), symmetric about 0 within ±5."""
+        import numpy as np
+
         half = int(np.floor(5.0 / self.u_bin_width + 1e-9))
         return np.arange(-half, half + 1) * self.u_bin_width
 
@@ -103,17 +108,28 @@ class AnalysisResult:
     """What :func:`analyze_run` produced.
 
     ``frames_extracted`` frames were processed now; ``frames_skipped`` were
-    already in the store (a re-run on the same dumps extracts 0).
+    already in the store (a re-run on the same dumps extracts 0).  When the
+    outputs were already up to date, nothing was recomputed nor rewritten and
+    :attr:`dataset` is read from ``observables.nc`` on first access.
     """
 
     out_dir: Path
-    dataset: Any
+    _dataset: Any
     summary: dict[str, Any]
     extract_seconds: float
     analyze_seconds: float
     warnings: list[str] = field(default_factory=list)
     frames_extracted: int = 0
     frames_skipped: int = 0
+
+    @property
+    def dataset(self) -> Any:
+        """The observables (``xarray.Dataset``; loaded from ``observables.nc`` if not in memory)."""
+        if self._dataset is None:
+            import xarray as xr
+
+            self._dataset = xr.load_dataset(self.dataset_path, engine="netcdf4")
+        return self._dataset
 
     @property
     def store_dir(self) -> Path:
@@ -152,6 +168,20 @@ def _read_summary(out: Path) -> dict[str, Any]:
         return json.loads((out / SUMMARY_NAME).read_text())
     except (OSError, json.JSONDecodeError):
         return {}
+
+
+def known_dump_diameter(out_dir: str | os.PathLike[str], dump_paths: list[str]) -> float | None:
+    """The dumps' uniform diameter (m) recorded by a previous run in ``out_dir``, if any.
+
+    Only when ``summary.json`` took it from these very files (same paths,
+    sizes and mtimes); then :func:`~collisio.cli.runparams.resolve_run_parameters`
+    need not read the first frame again (``dump_diameter=``).
+    """
+    store = _read_summary(Path(out_dir)).get("store", {})
+    d = store.get("dump_diameter")
+    if d is None or store.get("record", {}).get("inputs") != input_fingerprint(dump_paths):
+        return None
+    return float(d)
 
 
 def _texts(record: list[warnings.WarningMessage]) -> list[str]:
@@ -245,6 +275,17 @@ def analyze_run(
     previous = _read_summary(out)
     t0 = time.perf_counter()
     if (not extraction.get("rebuild") and (out / STORE_DIR).is_dir()
+            and (out / DATASET_NAME).is_file()
+            and previous.get("store", {}).get("record") == store_record
+            and previous.get("record") == json.loads(json.dumps(
+                _record(dump_paths, params, settings)))):
+        # Same inputs, parameters, extraction and settings as the outputs on disk:
+        # they are up to date, so nothing is recomputed nor rewritten.
+        summ = previous["summary"]
+        n_stored = int(previous["store"].get("n_frames", 0))
+        return AnalysisResult(out, None, summ, 0.0, time.perf_counter() - t0,
+                              list(summ.get("warnings", [])), 0, n_stored)
+    if (not extraction.get("rebuild") and (out / STORE_DIR).is_dir()
             and previous.get("store", {}).get("record") == store_record):
         # The dumps are unchanged (same size and mtime) since this store was brought up
         # to date with the same parameters: nothing to extract, replay the events only.
@@ -284,7 +325,9 @@ def analyze_run(
     n_frames = int(extracted.get("frames", 0)) + int(extracted.get("skipped", 0))
     _atomic_write_text(out / SUMMARY_NAME, json.dumps(
         {"summary": summ, "record": _record(dump_paths, params, settings),
-         "store": {"record": store_record, "warnings": extract_warnings, "n_frames": n_frames},
+         "store": {"record": store_record, "warnings": extract_warnings, "n_frames": n_frames,
+                   "dump_diameter": (params.diameter if params.sources.get("diameter")
+                                     == "dump radius" else None)},
          "timings_s": {"extract": t1 - t0, "analyze": t2 - t1}}, indent=2) + "\n")
     return AnalysisResult(out, ds, summ, t1 - t0, t2 - t1, caught,
                           int(extracted.get("frames", 0)), int(extracted.get("skipped", 0)))

@@ -224,6 +224,7 @@ def resolve_run_parameters(
     density: float | None = None,
     friction: float | None = None,
     sidecar: str | os.PathLike[str] | None = None,
+    dump_diameter: float | None = None,
 ) -> RunParameters:
     """Combine flags, sidecar, log and dump into the parameters of one run.
 
@@ -249,6 +250,12 @@ def resolve_run_parameters(
         Friction coefficient μ (``--friction``; only labels the run).
     sidecar : path-like, optional
         An explicit sidecar; by default :func:`collisio.sidecar.find_sidecar`.
+    dump_diameter : float, optional
+        The dumps' uniform diameter (radius x 2), m, when it is already known
+        for these very files (a previous run's ``summary.json``, see
+        :func:`collisio.cli.pipeline.known_dump_diameter`): used instead of
+        reading the first frame again when neither the flag nor the sidecar
+        gives the diameter.
 
     Returns
     -------
@@ -290,7 +297,7 @@ def resolve_run_parameters(
         else:
             values[name] = None
     if values["diameter"] is None:
-        d = _diameter_from_dump(dump_paths)
+        d = dump_diameter if dump_diameter is not None else _diameter_from_dump(dump_paths)
         if d is not None:
             values["diameter"], sources["diameter"] = d, "dump radius"
     if dt is not None:

@@ -60,7 +60,9 @@ def block_average(series: np.ndarray) -> BlockingResult:
     -------
     BlockingResult
     """
-    from scipy.stats import chi2
+    # scipy.special, not scipy.stats (seconds to import): chi2.ppf(q, k) is
+    # exactly 2 * gammaincinv(k / 2, q) in scipy.stats.
+    from scipy.special import gammaincinv
 
     x = np.asarray(series, dtype=np.float64).ravel()
     n = x.size
@@ -92,7 +94,7 @@ def block_average(series: np.ndarray) -> BlockingResult:
     tail = np.cumsum(terms[::-1])[::-1]
     chosen, converged = levels - 1, False
     for j in range(levels):
-        if tail[j] < chi2.ppf(0.99, levels - j):
+        if tail[j] < 2.0 * gammaincinv((levels - j) / 2.0, 0.99):
             chosen, converged = j, True
             break
     stderr = float(np.sqrt(var_a[chosen] / sizes_a[chosen]))

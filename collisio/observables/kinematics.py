@@ -116,9 +116,41 @@ class VelocityPDF:
     n_outside: int
 
 
-def _normalized_pdf(values: np.ndarray, edges: np.ndarray) -> VelocityPDF:
-    from scipy import stats
+def _moment_shape(u: np.ndarray) -> tuple[float, float]:
+    """Skewness and excess kurtosis (biased, Fisher), as ``scipy.stats`` computes them.
 
+    ``scipy.stats.skew(u)`` is ``m3 / m2**1.5`` and ``scipy.stats.kurtosis(u)``
+    is ``m4 / m2**2 - 3``, with the central moments ``m_k = mean((u - mean(u))**k)``;
+    NaN when ``m2`` is zero.  Computed here so that the observables do not
+    import ``scipy.stats`` (seconds on a loaded machine).
+    """
+    dev = u - u.mean()
+    dev2 = dev * dev
+    m2 = float(np.mean(dev2))
+    if m2 == 0:
+        return np.nan, np.nan
+    m3 = float(np.mean(dev2 * dev))
+    m4 = float(np.mean(dev2 * dev2))
+    return m3 / m2**1.5, m4 / m2**2 - 3.0
+
+
+def _ks_normal(u: np.ndarray) -> float:
+    """Kolmogorov-Smirnov distance of the sample ``u`` from the standard normal (1).
+
+    ``max(max(i/n - F(u_(i))), max(F(u_(i)) - (i-1)/n))`` over the sorted sample,
+    ``F`` the normal CDF: the statistic of ``scipy.stats.kstest(u, "norm")``.
+    """
+    from scipy.special import ndtr
+
+    x = np.sort(u)
+    n = x.size
+    cdf = ndtr(x)
+    d_plus = float(np.max(np.arange(1.0, n + 1.0) / n - cdf))
+    d_minus = float(np.max(cdf - np.arange(0.0, n) / n))
+    return max(d_plus, d_minus)
+
+
+def _normalized_pdf(values: np.ndarray, edges: np.ndarray) -> VelocityPDF:
     v = np.asarray(values, dtype=np.float64)
     v = v[np.isfinite(v)]
     sd = v.std() if v.size else 0.0
@@ -127,14 +159,8 @@ def _normalized_pdf(values: np.ndarray, edges: np.ndarray) -> VelocityPDF:
         return VelocityPDF(dens, v, np.nan, np.nan, np.nan, out)
     u = (v - v.mean()) / sd
     dens, _, out = pdf(u, edges)
-    return VelocityPDF(
-        dens,
-        u,
-        float(stats.kurtosis(u, fisher=True)),
-        float(stats.skew(u)),
-        float(stats.kstest(u, "norm").statistic),
-        out,
-    )
+    skewness, excess_kurtosis = _moment_shape(u)
+    return VelocityPDF(dens, u, excess_kurtosis, skewness, _ks_normal(u), out)
 
 
 def velocity_pdfs(

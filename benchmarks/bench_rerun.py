@@ -18,7 +18,7 @@ Input: by default the readers' benchmark dump (``python benchmarks/make_dumps.py
 
 Usage::
 
-    .venv/bin/python tests/cli/bench_rerun.py [--dump PATH] [--keep DIR]
+    .venv/bin/python benchmarks/bench_rerun.py [--dump PATH] [--keep DIR]
 """
 
 from __future__ import annotations
@@ -33,7 +33,7 @@ import tempfile
 import time
 from pathlib import Path
 
-REPO = Path(__file__).resolve().parents[2]
+REPO = Path(__file__).resolve().parents[1]
 BIG = REPO / "benchmarks" / "data" / "silo_10000_g.liggghts"
 FIXTURE = REPO / "fixtures" / "silo_D3_clog" / "traj.dump.gz"
 #: Geometry of the synthetic benchmark slab (box 0..0.071 m wide, base at z = 0).
