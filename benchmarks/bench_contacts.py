@@ -10,9 +10,10 @@ Methods (particle-frames/s = particles x frames / s):
 * ``collisio``: :func:`collisio.events.find_contacts` (cell list, numba, one
   core, a work-array ``ContactWorkspace`` reused across frames as the
   extractor does) -> sorted (i, j) + overlap + contact point + normal, then the
-  int64 pair keys; and the same with ``geometry=False`` (sorted pairs +
-  overlaps + keys, what the extractor computes for every contact; it gets
-  the contact point and normal of the new contacts only).
+  int64 pair keys (:func:`collisio.events.kernels.row_pair_keys`); and the
+  same with ``geometry=False`` (sorted pairs + overlaps + keys, what the
+  extractor computes for every contact; it gets the contact point and normal
+  of the new contacts only).
 * ``cKDTree``: ``scipy.spatial.cKDTree(pos, boxsize=...)`` build +
   ``query_pairs(2R, output_type="ndarray")`` -> unsorted pairs, nothing else.
 * ``OVITO``: ``CutoffNeighborFinder(2R, data)`` build + ``find_all()`` ->
@@ -45,7 +46,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from make_dumps import frames as synthetic_frames  # noqa: E402
 
 from collisio.events import find_contacts, match_sorted, pair_keys  # noqa: E402
-from collisio.events.kernels import ContactWorkspace  # noqa: E402
+from collisio.events.kernels import ContactWorkspace, row_pair_keys  # noqa: E402
 
 
 def load(natoms: int, nframes: int, interval: int):
@@ -87,12 +88,12 @@ def main(argv: list[str] | None = None) -> None:
     def run_collisio():
         for ids, pos, rad, box, per in data:
             i, j, *_ = find_contacts(pos, rad, box, per, workspace=ws)
-            pair_keys(ids[i], ids[j])
+            row_pair_keys(ids, i, j)
 
     def run_collisio_pairs():
         for ids, pos, rad, box, per in data:
             i, j, *_ = find_contacts(pos, rad, box, per, geometry=False, workspace=ws)
-            pair_keys(ids[i], ids[j])
+            row_pair_keys(ids, i, j)
 
     methods = {"collisio find_contacts": run_collisio,
                "collisio, pairs + overlap only": run_collisio_pairs}

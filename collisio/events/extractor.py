@@ -36,7 +36,7 @@ from collisio.events.kernels import (
     ContactWorkspace,
     contact_geometry,
     find_contacts,
-    pair_keys,
+    row_pair_keys,
     update_contacts,
 )
 from collisio.events.precision import DEFAULT_WIDTH, max_quantum, pair_tolerance
@@ -302,7 +302,7 @@ class EventExtractor:
         try:
             ci, cj, ov, _, _ = find_contacts(pos, rad, frame.box, frame.periodic, margin,
                                              geometry=False, workspace=self._workspace)
-            keys = pair_keys(ids[ci], ids[cj])
+            keys = row_pair_keys(ids, ci, cj)
         except ParameterError as exc:
             raise DumpFormatError(where, None, f"frame at step {step}: {exc}") from None
         tol = np.zeros(ov.shape[0])

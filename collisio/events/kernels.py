@@ -22,7 +22,8 @@ from numba import njit
 from collisio.errors import ParameterError
 
 __all__ = ["KEY_SHIFT", "ContactWorkspace", "contact_geometry", "find_contacts", "match_sorted",
-           "pair_keys", "pair_tolerance_kernel", "split_keys", "update_contacts"]
+           "pair_keys", "pair_tolerance_kernel", "row_pair_keys", "split_keys",
+           "update_contacts"]
 
 #: Pair keys are ``id_i << KEY_SHIFT | id_j``; ids must be below ``2**31``.
 KEY_SHIFT = 32
@@ -37,8 +38,12 @@ def _grow(a, n):  # pragma: no cover - compiled
 
 
 @njit(cache=True, nogil=True)
-def _bin(pos, lo, length, periodic, origin, csize, ncell, perm, w, cell):  # pragma: no cover
-    """Wrap positions into the box on periodic axes (into ``w``) and bin them (``cell``)."""
+def _bin(pos, lo, length, periodic, origin, csize, ncell, perm, w, cell, kk):  # pragma: no cover
+    """Wrap positions into the box on periodic axes (into ``w``) and bin them.
+
+    ``cell`` gets the flat cell index, ``kk`` (3N, axis-major) the cell index along
+    each grid axis (so that no integer division is needed later).
+    """
     inv_l = np.zeros(3)
     inv_c = np.empty(3)
     for a in range(3):
@@ -48,7 +53,8 @@ def _bin(pos, lo, length, periodic, origin, csize, ncell, perm, w, cell):  # pra
     p0 = perm[0]
     p1 = perm[1]
     p2 = perm[2]
-    for i in range(pos.shape[0]):
+    n = pos.shape[0]
+    for i in range(n):
         for a in range(3):
             v = pos[i, a]
             if periodic[a] and (v < lo[a] or v >= lo[a] + length[a]):
@@ -60,45 +66,55 @@ def _bin(pos, lo, length, periodic, origin, csize, ncell, perm, w, cell):  # pra
         k1 = min(max(int((w[i, p1] - origin[p1]) * inv_c[p1]), 0), ncell[p1] - 1)
         k2 = min(max(int((w[i, p2] - origin[p2]) * inv_c[p2]), 0), ncell[p2] - 1)
         cell[i] = (k0 * ncell[p1] + k1) * ncell[p2] + k2
+        kk[i] = k0
+        kk[n + i] = k1
+        kk[2 * n + i] = k2
 
 
 @njit(cache=True, nogil=True)
-def _gather(cell, start, w, radius, half_margin, perm, n1, n2, order, s0, s1, s2, sr, c0a, c1a,
+def _gather(cell, kk, start, w, radius, half_margin, perm, order, s0, s1, s2, sr, rr, c0a, c1a,
             c2a, fill):  # pragma: no cover - compiled
-    """Counting sort by cell: ``order`` and the cell-sorted coordinates, radii and cells."""
+    """Counting sort by cell: ``order`` and the cell-sorted coordinates, radii and cells.
+
+    ``sr`` is the search radius (radius + margin / 2), ``rr`` the radius itself.
+    """
+    n = cell.shape[0]
     fill = fill[: start.shape[0] - 1]
     fill[:] = start[:-1]
-    for i in range(cell.shape[0]):
-        order[fill[cell[i]]] = i
-        fill[cell[i]] += 1
+    for i in range(n):
+        c = cell[i]
+        order[fill[c]] = i
+        fill[c] += 1
     p0 = perm[0]
     p1 = perm[1]
     p2 = perm[2]
-    for t in range(cell.shape[0]):
+    for t in range(n):
         o = order[t]
         s0[t] = w[o, p0]
         s1[t] = w[o, p1]
         s2[t] = w[o, p2]
-        sr[t] = radius[o] + half_margin
-        c = cell[o]
-        c0a[t] = c // (n1 * n2)
-        c1a[t] = (c // n2) % n1
-        c2a[t] = c % n2
+        r = radius[o]
+        rr[t] = r
+        sr[t] = r + half_margin
+        c0a[t] = kk[o]
+        c1a[t] = kk[n + o]
+        c2a[t] = kk[2 * n + o]
 
 
 @njit(cache=True, nogil=True)
-def _strip_search(s0, s1, s2, sr, start, c0a, c1a, c2a, n0, n1, n2, L0, L1, L2, w0, w1, w2,
-                  m0, m1, m2, pa, pb, pd):  # pragma: no cover - compiled
-    """Pairs (in cell-sorted order) closer than ``sr[a] + sr[b]``.
+def _strip_search(s0, s1, s2, sr, rr, order, start, c0a, c1a, c2a, n0, n1, n2, L0, L1, L2, w0,
+                  w1, w2, m0, m1, m2, pa, pb, pd, pr):  # pragma: no cover - compiled
+    """Pairs closer than ``sr[a] + sr[b]``, as rows ``pa < pb`` of the input order.
 
     Cells are sorted with the last axis fastest, so the neighbour cells of a
     particle along that axis form a contiguous *strip* of particles.  The half
     shell is the forward part of the particle's own strip plus the strips at
     (d0, d1) in (0, 1), (1, -1), (1, 0), (1, 1).  Writes at most ``len(pa)``
-    pairs into ``pa``/``pb`` (squared distances into ``pd``) and returns the
-    number found (larger when the buffers were too short: call again with
-    longer ones).  The output buffers come from the caller: allocating them
-    here makes numba's loop 3x slower.
+    pairs into ``pa``/``pb`` (squared distances into ``pd``, radius sums
+    ``rr[a] + rr[b]`` into ``pr``) and returns the number found (larger when
+    the buffers were too short: call again with longer ones).  The output
+    buffers come from the caller: allocating them here makes numba's loop 3x
+    slower.
     """
     n = s0.shape[0]
     sd0 = np.array([0, 0, 1, 1, 1])
@@ -113,7 +129,7 @@ def _strip_search(s0, s1, s2, sr, start, c0a, c1a, c2a, n0, n1, n2, L0, L1, L2, 
         st1[ns] = sd1[q]
         ns += 1
     cap = pa.shape[0]
-    mimg = m0 != 0.0 or m1 != 0.0 or m2 != 0.0  # else m* are 0 and the rint terms vanish
+    mimg = m0 != 0.0 or m1 != 0.0 or m2 != 0.0  # else the rint terms vanish
     k = 0
     for ta in range(n):
         c0 = c0a[ta]
@@ -123,6 +139,8 @@ def _strip_search(s0, s1, s2, sr, start, c0a, c1a, c2a, n0, n1, n2, L0, L1, L2, 
         ya = s1[ta]
         za = s2[ta]
         ra = sr[ta]
+        qa = rr[ta]
+        oa = order[ta]
         for q in range(ns):
             e0 = c0 + st0[q]
             e1 = c1 + st1[q]
@@ -146,32 +164,60 @@ def _strip_search(s0, s1, s2, sr, start, c0a, c1a, c2a, n0, n1, n2, L0, L1, L2, 
             base = (e0 * n1 + e1) * n2
             g0 = c2 if q == 0 else c2 - 1
             g1 = c2 + 1
+            xs = xa + h0
+            ys = ya + h1
             for part in range(3):
                 # part 0: the cells inside the grid; parts 1, 2: wrapped ends (w2 only)
-                h2 = 0.0
+                zs = za
                 if part == 0:
-                    lo_c = max(g0, 0)
-                    hi_c = min(g1, n2 - 1)
+                    tb0 = start[base + max(g0, 0)]
+                    tb1 = start[base + min(g1, n2 - 1) + 1]
+                    if q == 0 and tb0 <= ta:
+                        tb0 = ta + 1
                 elif part == 1:
                     if not (w2 and g0 < 0):
                         continue
-                    lo_c = n2 - 1
-                    hi_c = n2 - 1
-                    h2 = L2
+                    tb0 = start[base + n2 - 1]
+                    tb1 = start[base + n2]
+                    zs = za + L2
                 else:
                     if not (w2 and g1 >= n2):
                         continue
-                    lo_c = 0
-                    hi_c = 0
-                    h2 = -L2
-                tb0 = start[base + lo_c]
-                tb1 = start[base + hi_c + 1]
-                if q == 0 and part == 0 and tb0 <= ta:
-                    tb0 = ta + 1
-                xs = xa + h0
-                ys = ya + h1
-                zs = za + h2
-                if mimg:
+                    tb0 = start[base]
+                    tb1 = start[base + 1]
+                    zs = za - L2
+                if k + (tb1 - tb0) <= cap and not mimg:
+                    # every candidate is written at k, k moves on for a pair only
+                    # (no unpredictable branch)
+                    for tb in range(tb0, tb1):
+                        dx = s0[tb] - xs
+                        dy = s1[tb] - ys
+                        dz = s2[tb] - zs
+                        cut = ra + sr[tb]
+                        d2 = dx * dx + dy * dy + dz * dz
+                        ob = order[tb]
+                        pa[k] = min(oa, ob)
+                        pb[k] = max(oa, ob)
+                        pd[k] = d2
+                        pr[k] = qa + rr[tb]
+                        k += d2 < cut * cut
+                elif k + (tb1 - tb0) <= cap:  # minimum image per pair
+                    for tb in range(tb0, tb1):
+                        dx = s0[tb] - xs
+                        dy = s1[tb] - ys
+                        dz = s2[tb] - zs
+                        dx -= np.rint(dx * m0) * L0
+                        dy -= np.rint(dy * m1) * L1
+                        dz -= np.rint(dz * m2) * L2
+                        cut = ra + sr[tb]
+                        d2 = dx * dx + dy * dy + dz * dz
+                        ob = order[tb]
+                        pa[k] = min(oa, ob)
+                        pb[k] = max(oa, ob)
+                        pd[k] = d2
+                        pr[k] = qa + rr[tb]
+                        k += d2 < cut * cut
+                else:  # near the end of the buffers: checked writes, then only counts
                     for tb in range(tb0, tb1):
                         dx = s0[tb] - xs
                         dy = s1[tb] - ys
@@ -183,22 +229,11 @@ def _strip_search(s0, s1, s2, sr, start, c0a, c1a, c2a, n0, n1, n2, L0, L1, L2, 
                         d2 = dx * dx + dy * dy + dz * dz
                         if d2 < cut * cut:
                             if k < cap:
-                                pa[k] = ta
-                                pb[k] = tb
+                                ob = order[tb]
+                                pa[k] = min(oa, ob)
+                                pb[k] = max(oa, ob)
                                 pd[k] = d2
-                            k += 1
-                else:
-                    for tb in range(tb0, tb1):
-                        dx = s0[tb] - xs
-                        dy = s1[tb] - ys
-                        dz = s2[tb] - zs
-                        cut = ra + sr[tb]
-                        d2 = dx * dx + dy * dy + dz * dz
-                        if d2 < cut * cut:
-                            if k < cap:
-                                pa[k] = ta
-                                pb[k] = tb
-                                pd[k] = d2
+                                pr[k] = qa + rr[tb]
                             k += 1
     return k
 
@@ -208,8 +243,8 @@ def _contacts_kernel(pos, radius, lo, hi, periodic, margin, fws, iws, pws,
                      dws):  # pragma: no cover - compiled
     """Cell-list contact search; see :func:`find_contacts` for the contract.
 
-    ``fws`` (>= 7N float64), ``iws`` (>= 10N + 131 int64), ``pws`` (pair
-    buffer, 2 * capacity int64) and ``dws`` (capacity float64) are caller-owned
+    ``fws`` (>= 8N float64), ``iws`` (>= 13N + 131 int64), ``pws`` (pair
+    buffer, 2 * capacity int64) and ``dws`` (2 * capacity float64) are caller-owned
     work arrays reused across frames (fresh allocations cost page faults).
     Returns ``(i, j, overlap, k)``; when ``k`` exceeds the pair capacity the
     arrays are empty and the caller must call again with buffers for ``k`` pairs.
@@ -275,7 +310,9 @@ def _contacts_kernel(pos, radius, lo, hi, periodic, margin, fws, iws, pws,
     # Wrapped coordinates, cell of each particle, counting sort by cell.
     w = fws[: 3 * n].reshape((n, 3))
     cell = iws[:n]
-    _bin(pos, lo, length, periodic, origin, csize, ncell, perm, w, cell)
+    b = 3 * n + 65  # iws: cell n, start <= 2n + 65, then the arrays below
+    kk = iws[b + 7 * n + 66: b + 10 * n + 66]
+    _bin(pos, lo, length, periodic, origin, csize, ncell, perm, w, cell, kk)
     n0 = ncell[perm[0]]
     n1 = ncell[perm[1]]
     n2 = ncell[perm[2]]
@@ -292,7 +329,6 @@ def _contacts_kernel(pos, radius, lo, hi, periodic, margin, fws, iws, pws,
         start[cell[i] + 1] += 1
     for c in range(nc):
         start[c + 1] += start[c]
-    b = 3 * n + 65  # iws: cell n, start <= 2n + 65, then n each
     order = iws[b: b + n]
     c0a = iws[b + n: b + 2 * n]
     c1a = iws[b + 2 * n: b + 3 * n]
@@ -303,7 +339,8 @@ def _contacts_kernel(pos, radius, lo, hi, periodic, margin, fws, iws, pws,
     s1 = fws[4 * n: 5 * n]
     s2 = fws[5 * n: 6 * n]
     sr = fws[6 * n: 7 * n]
-    _gather(cell, start, w, radius, 0.5 * margin, perm, n1, n2, order, s0, s1, s2, sr,
+    rr = fws[7 * n: 8 * n]
+    _gather(cell, kk, start, w, radius, 0.5 * margin, perm, order, s0, s1, s2, sr, rr,
             c0a, c1a, c2a, fill)
     # 1/L on periodic axes with a single cell: minimum image per pair.
     m0 = 1.0 / L0 if (periodic[perm[0]] and not w0) else 0.0
@@ -313,43 +350,40 @@ def _contacts_kernel(pos, radius, lo, hi, periodic, margin, fws, iws, pws,
     pa = pws[:cap]
     pb = pws[cap: 2 * cap]
     pd = dws[:cap]
-    k = _strip_search(s0, s1, s2, sr, start, c0a, c1a, c2a, n0, n1, n2, L0, L1, L2,
-                      w0, w1, w2, m0, m1, m2, pa, pb, pd)
+    pr = dws[cap: 2 * cap]
+    k = _strip_search(s0, s1, s2, sr, rr, order, start, c0a, c1a, c2a, n0, n1, n2, L0, L1, L2,
+                      w0, w1, w2, m0, m1, m2, pa, pb, pd, pr)
     if k > cap:
         e = np.empty(0, dtype=np.int64)
         return e, e.copy(), np.empty(0), k
     ii = np.empty(k, dtype=np.int64)
     jj = np.empty(k, dtype=np.int64)
     ov = np.empty(k)
-    _sort_pairs(order, pa, pb, pd, k, n, ii, jj, ov, rs, fill)
-    for p in range(k):
-        ov[p] = radius[ii[p]] + radius[jj[p]] - np.sqrt(ov[p])
+    _sort_pairs(pa, pb, pd, pr, k, n, ii, jj, ov, rs, fill)
     return ii, jj, ov, k
 
 
 @njit(cache=True, nogil=True)
-def _sort_pairs(order, pa, pb, pd, k, n, ii, jj, dd, rs, fill):  # pragma: no cover - compiled
-    """Map cell-sorted pairs to rows (i < j), counting-sort by i, insertion-sort j per i.
+def _sort_pairs(pa, pb, pd, pr, k, n, ii, jj, dd, rs, fill):  # pragma: no cover - compiled
+    """Sort pairs (rows ``pa < pb``) by ``(pa, pb)``: counting sort by pa, insertion sort by pb.
 
-    ``pd`` (squared distances) travels with the pairs into ``dd``.  ``rs``
-    (n + 1) and ``fill`` (>= n) are work arrays.
+    The overlap ``pr - sqrt(pd)`` (radius sum minus distance, from the squared
+    distance ``pd``) travels with the pairs into ``dd``.  ``rs`` (n + 1) and
+    ``fill`` (>= n) are work arrays.
     """
     rs[:] = 0
     for p in range(k):
-        rs[min(order[pa[p]], order[pb[p]]) + 1] += 1
+        rs[pa[p] + 1] += 1
     for i in range(n):
         rs[i + 1] += rs[i]
     fill[:n] = rs[:-1]
     for p in range(k):
-        oa = order[pa[p]]
-        ob = order[pb[p]]
-        if oa > ob:
-            oa, ob = ob, oa
+        oa = pa[p]
         t = fill[oa]
         ii[t] = oa
-        jj[t] = ob
-        dd[t] = pd[p]
-        fill[oa] += 1
+        jj[t] = pb[p]
+        dd[t] = pr[p] - np.sqrt(pd[p])
+        fill[oa] = t + 1
     for i in range(n):
         for p in range(rs[i] + 1, rs[i + 1]):
             tj = jj[p]
@@ -622,10 +656,10 @@ class ContactWorkspace:
 
     def buffers(self, n: int) -> tuple[np.ndarray, np.ndarray]:
         """Float and int work arrays for ``n`` particles (and a pair buffer of >= 4n pairs)."""
-        if self.fws.shape[0] < 7 * n:
-            self.fws = np.empty(int(7 * n * 1.25) + 16)
-        if self.iws.shape[0] < 12 * n + 140:
-            self.iws = np.empty(int((12 * n + 140) * 1.25), dtype=np.int64)
+        if self.fws.shape[0] < 8 * n:
+            self.fws = np.empty(int(8 * n * 1.25) + 16)
+        if self.iws.shape[0] < 13 * n + 140:
+            self.iws = np.empty(int((13 * n + 140) * 1.25), dtype=np.int64)
         if self.pairs.shape[0] < 2 * (4 * n + 16):
             self.grow_pairs(4 * n + 16)
         return self.fws, self.iws
@@ -634,7 +668,7 @@ class ContactWorkspace:
         """Make room for ``k`` pairs."""
         cap = int(k * 1.25 + 16)
         self.pairs = np.empty(2 * cap, dtype=np.int64)
-        self.dist2 = np.empty(cap)
+        self.dist2 = np.empty(2 * cap)
 
 
 def find_contacts(
@@ -818,6 +852,61 @@ def pair_keys(ids_i: np.ndarray, ids_j: np.ndarray) -> np.ndarray:
     if a.size and (min(a.min(), b.min()) < 0 or max(a.max(), b.max()) > _MAX_ID):
         raise ParameterError(f"particle ids must lie in 0..{_MAX_ID} to form pair keys")
     return (a << KEY_SHIFT) | b
+
+
+@njit(cache=True, nogil=True)
+def _row_keys_kernel(ids, ii, jj, out):  # pragma: no cover - compiled
+    """``out[p] = ids[ii[p]] << 32 | ids[jj[p]]``.
+
+    Returns 0, or 1 if a row index is out of range (``out`` is then incomplete),
+    or 2 if an id is out of range.
+    """
+    n = ids.shape[0]
+    bad = False
+    for p in range(ii.shape[0]):
+        r = ii[p]
+        q = jj[p]
+        if r < 0 or q < 0 or r >= n or q >= n:
+            return 1
+        a = ids[r]
+        b = ids[q]
+        bad |= (a < 0) | (b < 0) | (a > 2147483647) | (b > 2147483647)
+        out[p] = (a << 32) | b
+    return 2 if bad else 0
+
+
+def row_pair_keys(ids: np.ndarray, i: np.ndarray, j: np.ndarray) -> np.ndarray:
+    """Pair keys of row pairs: ``pair_keys(ids[i], ids[j])`` in one compiled pass.
+
+    Parameters
+    ----------
+    ids : ndarray, shape (N,), int64
+        Particle ids of the rows.
+    i, j : ndarray, shape (M,), int64
+        Row indices of the pairs (as returned by :func:`find_contacts`).
+
+    Returns
+    -------
+    keys : ndarray, shape (M,), int64
+        ``ids[i] * 2**32 + ids[j]``.
+
+    Raises
+    ------
+    ParameterError
+        If a paired id is negative or not below ``2**31``.
+    """
+    a = np.ascontiguousarray(ids, dtype=np.int64)
+    ii = np.ascontiguousarray(i, dtype=np.int64)
+    jj = np.ascontiguousarray(j, dtype=np.int64)
+    if ii.shape != jj.shape or ii.ndim != 1:
+        raise ParameterError(f"i and j must be 1-D of one length, got {ii.shape} and {jj.shape}")
+    out = np.empty(ii.shape[0], dtype=np.int64)
+    code = _row_keys_kernel(a, ii, jj, out)
+    if code == 1:
+        raise ParameterError(f"row indices must lie in 0..{a.shape[0] - 1}")
+    if code == 2:
+        raise ParameterError(f"particle ids must lie in 0..{_MAX_ID} to form pair keys")
+    return out
 
 
 def split_keys(keys: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

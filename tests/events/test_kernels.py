@@ -8,7 +8,13 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from collisio.errors import ParameterError
-from collisio.events.kernels import find_contacts, match_sorted, pair_keys, split_keys
+from collisio.events.kernels import (
+    find_contacts,
+    match_sorted,
+    pair_keys,
+    row_pair_keys,
+    split_keys,
+)
 
 from . import naive
 
@@ -123,6 +129,24 @@ def test_pair_keys_roundtrip_and_order():
     assert ii.tolist() == i.tolist() and jj.tolist() == j.tolist()
     with pytest.raises(ParameterError):
         pair_keys(np.array([2**31]), np.array([2**31 + 1]))
+
+
+def test_row_pair_keys_equals_numpy_twin():
+    ids = np.array([3, 5, 11, 2**31 - 1], dtype=np.int64)
+    i = np.array([0, 0, 1, 2], dtype=np.int64)
+    j = np.array([1, 3, 2, 3], dtype=np.int64)
+    got = row_pair_keys(ids, i, j)
+    want = ids[i] * 2**32 + ids[j]  # the twin: plain NumPy arithmetic
+    assert got.tolist() == want.tolist()
+    assert got.tolist() == [3 * 2**32 + 5, 3 * 2**32 + 2**31 - 1, 5 * 2**32 + 11,
+                            11 * 2**32 + 2**31 - 1]
+    assert row_pair_keys(ids, i[:0], j[:0]).shape == (0,)
+    with pytest.raises(ParameterError, match="row indices"):
+        row_pair_keys(ids, np.array([0]), np.array([4]))
+    with pytest.raises(ParameterError, match="row indices"):
+        row_pair_keys(ids, np.array([-1]), np.array([1]))
+    with pytest.raises(ParameterError, match="pair keys"):
+        row_pair_keys(np.array([1, 2**31]), np.array([0]), np.array([1]))
 
 
 def test_pair_tolerance_equals_numpy_formula():
