@@ -3,12 +3,13 @@
 Run ``python benchmarks/make_dumps.py`` first (10,000 disks x 200 frames, ``%g``
 and ``%.15g``, plain and gz, in ``benchmarks/data/``), then::
 
-    python benchmarks/bench_readers.py [--frames 40] [--repeat 3]
+    python benchmarks/bench_readers.py [--frames 40] [--repeat 3] [--only threads gz]
 
 The machine is shared, so every reader is timed ``--repeat`` times,
 interleaved, and the best run is reported, with its wall-clock MB/s and its
 MB per CPU-second (``time.process_time`` of the whole process, all threads:
-the fair "per core" figure).  Ratios are taken between readers of the same run.
+the fair "per core" figure) and its CPU/wall (the cores it kept busy: a
+two-thread figure below 2 on a loaded machine says the cores were not free).  Ratios are taken between readers of the same run.
 
 Sections:
 
@@ -17,9 +18,12 @@ Sections:
    frame scan): collisio (``threads=1``), OVITO ``import_file`` + ``compute``
    of every frame, pandas ``read_csv`` per frame (the file's bytes split at
    ``ITEM: TIMESTEP``; C engine), MDAnalysis ``DumpReader``;
-2. two threads: collisio ``threads=2`` vs ``threads=1`` on the full file;
+2. two threads: collisio ``threads=2`` vs ``threads=1`` on the full file,
+   and the ceiling the two cores give to work that shares nothing: two
+   independent ``threads=1`` processes reading the file at once;
 3. gz: collisio on the ``.gz`` (1 and 2 threads) vs decompression alone
-   (isal ``igzip``, zlib-ng ``gzip_ng``, the stdlib ``gzip``);
+   (isal ``igzip``, zlib-ng ``gzip_ng``, the stdlib ``gzip``); with
+   ``threads=2`` one more thread decompresses while two parse;
 4. memory: peak RSS of a fresh process iterating the first 50 frames and all
    200 frames of the same dump.
 """
@@ -40,6 +44,7 @@ import numpy as np
 HERE = os.path.dirname(os.path.abspath(__file__))
 DATA = os.path.join(HERE, "data")
 MARKER = b"ITEM: TIMESTEP"
+SECTIONS = ("peers", "threads", "gz", "memory")
 
 
 def _mb(path: str) -> float:
@@ -148,26 +153,66 @@ def timed(fn: Callable[[], int]) -> tuple[float, float, int]:
 
 
 def compare(cases: dict[str, Callable[[], int]], mb: float, repeat: int) -> dict[str, tuple]:
-    """Best (wall, cpu) of each case over interleaved repeats."""
-    best: dict[str, list[float]] = {k: [np.inf, np.inf] for k in cases}
+    """Best run of each case over interleaved repeats.
+
+    Returns, per case, (MB/s wall of the fastest run, MB per CPU-second of the
+    cheapest run, particle count, CPU/wall of the fastest run: how many cores
+    it kept busy).
+    """
+    best: dict[str, list[float]] = {k: [np.inf, np.inf, 0.0] for k in cases}
     counts: dict[str, int] = {}
     for _ in range(repeat):
         for name, fn in cases.items():
             wall, cpu, n = timed(fn)
-            best[name][0] = min(best[name][0], wall)
+            if wall < best[name][0]:
+                best[name][0] = wall
+                best[name][2] = cpu / wall
             best[name][1] = min(best[name][1], cpu)
             counts[name] = n
-    return {k: (mb / w, mb / c, counts[k]) for k, (w, c) in best.items()}
+    return {k: (mb / w, mb / c, counts[k], u) for k, (w, c, u) in best.items()}
 
 
 def table(title: str, res: dict[str, tuple], ref: str) -> None:
     print(f"\n## {title}")
     print(
-        f"{'reader':<34}{'MB/s wall':>11}{'MB/CPU-s':>11}{'ref/this wall':>15}{'ref/this CPU':>14}"
+        f"{'reader':<36}{'MB/s wall':>11}{'MB/CPU-s':>11}{'CPU/wall':>10}"
+        f"{'ref/this wall':>15}{'ref/this CPU':>14}"
     )
     rw, rc = res[ref][0], res[ref][1]
-    for name, (w, c, _) in res.items():
-        print(f"{name:<34}{w:>11.1f}{c:>11.1f}{rw / w:>15.2f}{rc / c:>14.2f}")
+    for name, (w, c, _, u) in res.items():
+        print(f"{name:<36}{w:>11.1f}{c:>11.1f}{u:>10.2f}{rw / w:>15.2f}{rc / c:>14.2f}")
+
+
+# Two independent processes reading the same file at once, started together
+# after their imports and numba cache load: what the two cores give to work
+# that shares nothing (the ceiling of any two-thread speed-up on this machine).
+_PAIR = """
+import sys, time
+from collisio.readers import open_dump
+path, t_start = sys.argv[1], float(sys.argv[2])
+for f in open_dump(path)[:1]:
+    pass
+while time.time() < t_start:
+    time.sleep(0.001)
+n = sum(f.natoms for f in open_dump(path).iter_frames(threads=1))
+print(n, time.time())
+"""
+
+
+def two_processes(path: str) -> tuple[float, int]:
+    """Wall seconds for two ``threads=1`` processes to read `path` at once, and
+    the particle-frames each read."""
+    t_start = time.time() + 4.0
+    procs = [
+        subprocess.Popen(
+            [sys.executable, "-c", _PAIR, path, repr(t_start)], stdout=subprocess.PIPE, text=True
+        )
+        for _ in range(2)
+    ]
+    outs = [p.communicate()[0].split() for p in procs]
+    if any(p.returncode for p in procs):
+        raise RuntimeError("a benchmark subprocess failed")
+    return max(float(o[1]) for o in outs) - t_start, int(outs[0][0])
 
 
 def subset(src: str, frames: int, dst: str) -> str:
@@ -208,6 +253,13 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--frames", type=int, default=40, help="frames of the peer comparison file")
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--skip-mdanalysis", action="store_true")
+    ap.add_argument(
+        "--only",
+        nargs="+",
+        choices=SECTIONS,
+        default=list(SECTIONS),
+        help="sections to run (default: all)",
+    )
     args = ap.parse_args(argv)
     g = os.path.join(DATA, f"silo_{args.natoms}_g.liggghts")
     g15 = os.path.join(DATA, f"silo_{args.natoms}_15g.liggghts")
@@ -218,44 +270,67 @@ def main(argv: list[str] | None = None) -> None:
     read_collisio(subset(g, 2, os.path.join(DATA, "_warm.liggghts")))  # numba cache load
 
     # 1. one core vs peers
-    for label, src in (("%g", g), ("%.15g", g15)):
-        path = subset(src, args.frames, os.path.join(DATA, f"_bench_{args.frames}.liggghts"))
-        cases: dict[str, Callable[[], int]] = {
-            "collisio threads=1": lambda p=path: read_collisio(p, 1),
-            "OVITO import_file+compute": lambda p=path: read_ovito(p),
-            "pandas read_csv per frame": lambda p=path: read_pandas(p),
-        }
-        if not args.skip_mdanalysis:
-            cases["MDAnalysis DumpReader"] = lambda p=path: read_mdanalysis(p)
-        res = compare(cases, _mb(path), args.repeat)
-        counts = {k: v[2] for k, v in res.items()}
-        assert len(set(counts.values())) == 1, counts  # every reader saw every particle
-        table(
-            f"one core, {label} text, {args.frames} frames x {args.natoms} particles, "
-            f"{_mb(path):.1f} MB (ratios: collisio / peer)",
-            res,
-            "collisio threads=1",
-        )
-        print("   ratio rows read as collisio's throughput over the peer's: want OVITO >= 1.3,")
-        print("   MDAnalysis >= 10, pandas >= 2")
+    if "peers" in args.only:
+        for label, src in (("%g", g), ("%.15g", g15)):
+            path = subset(src, args.frames, os.path.join(DATA, f"_bench_{args.frames}.liggghts"))
+            cases: dict[str, Callable[[], int]] = {
+                "collisio threads=1": lambda p=path: read_collisio(p, 1),
+                "OVITO import_file+compute": lambda p=path: read_ovito(p),
+                "pandas read_csv per frame": lambda p=path: read_pandas(p),
+            }
+            if not args.skip_mdanalysis:
+                cases["MDAnalysis DumpReader"] = lambda p=path: read_mdanalysis(p)
+            res = compare(cases, _mb(path), args.repeat)
+            counts = {k: v[2] for k, v in res.items()}
+            assert len(set(counts.values())) == 1, counts  # every reader saw every particle
+            table(
+                f"one core, {label} text, {args.frames} frames x {args.natoms} particles, "
+                f"{_mb(path):.1f} MB (ratios: collisio / peer)",
+                res,
+                "collisio threads=1",
+            )
+            print("   ratio rows read as collisio's throughput over the peer's: want OVITO >= 1.3,")
+            print("   MDAnalysis >= 10, pandas >= 2")
 
     # 2. two threads
-    res = compare(
-        {
-            "collisio threads=1": lambda: read_collisio(g, 1),
-            "collisio threads=2": lambda: read_collisio(g, 2),
-        },
-        _mb(g),
-        args.repeat,
-    )
-    table(f"two threads, %g text, full file {_mb(g):.0f} MB", res, "collisio threads=1")
-    print(
-        "   speed-up threads=2 / threads=1 (wall): "
-        f"{res['collisio threads=2'][0] / res['collisio threads=1'][0]:.2f}x"
-    )
+    if "threads" in args.only:
+        res = compare(
+            {
+                "collisio threads=1": lambda: read_collisio(g, 1),
+                "collisio threads=2": lambda: read_collisio(g, 2),
+            },
+            _mb(g),
+            args.repeat,
+        )
+        pair = min(two_processes(g)[0] for _ in range(args.repeat))
+        table(f"two threads, %g text, full file {_mb(g):.0f} MB", res, "collisio threads=1")
+        one, two = res["collisio threads=1"][0], res["collisio threads=2"][0]
+        both = 2 * _mb(g) / pair
+        print(f"{'2 processes x threads=1, at once':<36}{both:>11.1f}   (MB/s of both together)")
+        print(f"   speed-up threads=2 / threads=1 (wall): {two / one:.2f}x")
+        print(
+            f"   two independent processes give {both / one:.2f}x one: the cores' ceiling; "
+            f"threads=2 reaches {two / both:.0%} of it"
+        )
 
     # 3. gz
-    gz = g + ".gz"
+    if "gz" in args.only:
+        gz_section(g + ".gz", args.repeat)
+
+    # 4. memory
+    if "memory" in args.only:
+        memory_section(g)
+    for p in (
+        os.path.join(DATA, f"_bench_{args.frames}.liggghts"),
+        os.path.join(DATA, "_warm.liggghts"),
+    ):
+        if os.path.exists(p):
+            os.remove(p)
+    print(f"\n# load average after: {os.getloadavg()}")
+
+
+def gz_section(gz: str, repeat: int) -> None:
+    """collisio on a .gz vs decompression alone."""
     mb = _decompressed_mb(gz)
     cases = {
         "decompress only: isal igzip": lambda: decompress_isal(gz),
@@ -269,7 +344,7 @@ def main(argv: list[str] | None = None) -> None:
         cases["decompress only: zlib-ng"] = lambda: decompress_zlibng(gz)
     except ImportError:
         pass
-    res = compare(cases, mb, args.repeat)
+    res = compare(cases, mb, repeat)
     table(
         f"gz, %g, {_mb(gz):.0f} MB compressed, {mb:.0f} MB text "
         "(MB/s of text; ratios: isal / this)",
@@ -282,7 +357,9 @@ def main(argv: list[str] | None = None) -> None:
         "the time of isal decompression alone (want <= 1.2)"
     )
 
-    # 4. memory
+
+def memory_section(g: str) -> None:
+    """Peak RSS at two file lengths."""
     short = subset(g, 50, os.path.join(DATA, "_rss_50.liggghts"))
     print("\n## memory: peak RSS of a fresh process iterating a dump")
     for threads in (1, 2):
@@ -292,13 +369,7 @@ def main(argv: list[str] | None = None) -> None:
                 f"   threads={threads} {label:>10} ({_mb(p):6.0f} MB): "
                 f"{rss / 1024:7.1f} MiB peak RSS ({n} particle-frames)"
             )
-    for p in (
-        short,
-        os.path.join(DATA, f"_bench_{args.frames}.liggghts"),
-        os.path.join(DATA, "_warm.liggghts"),
-    ):
-        os.remove(p)
-    print(f"\n# load average after: {os.getloadavg()}")
+    os.remove(short)
 
 
 if __name__ == "__main__":

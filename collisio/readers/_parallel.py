@@ -6,9 +6,12 @@
   single-pass parser and builds their frames; the kernels release the GIL.
   Results come back in file order, at most ``2 * threads`` ranges in flight,
   so memory stays bounded whatever the file length.
-- **Compressed files: a read-ahead thread.** Decompression (isal, bz2, lzma
-  release the GIL) runs in a background thread that fills a bounded queue of
-  chunks while the caller parses the previous ones.
+- **Compressed files: a decompressing thread.** One more thread
+  decompresses (isal, bz2 and lzma release the GIL) and cuts the stream into
+  blocks of whole frames at ``ITEM: TIMESTEP`` lines; the workers parse the
+  blocks as they do ranges.  Decompression overlaps parsing, and parsing is
+  spread over the workers, so the wall time approaches
+  ``max(decompress, (decompress + parse) / cores)`` rather than their sum.
 """
 
 from __future__ import annotations
@@ -21,10 +24,10 @@ from collections.abc import Callable, Iterator
 from concurrent.futures import ThreadPoolExecutor
 from typing import BinaryIO
 
-from collisio.readers._io import CHUNK, MARKER, _read_into, open_bytes
+from collisio.readers._io import CHUNK, MARKER, _read_into, compression_of, open_bytes
 from collisio.readers._stream import Parsed, stream_parsed
 
-__all__ = ["RANGE_BYTES", "ReadAhead", "frame_ranges", "parallel_items"]
+__all__ = ["RANGE_BYTES", "frame_ranges", "parallel_items"]
 
 RANGE_BYTES = 4 << 20
 _NL_MARKER = b"\n" + MARKER
@@ -79,6 +82,14 @@ class _Limited:
         self._left -= len(b)
         return b
 
+    def readinto(self, b: bytearray | memoryview) -> int:
+        if self._left <= 0:
+            return 0
+        with memoryview(b) as view:
+            n = self._f.readinto(view[: self._left]) or 0
+        self._left -= n
+        return n
+
     def close(self) -> None:
         self._f.close()
 
@@ -86,14 +97,69 @@ class _Limited:
 def _parse_range(
     path: str, start: int, end: int, build: Callable[[Parsed], object]
 ) -> tuple[list[tuple], BaseException | None]:
-    """Parse and build the frames of one range; an error is returned after the good frames."""
+    """Parse and build the frames of bytes ``[start, end)`` of a plain file."""
+    f = _Limited(path, start, end)
+    try:
+        return _parse_stream(f, start, end, end >= os.path.getsize(path), build)
+    finally:
+        f.close()
+
+
+def _parse_block(
+    base: int, pieces: list[tuple[bytes, int, int]], final: bool, build: Callable[[Parsed], object]
+) -> tuple[list[tuple], BaseException | None]:
+    """Parse and build the frames of a decompressed block (runs in a worker).
+
+    `pieces` are ``(chunk, lo, hi)`` spans of decompressed chunks that together
+    make the block's bytes; they are joined here, in the worker, so that the
+    decompressing thread copies nothing.
+    """
+    if len(pieces) == 1:
+        b, lo, hi = pieces[0]
+        data = b[lo:hi]  # the chunk itself (no copy) when the span is all of it
+    else:
+        data = b"".join(memoryview(b)[lo:hi] for b, lo, hi in pieces)
+    return _parse_stream(_Once(data), base, base + len(data), final, build, max(len(data), 1))
+
+
+def _parse_stream(
+    f: BinaryIO,
+    start: int,
+    end: int,
+    final: bool,
+    build: Callable[[Parsed], object],
+    chunk: int = CHUNK,
+) -> tuple[list[tuple], BaseException | None]:
+    """Parse and build the frames of the bytes ``[start, end)`` read from `f`.
+
+    Parameters
+    ----------
+    f : binary file
+        Yields exactly the bytes of the range.
+    start, end : int
+        Offsets of the range in the (decompressed) stream of the file.
+    final : bool
+        Whether the range ends the stream: a frame cut short at the end of a
+        range that is not final is followed by another frame (an error), at the
+        end of the final one the file is truncated (a warning, later).
+    build : callable
+        Turns a :class:`Parsed` (absolute offset) into the payload.
+    chunk : int
+        Bytes per read of `f`.
+
+    Returns
+    -------
+    items : list of tuple
+        ``(offset, header, payload, truncated)`` of the good frames, in order.
+    error : exception or None
+        The error that stopped the range (absolute offsets), raised by the
+        consumer after `items`.
+    """
     from collisio.readers._parse import BodyError
 
     items: list[tuple] = []
-    f = _Limited(path, start, end)
-    final = end >= os.path.getsize(path)
     try:
-        for item in stream_parsed(f):
+        for item in stream_parsed(f, chunk=chunk):
             off = start + item.offset
             if item.truncated and not final:  # cut short by the next range's first frame
                 h = item.header
@@ -111,9 +177,21 @@ def _parse_range(
             items.append((off, item.header, payload, item.truncated))
     except BaseException as e:  # re-raised by the consumer, in order
         return items, _shift(e, start)
-    finally:
-        f.close()
     return items, None
+
+
+class _Once:
+    """A read-only file over bytes already in memory (reads return slices, no copy
+    when one read takes everything)."""
+
+    def __init__(self, data: bytes) -> None:
+        self._data = data
+        self._pos = 0
+
+    def read(self, n: int) -> bytes:
+        p = self._pos
+        self._pos = min(p + n, len(self._data))
+        return self._data[p : self._pos]
 
 
 def _shift(e: BaseException, start: int) -> BaseException:
@@ -128,69 +206,57 @@ def _shift(e: BaseException, start: int) -> BaseException:
     return e
 
 
-def parallel_items(
-    path: str, threads: int, build: Callable[[Parsed], object], range_bytes: int | None = None
-) -> Iterator[tuple]:
-    """(offset, header, built payload, truncated) of a plain file, parsed by `threads` workers.
-
-    `build` turns a :class:`Parsed` into the payload (e.g. a Frame) inside the
-    worker; it may return an exception instance to be raised in order.
-    """
-    ranges = frame_ranges(path, range_bytes)
-    with ThreadPoolExecutor(max_workers=threads) as pool:
-        pending: deque = deque()
-        it = iter(ranges)
-        try:
-            for r in it:
-                pending.append(pool.submit(_parse_range, path, r[0], r[1], build))
-                if len(pending) >= 2 * threads:
-                    break
-            while pending:
-                items, err = pending.popleft().result()
-                nxt = next(it, None)
-                if nxt is not None:
-                    pending.append(pool.submit(_parse_range, path, nxt[0], nxt[1], build))
-                yield from items
-                if err is not None:
-                    raise err
-        finally:  # an error, or the caller stopped early: drop the work not started
-            for fut in pending:
-                fut.cancel()
+_END = object()
 
 
-class ReadAhead:
-    """A file-like reader whose chunks are read (decompressed) by a background thread.
+class _Blocks:
+    """Decompress a file in a background thread and cut it into blocks of whole frames.
 
-    Parameters
-    ----------
-    path : str
-        Opened with :func:`~collisio.readers._io.open_bytes`.
-    chunk : int
-        Bytes per read.
-    depth : int
-        Chunks buffered ahead (memory: ``depth * chunk``).
+    The thread reads chunks of `chunk` bytes (isal, bz2 and lzma release the
+    GIL while they decompress) and cuts the stream at the last ``ITEM:
+    TIMESTEP`` line of each chunk.  A block is a list of ``(chunk, lo, hi)``
+    spans: the thread copies no bytes.  At most `depth` blocks wait in the
+    queue, so memory is bounded whatever the file length.
+
+    Iterating yields ``(base, pieces, final)``: the block's offset in the
+    decompressed stream, its spans, and whether it ends the stream.
     """
 
-    def __init__(self, path: str, chunk: int = CHUNK, depth: int = 3) -> None:
+    def __init__(self, path: str, chunk: int, depth: int = 2) -> None:
         self._q: queue.Queue = queue.Queue(maxsize=depth)
         self._stop = threading.Event()
-        self._buf = b""
-        self._done = False
         self._t = threading.Thread(target=self._run, args=(path, chunk), daemon=True)
         self._t.start()
 
     def _run(self, path: str, chunk: int) -> None:
         try:
             with open_bytes(path) as f:
+                pend: list[tuple[bytes, int, int]] = []  # spans of the current block
+                base = 0  # offset of the block's first byte
+                size = 0  # bytes in `pend`
+                prev = b""  # the stream's last bytes before `more` (a marker may straddle)
                 while not self._stop.is_set():
-                    b = _read_into(f, chunk)
-                    self._put(b)
-                    if not b:
+                    more = _read_into(f, chunk)
+                    if not more:
+                        if size:
+                            self._put((base, pend, True))
+                        self._put(_END)
                         return
-        except BaseException as e:  # delivered to the reader
+                    cut = _last_frame_start(prev, more)
+                    pend.append((more, 0, len(more)))
+                    if cut is not None and size + cut > 0:  # a frame starts inside the block
+                        block, pend = _split(pend, size + cut)
+                        self._put((base, block, False))
+                        base += size + cut
+                        size = len(more) - cut
+                    else:
+                        size += len(more)
+                    w = len(_NL_MARKER)
+                    prev = more[-w:] if len(more) >= w else (prev + more)[-w:]
+        except BaseException as e:  # delivered to the consumer, in order
             self._put(e)
 
-    def _put(self, item) -> None:
+    def _put(self, item: object) -> None:
         while not self._stop.is_set():
             try:
                 self._q.put(item, timeout=0.1)
@@ -198,30 +264,105 @@ class ReadAhead:
             except queue.Full:
                 continue
 
-    def read(self, n: int) -> bytes:
-        """Up to `n` bytes (a whole chunk when available); b"" at the end."""
-        if self._buf:
-            out, self._buf = self._buf[:n], self._buf[n:]
-            return out
-        if self._done:
-            return b""
-        item = self._q.get()
-        if isinstance(item, BaseException):
-            self._done = True
-            raise item
-        if not item:
-            self._done = True
-            return b""
-        out, self._buf = item[:n], item[n:]
-        return out
+    def __iter__(self) -> Iterator[tuple[int, list[tuple[bytes, int, int]], bool]]:
+        while True:
+            item = self._q.get()
+            if item is _END:
+                return
+            if isinstance(item, BaseException):
+                raise item
+            yield item
 
     def close(self) -> None:
-        """Stop the background thread."""
+        """Stop and join the background thread."""
         self._stop.set()
         self._t.join()
 
-    def __enter__(self) -> ReadAhead:
-        return self
 
-    def __exit__(self, *exc) -> None:
-        self.close()
+def _split(pieces: list[tuple[bytes, int, int]], at: int) -> tuple[list, list]:
+    """Split ``(chunk, lo, hi)`` spans at byte `at` of the bytes they make up."""
+    left: list[tuple[bytes, int, int]] = []
+    for k, (b, lo, hi) in enumerate(pieces):
+        if at >= hi - lo:
+            left.append((b, lo, hi))
+            at -= hi - lo
+            continue
+        if at > 0:
+            left.append((b, lo, lo + at))
+        return left, [(b, lo + at, hi), *pieces[k + 1 :]]
+    return left, []
+
+
+def _last_frame_start(prev: bytes, more: bytes) -> int | None:
+    """Offset, relative to the start of `more`, of the last ``ITEM: TIMESTEP``
+    that starts a line; None when there is none.
+
+    `prev` holds the bytes just before `more` (up to ``len(MARKER) + 1`` of
+    them), so that a marker split between two chunks is found too: its offset
+    is then negative (``-len(prev) < offset < 0``, the frame starts in `prev`),
+    or 0 when the newline ends `prev`.
+    """
+    k = more.rfind(_NL_MARKER)
+    if k >= 0:
+        return k + 1
+    window = prev + more[: len(_NL_MARKER)]
+    k = window.rfind(_NL_MARKER)
+    if k >= 0:
+        return k + 1 - len(prev)
+    return None
+
+
+def parallel_items(
+    path: str, threads: int, build: Callable[[Parsed], object], range_bytes: int | None = None
+) -> Iterator[tuple]:
+    """(offset, header, built payload, truncated) of a file, parsed by `threads` workers.
+
+    A plain file is cut into byte ranges that the workers read themselves; a
+    compressed one is decompressed by one more thread (:class:`_Blocks`) into
+    blocks of about `range_bytes` (default :data:`RANGE_BYTES`) that the
+    workers parse, so that decompression overlaps parsing.  `build` turns a
+    :class:`Parsed` into the payload (e.g. a Frame) inside the worker; it may
+    return an exception instance to be raised in order.
+    """
+    range_bytes = RANGE_BYTES if range_bytes is None else range_bytes
+    blocks: _Blocks | None = None
+    if compression_of(path) is None:
+        jobs: Iterator[tuple] = (
+            (_parse_range, path, s, e, build) for s, e in frame_ranges(path, range_bytes)
+        )
+    else:
+        blocks = _Blocks(path, range_bytes)
+        jobs = ((_parse_block, base, pieces, final, build) for base, pieces, final in blocks)
+    late: list[BaseException] = []  # an error of the decompressing thread
+
+    def take() -> tuple | None:
+        """The next job, or None at the end (or once the block source failed)."""
+        if late:
+            return None
+        try:
+            return next(jobs, None)
+        except BaseException as e:  # raised after the blocks before it
+            late.append(e)
+            return None
+
+    try:
+        with ThreadPoolExecutor(max_workers=threads) as pool:
+            pending: deque = deque()
+            try:
+                while len(pending) < 2 * threads and (job := take()) is not None:
+                    pending.append(pool.submit(*job))
+                while pending:
+                    items, err = pending.popleft().result()
+                    if (job := take()) is not None:
+                        pending.append(pool.submit(*job))
+                    yield from items
+                    if err is not None:
+                        raise err
+                if late:
+                    raise late[0]
+            finally:  # an error, or the caller stopped early: drop the work not started
+                for fut in pending:
+                    fut.cancel()
+    finally:
+        if blocks is not None:
+            blocks.close()

@@ -57,6 +57,34 @@ class HeaderAt(Exception):
         self.error = error
 
 
+def _fill(f: BinaryIO, data: bytes | bytearray, keep: int, chunk: int) -> bytes | bytearray:
+    """``data[keep:]`` followed by up to `chunk` more bytes of `f` (fewer only at its end).
+
+    With a ``readinto`` file the bytes are read straight into a new buffer
+    after the kept tail: the tail is the only copy (no ``tail + chunk``
+    concatenation).  Other readers (in-memory blocks) are read and joined.
+    """
+    readinto = getattr(f, "readinto", None)
+    if readinto is None:
+        more = _read_into(f, chunk)
+        return data[keep:] + more if keep < len(data) else more
+    tail = len(data) - keep
+    out = bytearray(tail + chunk)
+    view = memoryview(out)
+    if tail:
+        view[:tail] = memoryview(data)[keep:]
+    filled = tail
+    while filled < len(out):
+        n = readinto(view[filled:])
+        if not n:
+            break
+        filled += n
+    view.release()
+    if filled < len(out):
+        del out[filled:]  # the end of the stream: shrink in place
+    return out
+
+
 def stream_parsed(f: BinaryIO, *, chunk: int = CHUNK) -> Iterator[Parsed]:
     """Parse every frame of a byte stream in one pass.
 
@@ -67,17 +95,17 @@ def stream_parsed(f: BinaryIO, *, chunk: int = CHUNK) -> Iterator[Parsed]:
     HeaderAt
         For a malformed header, with the frame's absolute offset.
     """
-    data = _read_into(f, chunk)
+    data: bytes | bytearray = _fill(f, b"", 0, chunk)
     eof = not data
     base = 0  # absolute offset of data[0]
     pos = 0
 
     def refill(keep: int) -> None:
         nonlocal data, base, pos, eof
-        more = _read_into(f, chunk)
-        if not more:
+        size = len(data) - keep
+        data = _fill(f, data, keep, chunk)
+        if len(data) == size:
             eof = True
-        data = data[keep:] + more
         base += keep
         pos -= keep
 
@@ -99,7 +127,7 @@ def stream_parsed(f: BinaryIO, *, chunk: int = CHUNK) -> Iterator[Parsed]:
                 refill(pos)
                 continue
             if not data.startswith(MARKER, pos):
-                line = data[pos : data.find(b"\n", pos)][:60] if b"\n" in data[pos:] else b""
+                line = bytes(data[pos : data.find(b"\n", pos)][:60]) if b"\n" in data[pos:] else b""
                 raise BodyError(
                     base + pos,
                     f"expected 'ITEM: TIMESTEP', found {line!r}: more data lines than NUMBER "

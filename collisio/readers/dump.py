@@ -35,8 +35,8 @@ import numpy as np
 from collisio.errors import DumpFormatError
 from collisio.readers._build import build_frame, check_columns
 from collisio.readers._header import FrameHeader, HeaderError, parse_header
-from collisio.readers._io import compression_of, iter_raw_frames, line_of, open_bytes, read_span
-from collisio.readers._parallel import ReadAhead, parallel_items
+from collisio.readers._io import iter_raw_frames, line_of, open_bytes, read_span
+from collisio.readers._parallel import parallel_items
 from collisio.readers._parse import BodyError, ParsedTable, parse_body
 from collisio.readers._stream import HeaderAt, stream_parsed
 from collisio.readers.frame import Frame
@@ -270,9 +270,6 @@ class DumpTrajectory(Sequence[Frame]):
         if mode == "raw":
             with open_bytes(path) as f:
                 yield from self._raw_items(f, path)
-        elif threads > 1 and compression_of(path) is not None:
-            with ReadAhead(path) as f:
-                yield from self._parsed_items(f, path)
         elif threads > 1:
             yield from self._parallel_items(k, threads)
         else:

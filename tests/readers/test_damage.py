@@ -14,10 +14,26 @@ from collisio.readers import DumpWarning, _parallel, open_dump, write_dump
 
 from ._data import COLS, reference_frames
 
-MODES = ["stream", "threads", "index"]
+MODES = ["stream", "threads", "threads_gz", "index"]
+
+
+def _gzip_in_place(paths) -> None:
+    """Compress plain dumps in place (the compression is known by its magic number)."""
+    for p in [paths] if isinstance(paths, str) else paths:
+        with open(p, "rb") as f:
+            data = f.read()
+        if not data.startswith(b"\x1f\x8b"):
+            with open(p, "wb") as f:
+                f.write(gzip.compress(data))
 
 
 def read_all(paths, mode: str, **kw):
+    if mode == "threads_gz":
+        # decompressed by one thread into blocks of ~300 bytes, parsed by two:
+        # most frames straddle blocks, so frame starts are found across chunks
+        _gzip_in_place(paths)
+        with mock.patch.object(_parallel, "RANGE_BYTES", 300):
+            return list(open_dump(paths, **kw).iter_frames(threads=2))
     traj = open_dump(paths, **kw)
     if mode == "stream":
         return list(traj.iter_frames(threads=1))

@@ -1,0 +1,121 @@
+"""The multi-thread plumbing of ``_parallel``: frame starts across chunks, decompressed
+blocks, and the in-order error of the decompressing thread."""
+
+from __future__ import annotations
+
+import gzip
+import re
+import threading
+
+import numpy as np
+import pytest
+
+from collisio.readers import _parallel, open_dump, write_dump
+from collisio.readers._parallel import _Blocks, _last_frame_start, _split
+
+from ._data import COLS, reference_frames
+
+NL_MARKER = b"\nITEM: TIMESTEP"
+
+
+@pytest.mark.parametrize(
+    ("prev", "more", "cut"),
+    [
+        (b"", b"ITEM: TIMESTEP\n0\n", None),  # the stream's first frame follows no newline
+        (b"1 2\n", b"ITEM: TIMESTEP\n0\n", 0),  # the newline ends the previous chunk
+        (b"1 2\nITEM: TIM", b"ESTEP\n0\n", -9),  # the frame starts 9 bytes before `more`
+        (b"1 2\nI", b"TEM: TIMESTEP\n0\n", -1),
+        (b"abc", b"\nITEM: TIMESTEP\n1\n", 1),
+        (b"", b"1\nITEM: TIMESTEP\n1\n2\nITEM: TIMESTEP\n", 21),  # the last one
+        (b"", b"1 2 3\n4 5 6\n", None),
+        (b"ITEM: TIMES", b"TEP\n0\n", None),  # not at a line start
+    ],
+)
+def test_last_frame_start(prev, more, cut):
+    assert _last_frame_start(prev, more) == cut
+
+
+def test_last_frame_start_across_every_split():
+    """Every split of a stream into (prev, more) gives the last line-start marker
+    after ``split - len(prev)``, as a brute-force search of the joined bytes does."""
+    text = b"ITEM: TIMESTEP\n0\n1 2\nITEM: TIMESTEP\n5\n3 4\nITEM: TIMESTEP\n9\n"
+    starts = [m.start() + 1 for m in re.finditer(re.escape(NL_MARKER), text)]
+    assert starts == [21, 42]
+    for split in range(1, len(text)):
+        lo = max(0, split - len(NL_MARKER))
+        prev, more = text[lo:split], text[split:]
+        found = [s - split for s in starts if s > lo]
+        want = found[-1] if found else None
+        assert _last_frame_start(prev, more) == want, split
+
+
+@pytest.mark.parametrize(
+    ("at", "left", "right"),
+    [
+        (0, [], [(b"abc", 0, 3), (b"defg", 1, 4)]),
+        (2, [(b"abc", 0, 2)], [(b"abc", 2, 3), (b"defg", 1, 4)]),
+        (3, [(b"abc", 0, 3)], [(b"defg", 1, 4)]),
+        (4, [(b"abc", 0, 3), (b"defg", 1, 2)], [(b"defg", 2, 4)]),
+        (6, [(b"abc", 0, 3), (b"defg", 1, 4)], []),
+    ],
+)
+def test_split_spans(at, left, right):
+    assert _split([(b"abc", 0, 3), (b"defg", 1, 4)], at) == (left, right)
+
+
+def _dump_bytes(tmp_path) -> bytes:
+    path = tmp_path / "d.dump"
+    write_dump(path, reference_frames(n_frames=5, seed=3), fmt="%.17g", columns=COLS)
+    return path.read_bytes()
+
+
+@pytest.mark.parametrize("chunk", [1, 7, 64, 300, 1 << 20])
+def test_blocks_cut_the_stream_at_frame_starts(tmp_path, chunk):
+    text = _dump_bytes(tmp_path)
+    gz = tmp_path / "d.dump.gz"
+    gz.write_bytes(gzip.compress(text))
+    starts = {0} | {m.start() + 1 for m in re.finditer(re.escape(NL_MARKER), text)}
+    blocks = _Blocks(str(gz), chunk)
+    try:
+        got = list(blocks)
+    finally:
+        blocks.close()
+    datas = [b"".join(bytes(b[lo:hi]) for b, lo, hi in pieces) for _, pieces, _ in got]
+    assert b"".join(datas) == text  # nothing lost, nothing repeated
+    bases = [base for base, _, _ in got]
+    assert bases == list(np.cumsum([0] + [len(d) for d in datas[:-1]]))
+    assert set(bases) <= starts  # every block starts a frame
+    assert [final for _, _, final in got] == [False] * (len(got) - 1) + [True]
+    if chunk == 1 << 20:  # one chunk holds the file: cut once, at its last frame
+        assert bases == [0, max(starts)]
+    else:
+        assert len(got) > 2
+
+
+def test_decompression_error_comes_after_the_good_frames(tmp_path, monkeypatch):
+    """An error of the decompressing thread is raised in stream order: the frames of
+    the blocks before it are yielded first."""
+    text = _dump_bytes(tmp_path)
+    gz = tmp_path / "d.dump.gz"
+    gz.write_bytes(gzip.compress(text))
+    second = text.index(NL_MARKER) + 1
+
+    real = _parallel._read_into
+    served = [0]
+
+    def failing_read(f, n):  # the stream breaks once the first frame has been read
+        if served[0] > second:
+            raise OSError("disk on fire")
+        b = real(f, n)
+        served[0] += len(b)
+        return b
+
+    monkeypatch.setattr(_parallel, "_read_into", failing_read)
+    monkeypatch.setattr(_parallel, "RANGE_BYTES", 64)
+    before = threading.active_count()
+    steps = []
+    with pytest.raises(OSError, match="disk on fire"):
+        for frame in open_dump(str(gz)).iter_frames(threads=2):
+            steps.append(frame.step)
+    assert steps == [0]  # the first frame, then the error
+    assert threading.active_count() == before  # the decompressing thread is joined
