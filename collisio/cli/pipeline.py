@@ -125,10 +125,14 @@ class AnalysisResult:
     @property
     def dataset(self) -> Any:
         """The observables (``xarray.Dataset``; loaded from ``observables.nc`` if not in memory)."""
+        from collisio.observables.plain import PlainDataset
+
         if self._dataset is None:
             import xarray as xr
 
             self._dataset = xr.load_dataset(self.dataset_path, engine="netcdf4")
+        elif isinstance(self._dataset, PlainDataset):
+            self._dataset = self._dataset.to_xarray()
         return self._dataset
 
     @property
@@ -264,7 +268,7 @@ def analyze_run(
         The dataset, the summary (the ``--json`` object, with Python warnings
         raised during the run appended to ``"warnings"``) and timings (s).
     """
-    from collisio.observables import Window, analyze, summary
+    from collisio.observables import Window, analyze_plain, summary
     from collisio.store import EventStore
 
     settings = AnalysisSettings() if settings is None else settings
@@ -307,7 +311,7 @@ def analyze_run(
             window = Window(width=settings.window_width, height=settings.window_height,
                             offset_x=settings.window_offset_x, offset_z=settings.window_offset_z,
                             rule=settings.window_rule)  # type: ignore[arg-type]
-            ds = analyze(store, window=window, vc_band=settings.vc_band,
+            ds = analyze_plain(store, window=window, vc_band=settings.vc_band,
                          wall_forces=_wall_forces(params.sidecar),
                          include_flagged=settings.include_flagged,
                          lag_edges=settings.lag_edges(), duration_edges=settings.lag_edges(),
@@ -320,7 +324,7 @@ def analyze_run(
     summ = summary(ds)
     summ["warnings"] = list(dict.fromkeys([*summ.get("warnings", []), *caught]))
     tmp = out / (DATASET_NAME + ".tmp")
-    ds.to_netcdf(tmp, engine="netcdf4")
+    ds.to_netcdf(tmp)  # PlainDataset: the file xarray would write, without importing xarray
     os.replace(tmp, out / DATASET_NAME)
     n_frames = int(extracted.get("frames", 0)) + int(extracted.get("skipped", 0))
     _atomic_write_text(out / SUMMARY_NAME, json.dumps(

@@ -7,9 +7,17 @@ schema is ``docs/observables.md``.
 
 from collisio.observables.area import disk_rectangle_area
 from collisio.observables.blocking import BlockingResult, block_average
-from collisio.observables.dataset import SUMMARY_KEYS, TABLES, analyze, analyze_tables
+from collisio.observables.dataset import (
+    SUMMARY_KEYS,
+    TABLES,
+    analyze,
+    analyze_plain,
+    analyze_tables,
+    analyze_tables_plain,
+)
 from collisio.observables.flow import FlowIntervals, clog_intervals
 from collisio.observables.janssen import janssen_profile, wall_forces_from_frames
+from collisio.observables.plain import PlainDataset
 from collisio.observables.sweep import combine, summary
 from collisio.observables.window import RunGeometry, Window, WindowBox, resolve_geometry
 
@@ -18,11 +26,14 @@ __all__ = [
     "TABLES",
     "BlockingResult",
     "FlowIntervals",
+    "PlainDataset",
     "RunGeometry",
     "Window",
     "WindowBox",
     "analyze",
+    "analyze_plain",
     "analyze_tables",
+    "analyze_tables_plain",
     "block_average",
     "clog_intervals",
     "combine",

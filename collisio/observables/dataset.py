@@ -32,12 +32,14 @@ from collisio.observables.collisions import (
 from collisio.observables.flow import FlowIntervals, clog_intervals
 from collisio.observables.janssen import janssen_profile
 from collisio.observables.kinematics import exit_speed_profile, sample_series, velocity_pdfs
+from collisio.observables.plain import PlainDataset
 from collisio.observables.window import Window, resolve_geometry
 
 if TYPE_CHECKING:
     import xarray as xr
 
-__all__ = ["analyze", "analyze_tables", "SUMMARY_KEYS", "TABLES"]
+__all__ = ["analyze", "analyze_plain", "analyze_tables", "analyze_tables_plain", "SUMMARY_KEYS",
+           "TABLES"]
 
 #: The store tables the observables read.
 TABLES = ("contact_begin", "contact_end", "exit", "flow", "frames", "samples")
@@ -114,27 +116,8 @@ def _blocked_mean_rate(counts: np.ndarray, total_time: float) -> tuple[float, fl
     return rate, res.stderr
 
 
-def analyze_tables(
-    tables: dict[str, pd.DataFrame],
-    attrs: dict[str, Any],
-    *,
-    window: Window | None = None,
-    include_flagged: bool = False,
-    vc_band: float | None = None,
-    u_edges: np.ndarray | None = None,
-    lag_edges: np.ndarray | None = None,
-    duration_edges: np.ndarray | None = None,
-    exit_bins: int = 10,
-    janssen_bin: float | None = None,
-    outlet_width: float | None = None,
-    outlet_center_x: float | None = None,
-    base_z: float | None = None,
-    diameter: float | None = None,
-    density: float | None = None,
-    dt: float | None = None,
-    friction: float | None = None,
-    gravity: float | None = None,
-) -> xr.Dataset:
+def analyze_tables(tables: dict[str, pd.DataFrame], attrs: dict[str, Any],
+                   **kwargs: Any) -> xr.Dataset:
     """Every observable of one run, as an ``xarray.Dataset``.
 
     Parameters
@@ -174,8 +157,37 @@ def analyze_tables(
     ParameterError
         Geometry missing or invalid, or a table lacks a column.
     """
-    import xarray as xr
+    return analyze_tables_plain(tables, attrs, **kwargs).to_xarray()
 
+
+def analyze_tables_plain(
+    tables: dict[str, pd.DataFrame],
+    attrs: dict[str, Any],
+    *,
+    window: Window | None = None,
+    include_flagged: bool = False,
+    vc_band: float | None = None,
+    u_edges: np.ndarray | None = None,
+    lag_edges: np.ndarray | None = None,
+    duration_edges: np.ndarray | None = None,
+    exit_bins: int = 10,
+    janssen_bin: float | None = None,
+    outlet_width: float | None = None,
+    outlet_center_x: float | None = None,
+    base_z: float | None = None,
+    diameter: float | None = None,
+    density: float | None = None,
+    dt: float | None = None,
+    friction: float | None = None,
+    gravity: float | None = None,
+) -> PlainDataset:
+    """:func:`analyze_tables` as plain arrays: the same variables, before xarray.
+
+    Takes the same arguments as :func:`analyze_tables`; returns the
+    :class:`~collisio.observables.plain.PlainDataset` whose ``to_xarray()`` is
+    what :func:`analyze_tables` returns, and whose ``to_netcdf(path)`` writes the
+    same file without importing xarray (a fast ``collisio analyze`` re-run).
+    """
     from collisio import __version__
 
     window = Window() if window is None else window
@@ -531,7 +543,7 @@ def analyze_tables(
         "n_after_gap": sel.n_after_gap,
         "warnings": json.dumps(warnings),
     }
-    return xr.Dataset(data_vars=data, coords=coords, attrs=ds_attrs)
+    return PlainDataset(data, coords, ds_attrs)
 
 
 def _bnds(edges: np.ndarray) -> np.ndarray:
@@ -626,6 +638,29 @@ def analyze(
     -------
     xarray.Dataset
     """
+    return analyze_plain(store, wall_forces=wall_forces, **kwargs).to_xarray()
+
+
+def analyze_plain(
+    store: Any, *, wall_forces: pd.DataFrame | None = None, **kwargs: Any
+) -> PlainDataset:
+    """Observables of the run in an event store, as plain arrays (:func:`analyze_tables_plain`).
+
+    Parameters
+    ----------
+    store : collisio.store.EventStore
+        Anything with ``table(name) -> DataFrame`` and ``attrs -> dict``.
+    wall_forces : DataFrame, optional
+        Wall-force table (``step``, ``z``, ``fx``) for the Janssen profile, e.g.
+        :func:`collisio.observables.wall_forces_from_frames` of the run's
+        ``walls.dump``; the event store itself holds no wall data.
+    **kwargs
+        Passed to :func:`analyze_tables`.
+
+    Returns
+    -------
+    PlainDataset
+    """
     tables: dict[str, pd.DataFrame] = {}
     for name in TABLES:
         try:
@@ -634,5 +669,5 @@ def analyze(
             continue
     if wall_forces is not None:
         tables["wall_forces"] = wall_forces
-    return analyze_tables(tables, dict(store.attrs), **kwargs)
+    return analyze_tables_plain(tables, dict(store.attrs), **kwargs)
 

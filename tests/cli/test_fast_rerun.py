@@ -1,0 +1,201 @@
+"""The fast ``collisio analyze`` re-run: same numbers and files, fewer imports, less work.
+
+- the moments, KS distance and chi-square quantile the observables now take from
+  ``scipy.special`` equal ``scipy.stats`` bit for bit (brute-force twins);
+- :class:`PlainDataset.to_netcdf` writes the file xarray writes (dims, variables,
+  dtypes, attrs, CF coordinates, fill values, values), and xarray reads it back
+  identical;
+- a re-run imports neither xarray, dask, distributed nor scipy.stats;
+- an unchanged re-run rewrites nothing; the dumps' diameter is remembered only
+  for unchanged dumps.
+
+Input: the real LIGGGHTS dump of ``test_analyze.py`` (30 particles, 30 frames).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import netCDF4
+import numpy as np
+import pytest
+import xarray as xr
+from click.testing import CliRunner
+from scipy import stats
+from scipy.special import gammaincinv
+
+from collisio.cli.main import cli
+from collisio.cli.pipeline import SUMMARY_NAME, known_dump_diameter
+from collisio.observables import PlainDataset, Window, analyze_plain
+from collisio.observables.kinematics import _ks_normal, _moment_shape
+from collisio.store import EventStore
+
+DUMP = (Path(__file__).parents[1] / "readers" / "data" / "liggghts_small"
+        / "multi_scaled_15g.liggghts")
+FLAGS = ["--dt", "1e-5", "--outlet-width", "0.003", "--outlet-center", "0.005", "--base-z",
+         "0", "--density", "2500", "--friction", "0.5", "--sample-every", "1"]
+
+
+@pytest.fixture(scope="module")
+def analyzed(tmp_path_factory):
+    """A dump without sidecar (diameter from its radius column) analyzed once into OUT."""
+    root = tmp_path_factory.mktemp("fast")
+    dump = root / "dump.liggghts"
+    shutil.copy(DUMP, dump)
+    out = root / "out"
+    res = CliRunner().invoke(cli, ["analyze", str(dump), "-o", str(out), *FLAGS, "--json"])
+    assert res.exit_code == 0, (res.output, res.exception)
+    return dump, out, json.loads(res.stdout)
+
+
+@pytest.mark.parametrize("n", [4, 5, 17, 1000])
+@pytest.mark.parametrize("law", ["normal", "exponential", "uniform"])
+def test_shape_statistics_equal_scipy_stats(n, law):
+    rng = np.random.default_rng(n)
+    v = getattr(rng, law)(size=n)
+    u = (v - v.mean()) / v.std()
+    skew, kurt = _moment_shape(u)
+    assert skew == stats.skew(u)
+    assert kurt == stats.kurtosis(u, fisher=True)
+    assert _ks_normal(u) == stats.kstest(u, "norm").statistic
+
+
+def test_chi2_quantile_equals_scipy_stats():
+    for k in range(1, 64):
+        assert 2.0 * gammaincinv(k / 2.0, 0.99) == stats.chi2.ppf(0.99, k)
+
+
+def _attrs(obj) -> dict:
+    return {k: obj.getncattr(k) for k in obj.ncattrs()}
+
+
+def _same_attrs(a: dict, b: dict) -> None:
+    assert list(a) == list(b)
+    for key in a:
+        x, y = np.asarray(a[key]), np.asarray(b[key])
+        assert x.dtype == y.dtype, key
+        assert np.array_equal(x, y, equal_nan=x.dtype.kind == "f"), key
+
+
+def test_plain_netcdf_is_the_file_xarray_writes(analyzed, tmp_path):
+    _, out, _ = analyzed
+    with EventStore.open(out / "events") as st:
+        plain = analyze_plain(st, window=Window(), outlet_width=0.003, outlet_center_x=0.005,
+                              base_z=0.0, density=2500.0, dt=1e-5, friction=0.5)
+    assert isinstance(plain, PlainDataset)
+    ours, theirs = tmp_path / "plain.nc", tmp_path / "xarray.nc"
+    plain.to_netcdf(ours)
+    ds = plain.to_xarray()
+    ds.to_netcdf(theirs, engine="netcdf4")
+    with netCDF4.Dataset(ours) as a, netCDF4.Dataset(theirs) as b:
+        assert a.data_model == b.data_model == "NETCDF4"
+        assert {k: len(v) for k, v in a.dimensions.items()} == \
+            {k: len(v) for k, v in b.dimensions.items()}
+        assert list(a.dimensions) == list(b.dimensions)
+        assert list(a.variables) == list(b.variables)
+        _same_attrs(_attrs(a), _attrs(b))
+        for name, va in a.variables.items():
+            vb = b.variables[name]
+            assert va.dimensions == vb.dimensions, name
+            assert va.dtype == vb.dtype, name
+            assert va.chunking() == vb.chunking(), name
+            assert va.filters() == vb.filters(), name
+            _same_attrs(_attrs(va), _attrs(vb))
+            x, y = va[...], vb[...]
+            assert np.array_equal(np.ma.getdata(x), np.ma.getdata(y),
+                                  equal_nan=va.dtype.kind == "f"), name
+    with xr.open_dataset(ours) as a, xr.open_dataset(theirs) as b:
+        xr.testing.assert_identical(a, b)
+        # values and coords as in memory (xarray's own round trip drops the units of
+        # CF bounds variables, so attrs are compared file to file above)
+        xr.testing.assert_equal(a.load(), ds)
+        assert {k: v.attrs for k, v in a.data_vars.items()} == \
+            {k: v.attrs for k, v in ds.data_vars.items()}
+    # the plain view answers like the dataset
+    for name in ("gamma_per_s", "u", "outlet_width"):
+        assert plain[name].dims == ds[name].dims
+        assert np.array_equal(plain[name].values, ds[name].values, equal_nan=True)
+        assert plain[name].attrs == ds[name].attrs
+    assert "gamma_per_s" in plain and "no_such" not in plain
+    assert plain.attrs == ds.attrs
+
+
+def test_plain_netcdf_refuses_bad_attrs(tmp_path):
+    bad = PlainDataset({"a": ((), np.float64(1.0), {"units": None})}, {}, {})
+    with pytest.raises(TypeError, match="attribute 'units' of variable 'a'"):
+        bad.to_netcdf(tmp_path / "bad.nc")
+    clash = PlainDataset({"a": (("x",), np.zeros(2), {}), "b": (("x",), np.zeros(3), {})}, {}, {})
+    with pytest.raises(ValueError, match="dimension 'x' has lengths 2 and 3"):
+        clash.to_netcdf(tmp_path / "clash.nc")
+
+
+def test_rerun_imports_no_xarray_dask_or_scipy_stats(analyzed, tmp_path):
+    dump, out, _ = analyzed
+    work = tmp_path / "out"
+    shutil.copytree(out, work)
+    code = (
+        "import sys, json\n"
+        "from collisio.cli.main import main\n"
+        f"rc = main(['-q', 'analyze', {str(dump)!r}, '-o', {str(work)!r}, *{FLAGS!r},"
+        " '--window-height', '0.002', '--json'])\n"
+        "heavy = sorted(m for m in ('xarray', 'dask', 'distributed', 'scipy.stats', 'matplotlib')"
+        " if m in sys.modules)\n"
+        "print(json.dumps({'rc': rc, 'heavy': heavy}), file=sys.stderr)\n"
+    )
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          check=False)
+    report = json.loads(proc.stderr.strip().splitlines()[-1])
+    assert report == {"rc": 0, "heavy": []}, proc.stderr
+    assert json.loads(proc.stdout)["n_frames"] == 30
+
+
+def test_rerun_equals_a_fresh_run(analyzed, tmp_path):
+    dump, out, _ = analyzed
+    other = ["--window-height", "0.002", "--lag-bins-per-decade", "5"]
+    work = tmp_path / "out"
+    shutil.copytree(out, work)
+    rerun = CliRunner().invoke(cli, ["analyze", str(dump), "-o", str(work), *FLAGS, *other,
+                                     "--json"])
+    fresh = CliRunner().invoke(cli, ["analyze", str(dump), "-o", str(tmp_path / "fresh"),
+                                     *FLAGS, *other, "--json"])
+    assert rerun.exit_code == fresh.exit_code == 0
+    assert json.loads(rerun.stdout) == json.loads(fresh.stdout)
+    with xr.open_dataset(work / "observables.nc") as a, \
+            xr.open_dataset(tmp_path / "fresh" / "observables.nc") as b:
+        xr.testing.assert_identical(a.drop_attrs(), b.drop_attrs())
+        assert a.sizes["lag"] == 40
+
+
+def test_unchanged_rerun_rewrites_nothing(analyzed, tmp_path):
+    dump, out, first = analyzed
+    work = tmp_path / "out"
+    shutil.copytree(out, work)
+    files = [work / "observables.nc", work / SUMMARY_NAME]
+    before = [os.stat(f).st_mtime_ns for f in files]
+    res = CliRunner().invoke(cli, ["analyze", str(dump), "-o", str(work), *FLAGS, "--json"])
+    assert res.exit_code == 0
+    assert json.loads(res.stdout) == first
+    assert [os.stat(f).st_mtime_ns for f in files] == before
+
+
+def test_dump_diameter_is_remembered_for_unchanged_dumps_only(analyzed, tmp_path):
+    dump, out, _ = analyzed
+    assert json.loads((out / SUMMARY_NAME).read_text())["store"]["dump_diameter"] == 1e-3
+    assert known_dump_diameter(out, [str(dump)]) == 1e-3
+    copy = tmp_path / "dump.liggghts"
+    shutil.copy(dump, copy)
+    assert known_dump_diameter(out, [str(copy)]) is None  # other path
+    assert known_dump_diameter(tmp_path / "nothing", [str(dump)]) is None
+    work = tmp_path / "out"
+    shutil.copytree(out, work)
+    st = os.stat(dump)
+    os.utime(dump, ns=(st.st_atime_ns, st.st_mtime_ns + 10**9))
+    try:
+        assert known_dump_diameter(work, [str(dump)]) is None  # touched: read it again
+    finally:
+        os.utime(dump, ns=(st.st_atime_ns, st.st_mtime_ns))
