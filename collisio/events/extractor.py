@@ -36,10 +36,11 @@ from collisio.events.kernels import (
     ContactWorkspace,
     contact_geometry,
     find_contacts,
+    near_tolerance,
     row_pair_keys,
     update_contacts,
 )
-from collisio.events.precision import DEFAULT_WIDTH, max_quantum, pair_tolerance
+from collisio.events.precision import DEFAULT_WIDTH, max_quantum
 from collisio.events.schema import (
     FLAG_GAP,
     FLAG_MEMBERSHIP,
@@ -152,6 +153,8 @@ class EventExtractor:
         self.sidecar_next = 0
         self._warned_precision = False
         self._workspace = ContactWorkspace()
+        self._tol = np.zeros(0)  # hysteresis half-widths, reused across frames
+        self._mass: tuple[np.ndarray, np.ndarray] | None = None  # (radius, mass) cache
         self._reset_buffers()
 
     # ---------------------------------------------------------------- state
@@ -242,7 +245,12 @@ class EventExtractor:
         if "mass" in frame.columns:
             m = np.asarray(frame.columns["mass"], dtype=np.float64)
         elif self.config.density is not None:
-            m = self.config.density * (4.0 / 3.0) * np.pi * rad**3
+            c = self._mass
+            if c is not None and c[0].shape == rad.shape and np.array_equal(c[0], rad):
+                m = c[1]  # same radii as the last frame (rad**3 is slow)
+            else:
+                m = self.config.density * (4.0 / 3.0) * np.pi * rad**3
+                self._mass = (rad.copy(), m)
         else:
             return float("nan")
         vx, vy, vz = vel
@@ -305,13 +313,15 @@ class EventExtractor:
             keys = row_pair_keys(ids, ci, cj)
         except ParameterError as exc:
             raise DumpFormatError(where, None, f"frame at step {step}: {exc}") from None
-        tol = np.zeros(ov.shape[0])
+        m = ov.shape[0]
+        if self._tol.shape[0] < m:  # reused across frames: fresh arrays cost page faults
+            self._tol = np.zeros(int(m * 1.25) + 16)
         if cfg.correction == "hysteresis":
             # only pairs within the margin can be decided by the tolerance: |ov| > margin
             # >= width * tol means ov > tol <=> ov > -tol <=> ov > 0
-            near = np.flatnonzero(np.abs(ov) <= margin)
-            if near.size:
-                tol[near] = cfg.width * pair_tolerance(pos, ci[near], cj[near], digits)
+            tol = near_tolerance(pos, ci, cj, ov, margin, cfg.width, digits, out=self._tol)
+        else:
+            tol = self._tol[:m]  # stays all zeros
         sel, n_begin, n_peak, n_flags, b, e = update_contacts(
             self.open_keys, self.open_begin, self.open_peak, self.open_flags, keys, ov, tol,
             step, first, FLAG_OPEN_AT_START)

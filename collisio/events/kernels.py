@@ -22,7 +22,7 @@ from numba import njit
 from collisio.errors import ParameterError
 
 __all__ = ["KEY_SHIFT", "ContactWorkspace", "contact_geometry", "find_contacts", "match_sorted",
-           "pair_keys", "pair_tolerance_kernel", "row_pair_keys", "split_keys",
+           "near_tolerance", "pair_keys", "pair_tolerance_kernel", "row_pair_keys", "split_keys",
            "update_contacts"]
 
 #: Pair keys are ``id_i << KEY_SHIFT | id_j``; ids must be below ``2**31``.
@@ -522,6 +522,63 @@ def _tolerance_loop(pos, ii, jj, digits, pow10, q, out):  # pragma: no cover - c
 
 
 _POW10 = 10.0 ** (np.arange(639) - 330.0)  # 1e-330 (0 after underflow) .. 1e308
+
+
+@njit(cache=True, nogil=True)
+def _near_tolerance_kernel(pos, ii, jj, ov, margin, width, digits, pow10,
+                           out):  # pragma: no cover - compiled
+    for p in range(ii.shape[0]):
+        if abs(ov[p]) <= margin:
+            i = ii[p]
+            j = jj[p]
+            h0 = 0.5 * (_quantum(pos[i, 0], digits, pow10) + _quantum(pos[j, 0], digits, pow10))
+            h1 = 0.5 * (_quantum(pos[i, 1], digits, pow10) + _quantum(pos[j, 1], digits, pow10))
+            h2 = 0.5 * (_quantum(pos[i, 2], digits, pow10) + _quantum(pos[j, 2], digits, pow10))
+            out[p] = width * np.sqrt(h0 * h0 + h1 * h1 + h2 * h2)
+        else:
+            out[p] = 0.0
+
+
+def near_tolerance(pos: np.ndarray, ii: np.ndarray, jj: np.ndarray, overlap: np.ndarray,
+                   margin: float, width: float, digits: int,
+                   out: np.ndarray | None = None) -> np.ndarray:
+    """Hysteresis half-width of each pair: ``width * tol`` within the margin, else 0.
+
+    The compiled form of ``tol = zeros; near = |overlap| <= margin;
+    tol[near] = width * pair_tolerance(pos, ii[near], jj[near], digits)``
+    (bit for bit): a pair farther than ``margin`` from contact is decided by
+    its overlap alone, so only the pairs within it need their rounding bound.
+
+    Parameters
+    ----------
+    pos : ndarray, shape (N, 3), float64
+        Printed positions, m.
+    ii, jj : ndarray, shape (M,), int64
+        Row indices of the pairs.
+    overlap : ndarray, shape (M,), float64
+        Their overlaps, m.
+    margin : float
+        Search margin, m.
+    width : float
+        Hysteresis half-width in rounding bounds.
+    digits : int
+        Significant digits of the positions.
+    out : ndarray, shape (>= M,), float64, optional
+        Buffer for the result (its first M entries are used and returned).
+
+    Returns
+    -------
+    ndarray, shape (M,), float64
+        Half-widths, m.
+    """
+    m = ii.shape[0]
+    res = np.empty(m) if out is None or out.shape[0] < m else out[:m]
+    _near_tolerance_kernel(np.ascontiguousarray(pos, dtype=np.float64),
+                           np.ascontiguousarray(ii, dtype=np.int64),
+                           np.ascontiguousarray(jj, dtype=np.int64),
+                           np.ascontiguousarray(overlap, dtype=np.float64), float(margin),
+                           float(width), int(digits), _POW10, res)
+    return res
 
 
 def pair_tolerance_kernel(pos: np.ndarray, ii: np.ndarray, jj: np.ndarray,

@@ -149,6 +149,27 @@ def test_row_pair_keys_equals_numpy_twin():
         row_pair_keys(np.array([1, 2**31]), np.array([0]), np.array([1]))
 
 
+def test_near_tolerance_equals_the_masked_numpy_twin():
+    from collisio.events.kernels import near_tolerance
+    from collisio.events.precision import coordinate_quantum
+
+    rng = np.random.default_rng(5)
+    pos = rng.uniform(-0.05, 0.12, (40, 3))
+    ii = rng.integers(0, 40, 300)
+    jj = rng.integers(0, 40, 300)
+    ov = rng.uniform(-3e-7, 3e-7, 300)
+    margin, width = 1.5e-7, 1.7
+    # twin: the quanta of the printed coordinates, averaged per axis, only within the margin
+    h = 0.5 * (coordinate_quantum(pos[ii], 6) + coordinate_quantum(pos[jj], 6))
+    want = np.where(np.abs(ov) <= margin, width * np.sqrt((h * h).sum(axis=1)), 0.0)
+    got = near_tolerance(pos, ii, jj, ov, margin, width, 6)
+    assert 0 < np.count_nonzero(got) < 300
+    np.testing.assert_allclose(got, want, rtol=1e-15, atol=0)
+    buf = np.full(400, 9.0)
+    again = near_tolerance(pos, ii, jj, ov, margin, width, 6, out=buf)
+    assert np.shares_memory(again, buf) and again.tolist() == got.tolist()
+
+
 def test_pair_tolerance_equals_numpy_formula():
     from collisio.events.precision import coordinate_quantum, pair_tolerance
 
