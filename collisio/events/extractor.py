@@ -38,6 +38,7 @@ from collisio.events.kernels import (
     find_contacts,
     near_tolerance,
     row_pair_keys,
+    take_pairs,
     update_contacts,
 )
 from collisio.events.precision import DEFAULT_WIDTH, max_quantum
@@ -324,9 +325,9 @@ class EventExtractor:
             tol = self._tol[:m]  # stays all zeros
         sel, n_begin, n_peak, n_flags, b, e = update_contacts(
             self.open_keys, self.open_begin, self.open_peak, self.open_flags, keys, ov, tol,
-            step, first, FLAG_OPEN_AT_START)
+            step, first, FLAG_OPEN_AT_START, workspace=self._workspace)
         if sel.shape[0] != keys.shape[0]:
-            ci, cj, ov, keys = ci[sel], cj[sel], ov[sel], keys[sel]
+            ci, cj, ov, keys = take_pairs(sel, ci, cj, ov, keys, workspace=self._workspace)
 
         # Membership changes against the previous frame.
         same_set = ids.shape == self.prev_ids.shape and np.array_equal(ids, self.prev_ids)

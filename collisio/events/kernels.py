@@ -23,7 +23,7 @@ from collisio.errors import ParameterError
 
 __all__ = ["KEY_SHIFT", "ContactWorkspace", "contact_geometry", "find_contacts", "match_sorted",
            "near_tolerance", "pair_keys", "pair_tolerance_kernel", "row_pair_keys", "split_keys",
-           "update_contacts"]
+           "take_pairs", "update_contacts"]
 
 #: Pair keys are ``id_i << KEY_SHIFT | id_j``; ids must be below ``2**31``.
 KEY_SHIFT = 32
@@ -640,7 +640,8 @@ def _update_kernel(prev_keys, prev_begin, prev_peak, prev_flags, keys, ov, tol, 
 
 def update_contacts(prev_keys: np.ndarray, prev_begin: np.ndarray, prev_peak: np.ndarray,
                     prev_flags: np.ndarray, keys: np.ndarray, overlap: np.ndarray,
-                    tol: np.ndarray, step: int, first: bool, open_flag: int = 4):
+                    tol: np.ndarray, step: int, first: bool, open_flag: int = 4,
+                    workspace: ContactWorkspace | None = None):
     """Advance the open-contact set by one frame (one sorted merge).
 
     Parameters
@@ -663,6 +664,9 @@ def update_contacts(prev_keys: np.ndarray, prev_begin: np.ndarray, prev_peak: np
         First frame: new contacts get begin -1 and ``open_flag``, and are not begins.
     open_flag : int
         Flags of contacts open at the first frame.
+    workspace : ContactWorkspace, optional
+        When given, ``sel``, ``begins`` and ``ends`` are views into its
+        buffers (valid until its next use; the open state is always fresh).
 
     Returns
     -------
@@ -677,12 +681,15 @@ def update_contacts(prev_keys: np.ndarray, prev_begin: np.ndarray, prev_peak: np
     """
     m = keys.shape[0]
     n = prev_keys.shape[0]
-    sel = np.empty(m, dtype=np.int64)
+    if workspace is None:
+        sel = np.empty(m, dtype=np.int64)
+        begins = np.empty(m, dtype=np.int64)
+        ends = np.empty(n, dtype=np.int64)
+    else:
+        sel, begins, ends = workspace.update_buffers(m, n)
     nbeg = np.empty(m, dtype=np.int64)
     npk = np.empty(m)
     nfl = np.empty(m, dtype=np.int8)
-    begins = np.empty(m, dtype=np.int64)
-    ends = np.empty(n, dtype=np.int64)
     mk, nb, ne = _update_kernel(
         np.ascontiguousarray(prev_keys, dtype=np.int64),
         np.ascontiguousarray(prev_begin, dtype=np.int64),
@@ -693,6 +700,55 @@ def update_contacts(prev_keys: np.ndarray, prev_begin: np.ndarray, prev_peak: np
         np.ascontiguousarray(tol, dtype=np.float64), int(step), bool(first), np.int8(open_flag),
         sel, nbeg, npk, nfl, begins, ends)
     return sel[:mk], nbeg[:mk], npk[:mk], nfl[:mk], begins[:nb], ends[:ne]
+
+
+@njit(cache=True, nogil=True)
+def _take_kernel(sel, ci, cj, ov, keys, oi, oj, oo, ok):  # pragma: no cover - compiled
+    for t in range(sel.shape[0]):
+        s = sel[t]
+        oi[t] = ci[s]
+        oj[t] = cj[s]
+        oo[t] = ov[s]
+        ok[t] = keys[s]
+
+
+def take_pairs(sel: np.ndarray, i: np.ndarray, j: np.ndarray, overlap: np.ndarray,
+               keys: np.ndarray, workspace: ContactWorkspace | None = None):
+    """``i[sel], j[sel], overlap[sel], keys[sel]`` in one compiled pass.
+
+    Parameters
+    ----------
+    sel : ndarray, shape (k,), int64
+        Indices into the pairs (e.g. ``sel`` of :func:`update_contacts`), in range.
+    i, j : ndarray, shape (M,), int64
+        Row indices of the pairs.
+    overlap : ndarray, shape (M,), float64
+        Overlaps, m.
+    keys : ndarray, shape (M,), int64
+        Pair keys.
+    workspace : ContactWorkspace, optional
+        When given, the returned ``i``, ``j`` and ``overlap`` are views into
+        its buffers (valid until its next use); ``keys`` is always fresh.
+
+    Returns
+    -------
+    i, j, overlap, keys : ndarray, shape (k,)
+        The selected entries.
+    """
+    s = np.ascontiguousarray(sel, dtype=np.int64)
+    k = s.shape[0]
+    if workspace is None:
+        oi = np.empty(k, dtype=np.int64)
+        oj = np.empty(k, dtype=np.int64)
+        oo = np.empty(k)
+    else:
+        oi, oj, oo = workspace.take_buffers(k)
+    ok = np.empty(k, dtype=np.int64)
+    _take_kernel(s, np.ascontiguousarray(i, dtype=np.int64),
+                 np.ascontiguousarray(j, dtype=np.int64),
+                 np.ascontiguousarray(overlap, dtype=np.float64),
+                 np.ascontiguousarray(keys, dtype=np.int64), oi, oj, oo, ok)
+    return oi, oj, oo, ok
 
 
 def _as3(a: np.ndarray | tuple, name: str, dtype) -> np.ndarray:
@@ -710,6 +766,24 @@ class ContactWorkspace:
         self.iws = np.empty(0, dtype=np.int64)
         self.pairs = np.empty(0, dtype=np.int64)
         self.dist2 = np.empty(0)
+        self.upd = np.empty(0, dtype=np.int64)
+        self.take_i8 = np.empty(0, dtype=np.int64)
+        self.take_f8 = np.empty(0)
+
+    def update_buffers(self, m: int, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``sel`` (m), ``begins`` (m) and ``ends`` (n) buffers of :func:`update_contacts`."""
+        if self.upd.shape[0] < 2 * m + n:
+            self.upd = np.empty(int((2 * m + n) * 1.25) + 16, dtype=np.int64)
+        return self.upd[:m], self.upd[m: 2 * m], self.upd[2 * m: 2 * m + n]
+
+    def take_buffers(self, k: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Row-index (two) and overlap buffers of :func:`take_pairs`, k entries each."""
+        if self.take_f8.shape[0] < k:
+            cap = int(k * 1.25) + 16
+            self.take_i8 = np.empty(2 * cap, dtype=np.int64)
+            self.take_f8 = np.empty(cap)
+        cap = self.take_f8.shape[0]
+        return self.take_i8[:k], self.take_i8[cap: cap + k], self.take_f8[:k]
 
     def buffers(self, n: int) -> tuple[np.ndarray, np.ndarray]:
         """Float and int work arrays for ``n`` particles (and a pair buffer of >= 4n pairs)."""
