@@ -9,7 +9,8 @@ The machine is shared, so every reader is timed ``--repeat`` times,
 interleaved, and the best run is reported, with its wall-clock MB/s and its
 MB per CPU-second (``time.process_time`` of the whole process, all threads:
 the fair "per core" figure) and its CPU/wall (the cores it kept busy: a
-two-thread figure below 2 on a loaded machine says the cores were not free).  Ratios are taken between readers of the same run.
+two-thread figure below 2 on a loaded machine says the cores were not free).
+Ratios are taken between readers of the same run.
 
 Sections:
 
@@ -25,7 +26,7 @@ Sections:
    (isal ``igzip``, zlib-ng ``gzip_ng``, the stdlib ``gzip``); with
    ``threads=2`` one more thread decompresses while two parse;
 4. memory: peak RSS of a fresh process iterating the first 50 frames and all
-   200 frames of the same dump.
+   200 frames of the same dump, plain and gz, 1 and 2 threads.
 """
 
 from __future__ import annotations
@@ -332,8 +333,10 @@ def main(argv: list[str] | None = None) -> None:
 def gz_section(gz: str, repeat: int) -> None:
     """collisio on a .gz vs decompression alone."""
     mb = _decompressed_mb(gz)
+    text = gz[: -len(".gz")]
     cases = {
         "decompress only: isal igzip": lambda: decompress_isal(gz),
+        "parse only: collisio on the text": lambda: read_collisio(text, 1),
         "collisio gz threads=1": lambda: read_collisio(gz, 1),
         "collisio gz threads=2": lambda: read_collisio(gz, 2),
         "decompress only: stdlib gzip": lambda: decompress_gzip(gz),
@@ -351,25 +354,42 @@ def gz_section(gz: str, repeat: int) -> None:
         res,
         "decompress only: isal igzip",
     )
+    isal = res["decompress only: isal igzip"]
     print(
         "   collisio gz threads=2 takes "
-        f"{res['decompress only: isal igzip'][0] / res['collisio gz threads=2'][0]:.2f}x "
+        f"{isal[0] / res['collisio gz threads=2'][0]:.2f}x "
         "the time of isal decompression alone (want <= 1.2)"
+    )
+    # Decompression is one serial stream; parsing can be spread.  With two free
+    # cores the best wall time is max(D, (D + P) / 2) for D, P the CPU-seconds
+    # of decompressing and of parsing, measured above (MB per CPU-second).
+    d, p = 1.0 / isal[1], 1.0 / res["parse only: collisio on the text"][1]
+    print(
+        f"   bound with two perfectly free cores: max(D, (D + P) / 2) / D = "
+        f"{max(d, (d + p) / 2) / d:.2f}x  (D = {d * 1e3:.2f} ms/MB decompress, "
+        f"P = {p * 1e3:.2f} ms/MB parse, CPU time)"
     )
 
 
 def memory_section(g: str) -> None:
-    """Peak RSS at two file lengths."""
+    """Peak RSS at two file lengths, plain and gz."""
+    from isal import igzip
+
     short = subset(g, 50, os.path.join(DATA, "_rss_50.liggghts"))
+    short_gz = short + ".gz"
+    with open(short, "rb") as fi, igzip.open(short_gz, "wb", compresslevel=1) as fo:
+        fo.write(fi.read())
     print("\n## memory: peak RSS of a fresh process iterating a dump")
-    for threads in (1, 2):
-        for label, p in (("50 frames", short), ("200 frames", g)):
-            n, rss = peak_rss(p, threads)
-            print(
-                f"   threads={threads} {label:>10} ({_mb(p):6.0f} MB): "
-                f"{rss / 1024:7.1f} MiB peak RSS ({n} particle-frames)"
-            )
+    for kind, (a, b) in (("text", (short, g)), ("gz", (short_gz, g + ".gz"))):
+        for threads in (1, 2):
+            for label, p in (("50 frames", a), ("200 frames", b)):
+                n, rss = peak_rss(p, threads)
+                print(
+                    f"   {kind:>4} threads={threads} {label:>10} ({_mb(p):6.0f} MB on disk): "
+                    f"{rss / 1024:7.1f} MiB peak RSS ({n} particle-frames)"
+                )
     os.remove(short)
+    os.remove(short_gz)
 
 
 if __name__ == "__main__":

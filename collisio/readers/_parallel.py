@@ -68,7 +68,7 @@ def frame_ranges(path: str, range_bytes: int | None = None) -> list[tuple[int, i
 
 
 class _Limited:
-    """A read-only view of bytes ``[start, end)`` of a file."""
+    """A read-only view of bytes ``[start, end)`` of a file (``read`` only)."""
 
     def __init__(self, path: str, start: int, end: int) -> None:
         self._f = open(path, "rb", buffering=0)  # noqa: SIM115  closed by close()
@@ -82,14 +82,6 @@ class _Limited:
         self._left -= len(b)
         return b
 
-    def readinto(self, b: bytearray | memoryview) -> int:
-        if self._left <= 0:
-            return 0
-        with memoryview(b) as view:
-            n = self._f.readinto(view[: self._left]) or 0
-        self._left -= n
-        return n
-
     def close(self) -> None:
         self._f.close()
 
@@ -100,7 +92,10 @@ def _parse_range(
     """Parse and build the frames of bytes ``[start, end)`` of a plain file."""
     f = _Limited(path, start, end)
     try:
-        return _parse_stream(f, start, end, end >= os.path.getsize(path), build)
+        # one read of the whole range (no readinto: a plain read allocates the
+        # bytes without zeroing them, and a single read means no tail copies)
+        final = end >= os.path.getsize(path)
+        return _parse_stream(f, start, end, final, build, max(end - start, 1))
     finally:
         f.close()
 
