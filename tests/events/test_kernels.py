@@ -254,3 +254,37 @@ def test_update_contacts_equals_naive(prev, cur, seed, first, hyst):
     want = naive.update(pk, pb, pp, pf, ck, ov, tol, 77, first)
     for g, w in zip(got, want, strict=True):
         np.testing.assert_array_equal(g, w)
+
+
+def test_take_pairs_equals_fancy_indexing_and_reuses_the_workspace():
+    from collisio.events.kernels import ContactWorkspace, take_pairs
+
+    rng = np.random.default_rng(11)
+    ci = rng.integers(0, 100, 50)
+    cj = rng.integers(0, 100, 50)
+    ov = rng.normal(0, 1e-7, 50)
+    keys = rng.integers(0, 2**40, 50)
+    sel = np.flatnonzero(ov > 0)
+    ws = ContactWorkspace()
+    for w in (None, ws, ws):
+        got = take_pairs(sel, ci, cj, ov, keys, workspace=w)
+        for g, full in zip(got, (ci, cj, ov, keys), strict=True):
+            assert g.tolist() == full[sel].tolist()
+    assert np.shares_memory(got[2], ws.take_f8) and not np.shares_memory(got[3], ws.take_i8)
+
+
+def test_update_contacts_with_a_workspace_equals_without():
+    from collisio.events.kernels import ContactWorkspace, update_contacts
+
+    rng = np.random.default_rng(12)
+    ws = ContactWorkspace()
+    for m in (30, 5, 80):
+        pk = np.unique(rng.integers(0, 200, m))
+        ck = np.unique(rng.integers(0, 200, m))
+        args = (pk, rng.integers(-1, 9, pk.size), rng.uniform(0, 1e-5, pk.size),
+                rng.integers(0, 5, pk.size).astype(np.int8), ck,
+                rng.uniform(-2e-7, 2e-7, ck.size), rng.uniform(0, 1e-7, ck.size), 5, False)
+        want = update_contacts(*args)
+        got = update_contacts(*args, workspace=ws)
+        for g, w in zip(got, want, strict=True):
+            assert g.tolist() == w.tolist()
