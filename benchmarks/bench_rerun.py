@@ -1,24 +1,30 @@
-"""Benchmark (not a test): a re-run of ``collisio analyze`` with another window or binning.
+"""Benchmark (not a test): `collisio analyze` re-runs, `--help`, `--version`, from the shell.
 
-Three runs of the real CLI, each in a fresh process, timed end to end (wall):
+Every row is the real console script in a fresh process, timed end to end
+(wall clock, start-up and imports included), side by side in one run of this
+script so that they share the machine's load:
 
 1. ``first``: a fresh OUT (parse + contacts + events + store + observables);
 2. ``re-run``: the same OUT with another window and lag binning (the store is
-   reused: only the events are replayed);
-3. ``fresh``: a new OUT with those same settings (what the re-run must equal).
+   reused: only the stored events are projected again; best of ``--repeat``);
+3. ``fresh``: a new OUT with those same settings (what the re-run must equal);
+4. ``unchanged``: the same command again (outputs up to date: nothing is
+   recomputed nor rewritten; best of ``--repeat``);
+5. ``collisio --version`` and ``collisio --help`` (best of ``--repeat``), and
+   for scale ``python -c pass`` and ``python -c "import <m>"`` of the modules a
+   re-run cannot avoid today (numpy, pandas, netCDF4, scipy.special, numba).
 
-It prints the three times, the ratio first / re-run, and whether the re-run's
-``--json`` equals the fresh run's.  Then the same first run / re-run pair in ONE
-process with the imports already warm (``analyze_run``), which separates the
-work from the interpreter's start-up and imports (numpy, pandas, xarray,
-scipy.stats: seconds on a loaded machine) that every CLI call pays.
+It prints the times, the ratio first / re-run (the target is >= 10 x), and
+whether the re-run's ``--json`` equals the fresh run's.  Then the same first
+run / re-run pair in ONE process with the imports already warm
+(``analyze_run``), which separates the work from the start-up and imports.
 
 Input: by default the readers' benchmark dump (``python benchmarks/make_dumps.py``:
 10,000 particles x 200 frames, ``%g``), else the D = 3 d fixture.
 
 Usage::
 
-    .venv/bin/python benchmarks/bench_rerun.py [--dump PATH] [--keep DIR]
+    .venv/bin/python benchmarks/bench_rerun.py [--dump PATH] [--keep DIR] [--repeat N]
 """
 
 from __future__ import annotations
@@ -36,20 +42,38 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parents[1]
 BIG = REPO / "benchmarks" / "data" / "silo_10000_g.liggghts"
 FIXTURE = REPO / "fixtures" / "silo_D3_clog" / "traj.dump.gz"
+#: A small real LIGGGHTS dump (30 particles, 30 frames) to warm the in-process run.
+WARM = REPO / "tests" / "readers" / "data" / "liggghts_small" / "multi_scaled_15g.liggghts"
+WARM_FLAGS = {"dt": 1e-5, "outlet_width": 0.003, "outlet_center": 0.005, "base_z": 0.0,
+              "density": 2500.0}
 #: Geometry of the synthetic benchmark slab (box 0..0.071 m wide, base at z = 0).
 BIG_FLAGS = ["--dt", "1e-5", "--outlet-width", "0.006", "--outlet-center", "0.0355",
              "--base-z", "0", "--density", "2500", "--friction", "0.5"]
 OTHER = ["--window-height", "0.012", "--lag-bins-per-decade", "5"]
+#: Modules every re-run still imports (for the import-floor rows).
+FLOOR = ("numpy", "pandas", "netCDF4", "scipy.special", "numba")
+
+
+def _exe() -> str:
+    return str(Path(sys.executable).with_name("collisio"))
+
+
+def _timed(cmd: list[str]) -> tuple[float, subprocess.CompletedProcess[str]]:
+    t0 = time.perf_counter()
+    proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
+    elapsed = time.perf_counter() - t0
+    if proc.returncode != 0:
+        raise SystemExit(f"{' '.join(cmd[:3])}... failed ({proc.returncode}): "
+                         f"{proc.stderr.strip()}")
+    return elapsed, proc
+
+
+def _best(cmd: list[str], repeat: int) -> float:
+    return min(_timed(cmd)[0] for _ in range(repeat))
 
 
 def _collisio(args: list[str]) -> tuple[float, dict]:
-    exe = Path(sys.executable).with_name("collisio")
-    t0 = time.perf_counter()
-    proc = subprocess.run([str(exe), "-q", "analyze", *args, "--json"], capture_output=True,
-                          text=True, check=False)
-    elapsed = time.perf_counter() - t0
-    if proc.returncode != 0:
-        raise SystemExit(f"collisio failed ({proc.returncode}): {proc.stderr.strip()}")
+    elapsed, proc = _timed([_exe(), "-q", "analyze", *args, "--json"])
     return elapsed, json.loads(proc.stdout)
 
 
@@ -59,11 +83,9 @@ def _in_process(dump: Path, flags: list[str], work: Path) -> None:
 
     kw = {k.lstrip("-").replace("-", "_"): float(v) for k, v in zip(flags[::2], flags[1::2],
                                                                     strict=True)}
-    kw["outlet_center"] = kw.pop("outlet_center", None)
-    params = resolve_run_parameters([str(dump)], **{k: v for k, v in kw.items()
-                                                   if v is not None})
+    params = resolve_run_parameters([str(dump)], **kw)
     other = AnalysisSettings(window_height=0.012, lag_bins_per_decade=5)
-    analyze_run([str(FIXTURE)], work / "warm", resolve_run_parameters([str(FIXTURE)]))
+    analyze_run([str(WARM)], work / "warm", resolve_run_parameters([str(WARM)], **WARM_FLAGS))
     t0 = time.perf_counter()
     first = analyze_run([str(dump)], work / "inproc", params)
     t1 = time.perf_counter()
@@ -79,23 +101,49 @@ def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--dump", type=Path, default=None)
     ap.add_argument("--keep", type=Path, default=None, help="keep the outputs here")
+    ap.add_argument("--repeat", type=int, default=3, help="best of N for the short rows")
     ns = ap.parse_args(argv)
     dump = ns.dump or (BIG if BIG.exists() else FIXTURE)
     flags = BIG_FLAGS if dump == BIG else []
     work = ns.keep or Path(tempfile.mkdtemp(prefix="collisio-bench-"))
     work.mkdir(parents=True, exist_ok=True)
+    out, fresh_out = work / "out", work / "fresh"
+    for d in (out, fresh_out):
+        shutil.rmtree(d, ignore_errors=True)
     try:
         size = os.path.getsize(dump)
-        print(f"input {dump} ({size / 1e6:.1f} MB)")
-        t_first, _ = _collisio([str(dump), "-o", str(work / "out"), *flags])
-        t_rerun, rerun = _collisio([str(dump), "-o", str(work / "out"), *flags, *OTHER])
-        t_fresh, fresh = _collisio([str(dump), "-o", str(work / "fresh"), *flags, *OTHER])
+        print(f"input {dump} ({size / 1e6:.1f} MB); load average {os.getloadavg()[0]:.2f}")
+        t_first, _ = _collisio([str(dump), "-o", str(out), *flags])
+        rerun_cmd = [str(dump), "-o", str(out), *flags, *OTHER]
+        t_rerun, rerun = _collisio(rerun_cmd)
+        # later re-runs alternate between two other settings, so none is "unchanged"
+        alt = [str(dump), "-o", str(out), *flags, "--window-height", "0.011",
+               "--lag-bins-per-decade", "4"]
+        for i in range(ns.repeat - 1):
+            t_rerun = min(t_rerun, _collisio(alt if i % 2 == 0 else rerun_cmd)[0])
+        _collisio(rerun_cmd)
+        t_same = min(_collisio(rerun_cmd)[0] for _ in range(ns.repeat))
+        t_fresh, fresh = _collisio([str(dump), "-o", str(fresh_out), *flags, *OTHER])
+        t_version = _best([_exe(), "--version"], ns.repeat)
+        t_help = _best([_exe(), "--help"], ns.repeat)
+        t_pass = _best([sys.executable, "-c", "pass"], ns.repeat)
+        floor = {m: _best([sys.executable, "-c", f"import {m}"], ns.repeat) for m in FLOOR}
+        t_floor = _best([sys.executable, "-c", "import " + ", ".join(FLOOR)], ns.repeat)
         rate = size / 1e6 / t_first
-        print(f"first run (fresh store)         {t_first:8.2f} s  ({rate:.1f} MB/s)")
-        print(f"re-run, other window + bins     {t_rerun:8.2f} s")
-        print(f"fresh run with those settings   {t_fresh:8.2f} s")
-        print(f"speed-up of the re-run          {t_first / t_rerun:8.1f} x  (target >= 10 x)")
-        print(f"re-run --json == fresh --json   {rerun == fresh}")
+        print(f"first run (fresh store)             {t_first:8.2f} s  ({rate:.1f} MB/s)")
+        print(f"re-run, other window + bins         {t_rerun:8.2f} s  (best of {ns.repeat})")
+        print(f"fresh run with those settings       {t_fresh:8.2f} s")
+        print(f"re-run, unchanged (nothing written) {t_same:8.2f} s")
+        print(f"speed-up of the re-run              {t_first / t_rerun:8.1f} x  (target >= 10 x)")
+        print(f"speed-up of the unchanged re-run    {t_first / t_same:8.1f} x")
+        print(f"re-run --json == fresh --json       {rerun == fresh}")
+        print(f"collisio --version                  {t_version:8.3f} s")
+        print(f"collisio --help                     {t_help:8.3f} s")
+        print(f"python -c pass                      {t_pass:8.3f} s")
+        for m, t in floor.items():
+            print(f"python -c 'import {m}'{' ' * (17 - len(m))}{t:8.3f} s")
+        print(f"python -c 'import {', '.join(FLOOR)}'  {t_floor:.3f} s  (what a re-run "
+              "still imports)")
         _in_process(dump, flags, work)
     finally:
         if ns.keep is None:

@@ -221,11 +221,17 @@ def _extract(dump_paths: list[str], store_dir: Path, params: RunParameters,
                       progress=progress, **extraction)
 
 
-def _wall_forces(sidecar: dict[str, Any] | None) -> Any:
-    """The wall-force table of a run with a wall dump in its sidecar (Janssen), else None."""
+def _wall_files(sidecar: dict[str, Any] | None) -> list[Path]:
+    """The wall dump files the sidecar names, when they all exist (else none)."""
     walls = (sidecar or {}).get("dumps", {}).get("walls") or {}
     files = [Path(sidecar["_dir"]) / f for f in walls.get("files", [])] if walls else []
-    if not files or not all(f.is_file() for f in files):
+    return files if files and all(f.is_file() for f in files) else []
+
+
+def _wall_forces(sidecar: dict[str, Any] | None) -> Any:
+    """The wall-force table of a run with a wall dump in its sidecar (Janssen), else None."""
+    files = _wall_files(sidecar)
+    if not files:
         return None
     from collisio.observables import wall_forces_from_frames
     from collisio.readers import open_dump
@@ -268,27 +274,29 @@ def analyze_run(
         The dataset, the summary (the ``--json`` object, with Python warnings
         raised during the run appended to ``"warnings"``) and timings (s).
     """
-    from collisio.observables import Window, analyze_plain, summary
-    from collisio.store import EventStore
-
     settings = AnalysisSettings() if settings is None else settings
     extraction = dict(extraction or {})
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     store_record = _store_record(dump_paths, params, extraction)
     previous = _read_summary(out)
+    walls = input_fingerprint([str(f) for f in _wall_files(params.sidecar)])
     t0 = time.perf_counter()
     if (not extraction.get("rebuild") and (out / STORE_DIR).is_dir()
             and (out / DATASET_NAME).is_file()
             and previous.get("store", {}).get("record") == store_record
             and previous.get("record") == json.loads(json.dumps(
-                _record(dump_paths, params, settings)))):
-        # Same inputs, parameters, extraction and settings as the outputs on disk:
-        # they are up to date, so nothing is recomputed nor rewritten.
+                _record(dump_paths, params, settings)))
+            and previous.get("walls") == walls):
+        # Same inputs (and wall dumps), parameters, extraction and settings as the
+        # outputs on disk: they are up to date, so nothing is recomputed nor rewritten.
         summ = previous["summary"]
         n_stored = int(previous["store"].get("n_frames", 0))
         return AnalysisResult(out, None, summ, 0.0, time.perf_counter() - t0,
                               list(summ.get("warnings", [])), 0, n_stored)
+    from collisio.observables import Window, analyze_plain, summary
+    from collisio.store import EventStore
+
     if (not extraction.get("rebuild") and (out / STORE_DIR).is_dir()
             and previous.get("store", {}).get("record") == store_record):
         # The dumps are unchanged (same size and mtime) since this store was brought up
@@ -332,6 +340,6 @@ def analyze_run(
          "store": {"record": store_record, "warnings": extract_warnings, "n_frames": n_frames,
                    "dump_diameter": (params.diameter if params.sources.get("diameter")
                                      == "dump radius" else None)},
-         "timings_s": {"extract": t1 - t0, "analyze": t2 - t1}}, indent=2) + "\n")
+         "walls": walls, "timings_s": {"extract": t1 - t0, "analyze": t2 - t1}}, indent=2) + "\n")
     return AnalysisResult(out, ds, summ, t1 - t0, t2 - t1, caught,
                           int(extracted.get("frames", 0)), int(extracted.get("skipped", 0)))

@@ -15,6 +15,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from collisio.observables._special import chi2_upper_quantile
+
 __all__ = ["BlockingResult", "block_average"]
 
 #: Fewest samples for which a blocking estimate is attempted.
@@ -60,10 +62,6 @@ def block_average(series: np.ndarray) -> BlockingResult:
     -------
     BlockingResult
     """
-    # scipy.special, not scipy.stats (seconds to import): chi2.ppf(q, k) is
-    # exactly 2 * gammaincinv(k / 2, q) in scipy.stats.
-    from scipy.special import gammaincinv
-
     x = np.asarray(series, dtype=np.float64).ravel()
     n = x.size
     if n == 0:
@@ -94,7 +92,7 @@ def block_average(series: np.ndarray) -> BlockingResult:
     tail = np.cumsum(terms[::-1])[::-1]
     chosen, converged = levels - 1, False
     for j in range(levels):
-        if tail[j] < 2.0 * gammaincinv((levels - j) / 2.0, 0.99):
+        if tail[j] < chi2_upper_quantile(0.99, levels - j):
             chosen, converged = j, True
             break
     stderr = float(np.sqrt(var_a[chosen] / sizes_a[chosen]))

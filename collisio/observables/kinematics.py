@@ -10,6 +10,7 @@ import numpy as np
 import pandas as pd
 
 from collisio.errors import ParameterError
+from collisio.observables._special import normal_cdf
 from collisio.observables.area import disk_rectangle_area
 from collisio.observables.binning import pdf
 from collisio.observables.window import WindowBox
@@ -138,13 +139,12 @@ def _ks_normal(u: np.ndarray) -> float:
     """Kolmogorov-Smirnov distance of the sample ``u`` from the standard normal (1).
 
     ``max(max(i/n - F(u_(i))), max(F(u_(i)) - (i-1)/n))`` over the sorted sample,
-    ``F`` the normal CDF: the statistic of ``scipy.stats.kstest(u, "norm")``.
+    ``F`` the normal CDF: the statistic of ``scipy.stats.kstest(u, "norm")``
+    (to about 1e-16 absolute; no scipy import).
     """
-    from scipy.special import ndtr
-
     x = np.sort(u)
     n = x.size
-    cdf = ndtr(x)
+    cdf = normal_cdf(x)
     d_plus = float(np.max(np.arange(1.0, n + 1.0) / n - cdf))
     d_minus = float(np.max(cdf - np.arange(0.0, n) / n))
     return max(d_plus, d_minus)

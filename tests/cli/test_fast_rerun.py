@@ -1,11 +1,11 @@
 """The fast ``collisio analyze`` re-run: same numbers and files, fewer imports, less work.
 
-- the moments, KS distance and chi-square quantile the observables now take from
-  ``scipy.special`` equal ``scipy.stats`` bit for bit (brute-force twins);
+- the moments (bit for bit), the KS distance and the chi-square quantile the
+  observables compute without scipy match ``scipy.stats`` (brute-force twins);
 - :class:`PlainDataset.to_netcdf` writes the file xarray writes (dims, variables,
   dtypes, attrs, CF coordinates, fill values, values), and xarray reads it back
   identical;
-- a re-run imports neither xarray, dask, distributed nor scipy.stats;
+- a re-run imports neither xarray, dask, distributed, scipy.special nor scipy.stats;
 - an unchanged re-run rewrites nothing; the dumps' diameter is remembered only
   for unchanged dumps.
 
@@ -27,11 +27,12 @@ import pytest
 import xarray as xr
 from click.testing import CliRunner
 from scipy import stats
-from scipy.special import gammaincinv
+from scipy.special import ndtr
 
 from collisio.cli.main import cli
 from collisio.cli.pipeline import SUMMARY_NAME, known_dump_diameter
 from collisio.observables import PlainDataset, Window, analyze_plain
+from collisio.observables._special import chi2_upper_quantile, normal_cdf
 from collisio.observables.kinematics import _ks_normal, _moment_shape
 from collisio.store import EventStore
 
@@ -62,12 +63,46 @@ def test_shape_statistics_equal_scipy_stats(n, law):
     skew, kurt = _moment_shape(u)
     assert skew == stats.skew(u)
     assert kurt == stats.kurtosis(u, fisher=True)
-    assert _ks_normal(u) == stats.kstest(u, "norm").statistic
+    assert _ks_normal(u) == pytest.approx(stats.kstest(u, "norm").statistic, rel=1e-13,
+                                          abs=1e-15)
 
 
-def test_chi2_quantile_equals_scipy_stats():
-    for k in range(1, 64):
-        assert 2.0 * gammaincinv(k / 2.0, 0.99) == stats.chi2.ppf(0.99, k)
+def test_chi2_quantile_matches_scipy_stats():
+    for p in (0.5, 0.9, 0.99, 0.999):
+        for k in (*range(1, 70), 150, 400):
+            assert chi2_upper_quantile(p, k) == pytest.approx(stats.chi2.ppf(p, k), rel=1e-13)
+    with pytest.raises(ValueError, match="0 < p < 1"):
+        chi2_upper_quantile(1.0, 3)
+
+
+def test_normal_cdf_matches_scipy_special():
+    x = np.linspace(-12.0, 12.0, 24001)
+    assert np.max(np.abs(normal_cdf(x) - ndtr(x))) <= 4.5e-16
+    assert normal_cdf(np.array([0.0]))[0] == 0.5
+
+
+def test_block_average_decisions_match_the_scipy_criterion():
+    # The same blocking level as the criterion with scipy's quantile, on correlated series.
+    from collisio.observables.blocking import block_average
+
+    rng = np.random.default_rng(7)
+    for n in (64, 1000, 4096, 30000):
+        x = np.cumsum(rng.normal(size=n)) * 0.05 + rng.normal(size=n)
+        res = block_average(x)
+        levels, cur, terms = [], x, []
+        while cur.size >= 2:
+            dev = cur - cur.mean()
+            var = np.mean(dev * dev)
+            terms.append(cur.size * (np.sum(dev[:-1] * dev[1:]) / cur.size / var) ** 2)
+            levels.append((cur.size, var))
+            half = cur.size // 2
+            cur = 0.5 * (cur[0:2 * half:2] + cur[1:2 * half:2])
+        tail = np.cumsum(terms[::-1])[::-1]
+        chosen = next((j for j in range(len(tail))
+                       if tail[j] < stats.chi2.ppf(0.99, len(tail) - j)), len(tail) - 1)
+        assert res.block_size == 2**chosen, n
+        assert res.stderr == pytest.approx(np.sqrt(levels[chosen][1] / levels[chosen][0]),
+                                           rel=1e-12)
 
 
 def _attrs(obj) -> dict:
@@ -134,7 +169,7 @@ def test_plain_netcdf_refuses_bad_attrs(tmp_path):
         clash.to_netcdf(tmp_path / "clash.nc")
 
 
-def test_rerun_imports_no_xarray_dask_or_scipy_stats(analyzed, tmp_path):
+def test_rerun_imports_no_xarray_dask_or_scipy(analyzed, tmp_path):
     dump, out, _ = analyzed
     work = tmp_path / "out"
     shutil.copytree(out, work)
@@ -143,7 +178,8 @@ def test_rerun_imports_no_xarray_dask_or_scipy_stats(analyzed, tmp_path):
         "from collisio.cli.main import main\n"
         f"rc = main(['-q', 'analyze', {str(dump)!r}, '-o', {str(work)!r}, *{FLAGS!r},"
         " '--window-height', '0.002', '--json'])\n"
-        "heavy = sorted(m for m in ('xarray', 'dask', 'distributed', 'scipy.stats', 'matplotlib')"
+        "heavy = sorted(m for m in ('xarray', 'dask', 'distributed', 'scipy.special',"
+        " 'scipy.stats', 'matplotlib')"
         " if m in sys.modules)\n"
         "print(json.dumps({'rc': rc, 'heavy': heavy}), file=sys.stderr)\n"
     )
