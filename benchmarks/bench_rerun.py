@@ -12,7 +12,7 @@ script so that they share the machine's load:
    recomputed nor rewritten; best of ``--repeat``);
 5. ``collisio --version`` and ``collisio --help`` (best of ``--repeat``), and
    for scale ``python -c pass`` and ``python -c "import <m>"`` of the modules a
-   re-run cannot avoid today (numpy, pandas, netCDF4, scipy.special, numba).
+   re-run cannot avoid today (numpy, pandas, netCDF4, numba).
 
 It prints the times, the ratio first / re-run (the target is >= 10 x), and
 whether the re-run's ``--json`` equals the fresh run's.  Then the same first
@@ -51,7 +51,7 @@ BIG_FLAGS = ["--dt", "1e-5", "--outlet-width", "0.006", "--outlet-center", "0.03
              "--base-z", "0", "--density", "2500", "--friction", "0.5"]
 OTHER = ["--window-height", "0.012", "--lag-bins-per-decade", "5"]
 #: Modules every re-run still imports (for the import-floor rows).
-FLOOR = ("numpy", "pandas", "netCDF4", "scipy.special", "numba")
+FLOOR = ("numpy", "pandas", "netCDF4", "numba")
 
 
 def _exe() -> str:
