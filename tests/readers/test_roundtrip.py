@@ -5,12 +5,13 @@ from __future__ import annotations
 
 import tempfile
 from pathlib import Path
+from unittest import mock
 
 import numpy as np
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from collisio.readers import open_dump, write_dump
+from collisio.readers import _parallel, open_dump, write_dump
 from collisio.readers.frame import Frame
 
 finite = st.floats(
@@ -55,13 +56,16 @@ def _sorted(f: Frame) -> Frame:
     st.sampled_from(["%.17g", "%g", "%.10g", "%.15g", "%.6e"]),
     st.sampled_from(["", ".gz", ".bz2", ".xz"]),
     st.integers(1, 2),
+    st.sampled_from([97, 4096, _parallel.RANGE_BYTES]),
 )
-def test_roundtrip(frames, fmt, suffix, threads):
+def test_roundtrip(frames, fmt, suffix, threads, range_bytes):
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / f"d.dump{suffix}"
         write_dump(path, frames, fmt=fmt)  # rows in the drawn (unsorted) id order
         traj = open_dump(str(path), threads=threads)
-        got = list(traj)
+        # threads=2: byte ranges (plain) or decompressed blocks (compressed) of this size
+        with mock.patch.object(_parallel, "RANGE_BYTES", range_bytes):
+            got = list(traj)
         assert [f.step for f in got] == [f.step for f in frames]
         assert len(traj) == len(frames)
         for g, f in zip(got, frames, strict=True):
