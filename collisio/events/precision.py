@@ -84,7 +84,9 @@ def coordinate_quantum(values: np.ndarray, digits: int) -> np.ndarray:
 
 def max_quantum(positions: np.ndarray, box: np.ndarray, digits: int) -> float:
     """Largest rounding quantum of any coordinate of a frame or its box, m."""
-    extent = max(float(np.max(np.abs(positions))) if positions.size else 0.0,
+    pos = np.asarray(positions)
+    # max |v| as max(|max v|, |min v|): the same number without an |v| temporary
+    extent = max(max(abs(float(pos.max())), abs(float(pos.min()))) if pos.size else 0.0,
                  float(np.max(np.abs(box))))
     return float(coordinate_quantum(np.array([extent]), digits)[0])
 
