@@ -43,6 +43,8 @@ log = logging.getLogger(__name__)
 STORE_DIR = "events"
 DATASET_NAME = "observables.nc"
 SUMMARY_NAME = "summary.json"
+#: Cache of the wall-force table read from the sidecar's wall dumps (Janssen profile).
+WALLS_NAME = "wall_forces.npz"
 
 
 @dataclass(frozen=True)
@@ -228,16 +230,40 @@ def _wall_files(sidecar: dict[str, Any] | None) -> list[Path]:
     return files if files and all(f.is_file() for f in files) else []
 
 
-def _wall_forces(sidecar: dict[str, Any] | None) -> Any:
-    """The wall-force table of a run with a wall dump in its sidecar (Janssen), else None."""
+def _wall_forces(sidecar: dict[str, Any] | None, cache: Path | None = None) -> Any:
+    """The wall-force table of a run with a wall dump in its sidecar (Janssen), else None.
+
+    With ``cache`` (``OUT/wall_forces.npz``), the table is kept there with the
+    wall dumps' fingerprint (paths, sizes, mtimes) and the first step, and read
+    back instead of parsing the wall dumps again while they are unchanged.
+    """
     files = _wall_files(sidecar)
     if not files:
         return None
+    import numpy as np
+    import pandas as pd
+
+    first = (sidecar.get("stages") or {}).get("open_step")
+    key = json.dumps({"walls": input_fingerprint([str(f) for f in files]),
+                      "first_step": first}, sort_keys=True)
+    if cache is not None and cache.is_file():
+        try:
+            with np.load(cache, allow_pickle=False) as npz:
+                if str(npz["key"]) == key:
+                    names = [str(n) for n in npz["columns"]]
+                    return pd.DataFrame({n: npz[f"col_{n}"] for n in names})
+        except (OSError, ValueError, KeyError):
+            log.info("ignoring an unreadable %s", cache)
     from collisio.observables import wall_forces_from_frames
     from collisio.readers import open_dump
 
-    first = (sidecar.get("stages") or {}).get("open_step")
-    return wall_forces_from_frames(open_dump([str(f) for f in files]), first_step=first)
+    table = wall_forces_from_frames(open_dump([str(f) for f in files]), first_step=first)
+    if cache is not None:
+        tmp = cache.with_name(cache.name + ".tmp.npz")
+        np.savez(tmp, key=np.array(key), columns=np.array(list(table.columns)),
+                 **{f"col_{n}": table[n].to_numpy() for n in table.columns})
+        os.replace(tmp, cache)
+    return table
 
 
 def analyze_run(
@@ -320,7 +346,7 @@ def analyze_run(
                             offset_x=settings.window_offset_x, offset_z=settings.window_offset_z,
                             rule=settings.window_rule)  # type: ignore[arg-type]
             ds = analyze_plain(store, window=window, vc_band=settings.vc_band,
-                         wall_forces=_wall_forces(params.sidecar),
+                         wall_forces=_wall_forces(params.sidecar, out / WALLS_NAME),
                          include_flagged=settings.include_flagged,
                          lag_edges=settings.lag_edges(), duration_edges=settings.lag_edges(),
                          u_edges=settings.u_edges(), **params.overrides())

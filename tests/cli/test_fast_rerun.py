@@ -235,3 +235,29 @@ def test_dump_diameter_is_remembered_for_unchanged_dumps_only(analyzed, tmp_path
         assert known_dump_diameter(work, [str(dump)]) is None  # touched: read it again
     finally:
         os.utime(dump, ns=(st.st_atime_ns, st.st_mtime_ns))
+
+
+def test_wall_forces_are_cached_while_the_wall_dumps_are_unchanged(tmp_path, monkeypatch):
+    import pandas as pd
+    from datafiles import D6_FLOW_TRAJ
+
+    import collisio.observables as obs
+    from collisio.cli.pipeline import WALLS_NAME, _wall_forces
+    from collisio.cli.runparams import resolve_run_parameters
+
+    sidecar = resolve_run_parameters([str(D6_FLOW_TRAJ)]).sidecar
+    cache = tmp_path / WALLS_NAME
+    parsed = _wall_forces(sidecar)  # no cache: the wall dumps are parsed
+    assert len(parsed) > 0 and not cache.exists()
+    first = _wall_forces(sidecar, cache)
+    assert cache.is_file()
+    pd.testing.assert_frame_equal(first, parsed)
+
+    def _no_parse(*args, **kwargs):
+        raise AssertionError("the wall dumps were parsed again")
+
+    monkeypatch.setattr(obs, "wall_forces_from_frames", _no_parse)
+    pd.testing.assert_frame_equal(_wall_forces(sidecar, cache), parsed)  # from the cache
+    other = {**sidecar, "stages": {**(sidecar.get("stages") or {}), "open_step": 1}}
+    with pytest.raises(AssertionError, match="parsed again"):
+        _wall_forces(other, cache)  # another first step: the cache does not apply
