@@ -153,7 +153,8 @@ class EventExtractor:
         self._sidecar = sidecar_flow_events(config.sidecar_clogs)
         self.sidecar_next = 0
         self._warned_precision = False
-        self._workspace = ContactWorkspace()
+        # the frame's pairs live in the workspace until the next frame (no fresh arrays)
+        self._workspace = ContactWorkspace(views=True)
         self._tol = np.zeros(0)  # hysteresis half-widths, reused across frames
         self._mass: tuple[np.ndarray, np.ndarray] | None = None  # (radius, mass) cache
         self._reset_buffers()

@@ -239,15 +239,17 @@ def _strip_search(s0, s1, s2, sr, rr, order, start, c0a, c1a, c2a, n0, n1, n2, L
 
 
 @njit(cache=True, nogil=True)
-def _contacts_kernel(pos, radius, lo, hi, periodic, margin, fws, iws, pws,
-                     dws):  # pragma: no cover - compiled
+def _contacts_kernel(pos, radius, lo, hi, periodic, margin, fws, iws, pws, dws, outi,
+                     outf):  # pragma: no cover - compiled
     """Cell-list contact search; see :func:`find_contacts` for the contract.
 
     ``fws`` (>= 8N float64), ``iws`` (>= 13N + 131 int64), ``pws`` (pair
     buffer, 2 * capacity int64) and ``dws`` (2 * capacity float64) are caller-owned
-    work arrays reused across frames (fresh allocations cost page faults).
-    Returns ``(i, j, overlap, k)``; when ``k`` exceeds the pair capacity the
-    arrays are empty and the caller must call again with buffers for ``k`` pairs.
+    work arrays reused across frames (fresh allocations cost page faults);
+    ``outi`` (2 * capacity int64) and ``outf`` (capacity float64) receive the
+    result.  Returns ``(i, j, overlap, k)``, views into ``outi`` and ``outf``;
+    when ``k`` exceeds the pair capacity the arrays are empty and the caller
+    must call again with buffers for ``k`` pairs.
     """
     n = pos.shape[0]
     rmax = 0.0
@@ -356,9 +358,9 @@ def _contacts_kernel(pos, radius, lo, hi, periodic, margin, fws, iws, pws,
     if k > cap:
         e = np.empty(0, dtype=np.int64)
         return e, e.copy(), np.empty(0), k
-    ii = np.empty(k, dtype=np.int64)
-    jj = np.empty(k, dtype=np.int64)
-    ov = np.empty(k)
+    ii = outi[:k]
+    jj = outi[cap: cap + k]
+    ov = outf[:k]
     _sort_pairs(pa, pb, pd, pr, k, n, ii, jj, ov, rs, fill)
     return ii, jj, ov, k
 
@@ -759,9 +761,20 @@ def _as3(a: np.ndarray | tuple, name: str, dtype) -> np.ndarray:
 
 
 class ContactWorkspace:
-    """Work arrays of :func:`find_contacts`, grown on demand and reused across frames."""
+    """Work arrays of :func:`find_contacts`, grown on demand and reused across frames.
 
-    def __init__(self) -> None:
+    Parameters
+    ----------
+    views : bool, optional
+        If True, :func:`find_contacts` returns views into this workspace, valid
+        until its next use (no fresh arrays: they cost page faults, about a
+        tenth of the search at 10^4 particles); if False (default), fresh arrays.
+    """
+
+    def __init__(self, views: bool = False) -> None:
+        self.views = bool(views)
+        self.out_i8 = np.empty(0, dtype=np.int64)
+        self.out_f8 = np.empty(0)
         self.fws = np.empty(0)
         self.iws = np.empty(0, dtype=np.int64)
         self.pairs = np.empty(0, dtype=np.int64)
@@ -800,6 +813,8 @@ class ContactWorkspace:
         cap = int(k * 1.25 + 16)
         self.pairs = np.empty(2 * cap, dtype=np.int64)
         self.dist2 = np.empty(2 * cap)
+        self.out_i8 = np.empty(2 * cap, dtype=np.int64)
+        self.out_f8 = np.empty(cap)
 
 
 def find_contacts(
@@ -834,7 +849,9 @@ def find_contacts(
     workspace : ContactWorkspace, optional
         Work arrays reused across calls (one per stream of frames); saves the
         page faults of fresh allocations, about a quarter of the time at 10^4
-        particles.  Not thread-safe: one workspace per thread.
+        particles.  Not thread-safe: one workspace per thread.  With
+        ``ContactWorkspace(views=True)`` ``i``, ``j`` and ``overlap`` are views
+        into it, valid until its next use.
 
     Returns
     -------
@@ -886,10 +903,12 @@ def find_contacts(
     fws, iws = ws.buffers(pos.shape[0])
     while True:
         i, j, ov, k = _contacts_kernel(pos, rad, lo, hi, per, float(margin), fws, iws,
-                                       ws.pairs, ws.dist2)
+                                       ws.pairs, ws.dist2, ws.out_i8, ws.out_f8)
         if k <= ws.pairs.shape[0] // 2:
             break
         ws.grow_pairs(k)
+    if not ws.views:
+        i, j, ov = i.copy(), j.copy(), ov.copy()
     if not geometry:
         return i, j, ov, None, None
     cp, nv = _geometry(pos, rad, lo, hi, per, i, j)

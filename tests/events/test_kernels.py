@@ -288,3 +288,23 @@ def test_update_contacts_with_a_workspace_equals_without():
         got = update_contacts(*args, workspace=ws)
         for g, w in zip(got, want, strict=True):
             assert g.tolist() == w.tolist()
+
+
+def test_workspace_views_equal_fresh_arrays():
+    from collisio.events.kernels import ContactWorkspace
+
+    rng = np.random.default_rng(13)
+    pos = rng.random((400, 3)) * 0.01
+    r = np.full(400, 0.0005)
+    box = np.array([[0, 0.01]] * 3)
+    per = (True, False, True)
+    fresh_ws, view_ws = ContactWorkspace(), ContactWorkspace(views=True)
+    fresh = find_contacts(pos, r, box, per, geometry=False, workspace=fresh_ws)
+    view = find_contacts(pos, r, box, per, geometry=False, workspace=view_ws)
+    want = naive.contacts(pos, r, box, per)
+    assert len(want[0]) > 100
+    for a, b, w in zip(fresh[:3], view[:3], want[:3], strict=True):
+        assert a.tolist() == b.tolist()
+        np.testing.assert_allclose(a, w, rtol=0, atol=1e-15)
+    assert np.shares_memory(view[0], view_ws.out_i8) and np.shares_memory(view[2], view_ws.out_f8)
+    assert not np.shares_memory(fresh[0], fresh_ws.out_i8)
