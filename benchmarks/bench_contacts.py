@@ -13,7 +13,8 @@ Methods (particle-frames/s = particles x frames / s):
   int64 pair keys (:func:`collisio.events.kernels.row_pair_keys`); and the
   same with ``geometry=False`` (sorted pairs + overlaps + keys, what the
   extractor computes for every contact; it gets the contact point and normal
-  of the new contacts only).
+  of the new contacts only); and that again with ``ContactWorkspace(views=True)``
+  (pairs returned as views into the workspace, as the extractor runs it).
 * ``cKDTree``: ``scipy.spatial.cKDTree(pos, boxsize=...)`` build +
   ``query_pairs(2R, output_type="ndarray")`` -> unsorted pairs, nothing else.
 * ``OVITO``: ``CutoffNeighborFinder(2R, data)`` build + ``find_all()`` ->
@@ -95,8 +96,16 @@ def main(argv: list[str] | None = None) -> None:
             i, j, *_ = find_contacts(pos, rad, box, per, geometry=False, workspace=ws)
             row_pair_keys(ids, i, j)
 
+    wsv = ContactWorkspace(views=True)  # the extractor's path: results live in the workspace
+
+    def run_collisio_views():
+        for ids, pos, rad, box, per in data:
+            i, j, *_ = find_contacts(pos, rad, box, per, geometry=False, workspace=wsv)
+            row_pair_keys(ids, i, j)
+
     methods = {"collisio find_contacts": run_collisio,
-               "collisio, pairs + overlap only": run_collisio_pairs}
+               "collisio, pairs + overlap only": run_collisio_pairs,
+               "collisio, pairs only, views": run_collisio_views}
     counts = [len(find_contacts(p, r, b, q)[0]) for _, p, r, b, q in data]
 
     from scipy.spatial import cKDTree
