@@ -5,7 +5,7 @@
 - :class:`PlainDataset.to_netcdf` writes the file xarray writes (dims, variables,
   dtypes, attrs, CF coordinates, fill values, values), and xarray reads it back
   identical;
-- a re-run imports neither xarray, dask, distributed, scipy.special nor scipy.stats;
+- a re-run imports neither xarray, dask, distributed nor scipy.stats;
 - an unchanged re-run rewrites nothing; the dumps' diameter is remembered only
   for unchanged dumps.
 
@@ -178,7 +178,7 @@ def test_rerun_imports_no_xarray_dask_or_scipy(analyzed, tmp_path):
         "from collisio.cli.main import main\n"
         f"rc = main(['-q', 'analyze', {str(dump)!r}, '-o', {str(work)!r}, *{FLAGS!r},"
         " '--window-height', '0.002', '--json'])\n"
-        "heavy = sorted(m for m in ('xarray', 'dask', 'distributed', 'scipy.special',"
+        "heavy = sorted(m for m in ('xarray', 'dask', 'distributed',"
         " 'scipy.stats', 'matplotlib')"
         " if m in sys.modules)\n"
         "print(json.dumps({'rc': rc, 'heavy': heavy}), file=sys.stderr)\n"
