@@ -20,6 +20,7 @@ Usage::
 
     python benchmarks/bench_extract.py [--dump benchmarks/data/silo_10000_g.liggghts]
                                        [--frames N] [--threads 1] [--repeat 3]
+                                       [--prefetch 0]
 """
 
 from __future__ import annotations
@@ -36,7 +37,8 @@ HERE = Path(__file__).resolve().parent
 DEFAULT = HERE / "data" / "silo_10000_g.liggghts"
 
 
-def run_collisio(path: Path, n_frames: int | None, threads: int) -> tuple[float, dict]:
+def run_collisio(path: Path, n_frames: int | None, threads: int,
+                 prefetch: int = 0) -> tuple[float, dict]:
     from collisio.events import DataQualityWarning, extract
     from collisio.readers import open_dump
     from collisio.store import EventStore
@@ -56,7 +58,7 @@ def run_collisio(path: Path, n_frames: int | None, threads: int) -> tuple[float,
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", DataQualityWarning)
             extract(frames, Path(tmp) / "store", dt=1e-5, geometry={"base_z": 0.0},
-                    material={"density": 2500.0})
+                    material={"density": 2500.0}, prefetch=prefetch)
         dt = time.perf_counter() - t
         st = EventStore.open(Path(tmp) / "store")
         info = {"frames": st.attrs["n_frames"], "begins": len(st.table("contact_begin")),
@@ -95,6 +97,8 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--frames", type=int, default=None, help="first N frames only")
     ap.add_argument("--threads", type=int, default=1, help="reader parse threads")
     ap.add_argument("--repeat", type=int, default=3, help="interleaved rounds")
+    ap.add_argument("--prefetch", type=int, default=0,
+                    help="also time extract(prefetch=N): parse N frames ahead in a thread")
     args = ap.parse_args(argv)
     if not args.dump.exists():
         raise SystemExit(f"{args.dump} is missing: run python benchmarks/make_dumps.py first")
@@ -104,12 +108,14 @@ def main(argv: list[str] | None = None) -> None:
             pass
     load0 = f"{os.getloadavg()[0]:.2f}"
     # interleaved rounds, best round per method (bursts of load from other jobs hit both)
-    t_c = t_o = t_r = float("inf")
+    t_c = t_o = t_r = t_p = float("inf")
     n_o = 0
     for _ in range(args.repeat):
         t, info = run_collisio(args.dump, args.frames, args.threads)
         t_c = min(t_c, t)
         t_r = min(t_r, run_read(args.dump, args.frames, args.threads))
+        if args.prefetch:
+            t_p = min(t_p, run_collisio(args.dump, args.frames, args.threads, args.prefetch)[0])
         try:
             t, n_o = run_ovito(args.dump, args.frames)
             t_o = min(t_o, t)
@@ -122,11 +128,17 @@ def main(argv: list[str] | None = None) -> None:
           f"{info['begins']} collisions, correction={info['correction']}")
     print(f"  collisio extract (parse+contacts+events+store) {t_c:7.2f} s  "
           f"{mb / t_c:6.1f} MB/s  {info['frames'] / t_c:6.1f} frames/s")
+    if args.prefetch:
+        label = f"collisio extract, prefetch={args.prefetch} (read-ahead)"
+        print(f"  {label:46s} {t_p:7.2f} s  "
+              f"{mb / t_p:6.1f} MB/s  {info['frames'] / t_p:6.1f} frames/s")
     print(f"  collisio open_dump (read only)                 {t_r:7.2f} s  "
           f"{mb / t_r:6.1f} MB/s  {info['frames'] / t_r:6.1f} frames/s")
     print(f"  OVITO import_file + compute (read only)        {t_o:7.2f} s  "
           f"{mb / t_o:6.1f} MB/s  {n_o / t_o:6.1f} frames/s")
     print(f"  OVITO read time / collisio extract time = {t_o / t_c:.2f}")
+    if args.prefetch:
+        print(f"  OVITO read time / collisio extract (prefetch) time = {t_o / t_p:.2f}")
 
 
 if __name__ == "__main__":
