@@ -295,15 +295,18 @@ def main(argv: list[str] | None = None) -> None:
 
     # 2. two threads
     if "threads" in args.only:
-        res = compare(
-            {
-                "collisio threads=1": lambda: read_collisio(g, 1),
-                "collisio threads=2": lambda: read_collisio(g, 2),
-            },
-            _mb(g),
-            args.repeat,
-        )
-        pair = min(two_processes(g)[0] for _ in range(args.repeat))
+        cases = {
+            "collisio threads=1": lambda: read_collisio(g, 1),
+            "collisio threads=2": lambda: read_collisio(g, 2),
+        }
+        res: dict[str, tuple] = {}
+        pair = np.inf
+        for _ in range(args.repeat):  # the pair interleaved with the others: same conditions
+            for name, (w, c, n, u) in compare(cases, _mb(g), 1).items():
+                old = res.get(name, (0.0, 0.0, n, 0.0))  # best wall with its CPU/wall
+                best_c = max(c, old[1])
+                res[name] = (w, best_c, n, u) if w > old[0] else (old[0], best_c, n, old[3])
+            pair = min(pair, two_processes(g)[0])
         table(f"two threads, %g text, full file {_mb(g):.0f} MB", res, "collisio threads=1")
         one, two = res["collisio threads=1"][0], res["collisio threads=2"][0]
         both = 2 * _mb(g) / pair
