@@ -34,7 +34,7 @@ from collisio.events.clogs import CLOG_ENERGY, ClogDetector, sidecar_flow_events
 from collisio.events.guards import DataQualityWarning
 from collisio.events.kernels import (
     ContactWorkspace,
-    contact_geometry,
+    begin_columns,
     find_contacts,
     near_tolerance,
     row_pair_keys,
@@ -337,19 +337,10 @@ class EventExtractor:
         else:
             entered = ~_isin_sorted(ids, self.prev_ids)
         # -- begins (b: rows of the open contacts that began at this frame)
-        if first or b.size == 0:
-            begin_flags = np.zeros(0, dtype=np.int8)
-        else:
-            bi, bj = ci[b], cj[b]
-            cp, nv = contact_geometry(pos, rad, frame.box, frame.periodic, bi, bj)
-            begin_flags = np.where(entered[bi] | entered[bj], FLAG_MEMBERSHIP, 0).astype(np.int8)
-            begin_flags |= gap_flag
-            vx, vy, vz = vel
-            vn = ((vx[bi] - vx[bj]) * nv[:, 0] + (vy[bi] - vy[bj]) * nv[:, 1]
-                  + (vz[bi] - vz[bj]) * nv[:, 2])
-            self._emit("contact_begin", step=step, time=time, i=ids[bi], j=ids[bj],
-                       cx=cp[:, 0], cy=cp[:, 1], cz=cp[:, 2], overlap=ov[b], vn=vn,
-                       flags=begin_flags)
+        if not first and b.size:
+            self._emit("contact_begin", step=step, time=time,
+                       **begin_columns(pos, rad, frame.box, frame.periodic, ids, ci, cj, ov, b,
+                                       vel, entered, int(gap_flag), FLAG_MEMBERSHIP))
         # -- ends (e: rows of the previous open contacts that ended)
         if e.size:
             ek = self.open_keys[e]

@@ -21,9 +21,9 @@ from numba import njit
 
 from collisio.errors import ParameterError
 
-__all__ = ["KEY_SHIFT", "ContactWorkspace", "contact_geometry", "find_contacts", "match_sorted",
-           "near_tolerance", "pair_keys", "pair_tolerance_kernel", "row_pair_keys", "split_keys",
-           "take_pairs", "update_contacts"]
+__all__ = ["KEY_SHIFT", "ContactWorkspace", "begin_columns", "contact_geometry", "find_contacts",
+           "match_sorted", "near_tolerance", "pair_keys", "pair_tolerance_kernel",
+           "row_pair_keys", "split_keys", "take_pairs", "update_contacts"]
 
 #: Pair keys are ``id_i << KEY_SHIFT | id_j``; ids must be below ``2**31``.
 KEY_SHIFT = 32
@@ -445,6 +445,99 @@ def _pair_geometry(w, radius, ii, jj, lo, length, periodic, ov, cp, nv):  # prag
         cp[p, 0] = cx
         cp[p, 1] = cy
         cp[p, 2] = cz
+
+
+@njit(cache=True, nogil=True)
+def _begin_kernel(w, radius, lo, length, periodic, ids, ci, cj, ov, b, vx, vy, vz, entered,
+                  extra_flags, member_flag, oi, oj, cp, oov, vn, fl):  # pragma: no cover
+    """Columns of the contact begins ``b`` (indices into the pairs ``ci, cj, ov``).
+
+    The geometry is :func:`_pair_geometry`'s, operation for operation.
+    """
+    nb = b.shape[0]
+    bi = np.empty(nb, dtype=np.int64)
+    bj = np.empty(nb, dtype=np.int64)
+    for t in range(nb):
+        bi[t] = ci[b[t]]
+        bj[t] = cj[b[t]]
+    dummy = np.empty(nb)
+    nv = np.empty((nb, 3))
+    _pair_geometry(w, radius, bi, bj, lo, length, periodic, dummy, cp, nv)
+    for t in range(nb):
+        i = bi[t]
+        j = bj[t]
+        oi[t] = ids[i]
+        oj[t] = ids[j]
+        oov[t] = ov[b[t]]
+        vn[t] = ((vx[i] - vx[j]) * nv[t, 0] + (vy[i] - vy[j]) * nv[t, 1]
+                 + (vz[i] - vz[j]) * nv[t, 2])
+        f = member_flag if (entered[i] or entered[j]) else 0
+        fl[t] = f | extra_flags
+
+
+def begin_columns(positions: np.ndarray, radius: np.ndarray, box: np.ndarray,
+                  periodic: tuple[bool, bool, bool] | np.ndarray, ids: np.ndarray,
+                  i: np.ndarray, j: np.ndarray, overlap: np.ndarray, begins: np.ndarray,
+                  velocities: tuple[np.ndarray, np.ndarray, np.ndarray], entered: np.ndarray,
+                  extra_flags: int, member_flag: int) -> dict[str, np.ndarray]:
+    """The ``contact_begin`` columns of selected pairs, in one compiled pass.
+
+    Parameters
+    ----------
+    positions : ndarray, shape (N, 3), float64
+        Centres, m.
+    radius : ndarray, shape (N,), float64
+        Radii, m.
+    box : ndarray, shape (3, 2)
+        Box bounds, m.
+    periodic : sequence of 3 bool
+        Periodic axes.
+    ids : ndarray, shape (N,), int64
+        Particle ids of the rows.
+    i, j : ndarray, shape (M,), int64
+        Row indices of the pairs, ``i < j``.
+    overlap : ndarray, shape (M,), float64
+        Their overlaps, m.
+    begins : ndarray, shape (B,), int64
+        Indices into the pairs of the contacts that begin.
+    velocities : tuple of 3 ndarray, shape (N,), float64
+        ``(vx, vy, vz)``, m/s (NaN gives NaN ``vn``).
+    entered : ndarray, shape (N,), bool
+        Rows that were not dumped at the previous frame.
+    extra_flags : int
+        Flags of every begin (e.g. the gap flag).
+    member_flag : int
+        Flag of a begin with an ``entered`` particle.
+
+    Returns
+    -------
+    dict
+        ``i``, ``j`` (ids), ``cx``, ``cy``, ``cz`` (contact point, m), ``overlap``
+        (m), ``vn`` (normal approach speed ``(v_i - v_j) . n``, m/s), ``flags``
+        (int8), each shape (B,).
+    """
+    pos = np.ascontiguousarray(positions, dtype=np.float64)
+    b = np.asarray(box, dtype=np.float64)
+    lo = np.ascontiguousarray(b[:, 0])
+    nb = begins.shape[0]
+    oi = np.empty(nb, dtype=np.int64)
+    oj = np.empty(nb, dtype=np.int64)
+    cp = np.empty((nb, 3))
+    oov = np.empty(nb)
+    vn = np.empty(nb)
+    fl = np.empty(nb, dtype=np.int8)
+    vx, vy, vz = (np.ascontiguousarray(v, dtype=np.float64) for v in velocities)
+    _begin_kernel(pos, np.ascontiguousarray(radius, dtype=np.float64), lo,
+                  np.ascontiguousarray(b[:, 1]) - lo,
+                  np.ascontiguousarray(np.asarray(periodic, dtype=bool)),
+                  np.ascontiguousarray(ids, dtype=np.int64),
+                  np.ascontiguousarray(i, dtype=np.int64), np.ascontiguousarray(j, dtype=np.int64),
+                  np.ascontiguousarray(overlap, dtype=np.float64),
+                  np.ascontiguousarray(begins, dtype=np.int64), vx, vy, vz,
+                  np.ascontiguousarray(entered, dtype=np.bool_), np.int8(extra_flags),
+                  np.int8(member_flag), oi, oj, cp, oov, vn, fl)
+    return {"i": oi, "j": oj, "cx": cp[:, 0], "cy": cp[:, 1], "cz": cp[:, 2], "overlap": oov,
+            "vn": vn, "flags": fl}
 
 
 @njit(cache=True, nogil=True)

@@ -308,3 +308,31 @@ def test_workspace_views_equal_fresh_arrays():
         np.testing.assert_allclose(a, w, rtol=0, atol=1e-15)
     assert np.shares_memory(view[0], view_ws.out_i8) and np.shares_memory(view[2], view_ws.out_f8)
     assert not np.shares_memory(fresh[0], fresh_ws.out_i8)
+
+
+def test_begin_columns_equal_the_numpy_twin():
+    from collisio.events.kernels import begin_columns, contact_geometry
+
+    rng = np.random.default_rng(14)
+    pos = rng.random((300, 3)) * 0.008
+    r = rng.uniform(0.0004, 0.0006, 300)
+    box = np.array([[0, 0.008]] * 3)
+    per = (False, True, True)
+    ids = np.arange(300, dtype=np.int64) * 3 + 1
+    ci, cj, ov, *_ = find_contacts(pos, r, box, per, geometry=False)
+    b = np.flatnonzero(rng.random(ci.size) < 0.3)
+    vel = tuple(rng.normal(0, 0.1, 300) for _ in range(3))
+    entered = rng.random(300) < 0.1
+    got = begin_columns(pos, r, box, per, ids, ci, cj, ov, b, vel, entered, 1, 2)
+    # twin: the array expressions of the extractor
+    bi, bj = ci[b], cj[b]
+    cp, nv = contact_geometry(pos, r, box, per, bi, bj)
+    vn = ((vel[0][bi] - vel[0][bj]) * nv[:, 0] + (vel[1][bi] - vel[1][bj]) * nv[:, 1]
+          + (vel[2][bi] - vel[2][bj]) * nv[:, 2])
+    flags = np.where(entered[bi] | entered[bj], 2, 0) | 1
+    assert b.size > 20 and set(flags.tolist()) == {1, 3}
+    assert got["i"].tolist() == ids[bi].tolist() and got["j"].tolist() == ids[bj].tolist()
+    for k, a in (("cx", cp[:, 0]), ("cy", cp[:, 1]), ("cz", cp[:, 2]), ("overlap", ov[b]),
+                 ("vn", vn)):
+        assert got[k].tolist() == a.tolist(), k
+    assert got["flags"].dtype == np.int8 and got["flags"].tolist() == flags.tolist()
