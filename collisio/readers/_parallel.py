@@ -6,18 +6,19 @@
   single-pass parser and builds their frames; the kernels release the GIL.
   Results come back in file order, at most ``2 * threads`` ranges in flight,
   so memory stays bounded whatever the file length.
-- **Compressed files: a decompressing thread.** One more thread
-  decompresses (isal, bz2 and lzma release the GIL) and cuts the stream into
-  blocks of whole frames at ``ITEM: TIMESTEP`` lines; the workers parse the
-  blocks as they do ranges.  Decompression overlaps parsing, and parsing is
-  spread over the workers, so the wall time approaches
-  ``max(decompress, (decompress + parse) / cores)`` rather than their sum.
+- **Compressed files: decompression shared by the workers.** The stream is
+  cut into blocks of whole frames at ``ITEM: TIMESTEP`` lines; the worker
+  that takes block ``k`` decompresses it (one at a time, under a lock: isal,
+  bz2 and lzma release the GIL) and then parses it, so one worker
+  decompresses while the others parse.  The wall time approaches
+  ``max(decompress, (decompress + parse) / workers)`` rather than their sum,
+  and no core runs more threads than there are workers.
 """
 
 from __future__ import annotations
 
+import itertools
 import os
-import queue
 import threading
 from collections import deque
 from collections.abc import Callable, Iterator
@@ -201,77 +202,89 @@ def _shift(e: BaseException, start: int) -> BaseException:
     return e
 
 
-_END = object()
-
-
 class _Blocks:
-    """Decompress a file in a background thread and cut it into blocks of whole frames.
+    """Decompress a file on demand into numbered blocks of whole frames.
 
-    The thread reads chunks of `chunk` bytes (isal, bz2 and lzma release the
-    GIL while they decompress) and cuts the stream at the last ``ITEM:
-    TIMESTEP`` line of each chunk.  A block is a list of ``(chunk, lo, hi)``
-    spans: the thread copies no bytes.  At most `depth` blocks wait in the
-    queue, so memory is bounded whatever the file length.
+    There is no decompressing thread: the worker that needs block ``k``
+    decompresses it (under a lock, the stream being serial) and then parses
+    it, so one worker decompresses while the others parse and no core is
+    shared by more threads than there are workers (a dedicated thread would
+    get only its fair share of a core while the workers wait for it).  isal,
+    bz2 and lzma release the GIL while they decompress.
 
-    Iterating yields ``(base, pieces, final)``: the block's offset in the
-    decompressed stream, its spans, and whether it ends the stream.
+    Each read of `chunk` bytes is cut at its last ``ITEM: TIMESTEP`` line.  A
+    block is a list of ``(chunk, lo, hi)`` spans: decompression copies no
+    bytes.  Blocks are made in order as workers ask for them, so at most one
+    is waiting per worker and memory is bounded whatever the file length.
     """
 
-    def __init__(self, path: str, chunk: int, depth: int = 2) -> None:
-        self._q: queue.Queue = queue.Queue(maxsize=depth)
-        self._stop = threading.Event()
-        self._t = threading.Thread(target=self._run, args=(path, chunk), daemon=True)
-        self._t.start()
+    def __init__(self, path: str, chunk: int) -> None:
+        self._f = open_bytes(path)
+        self._chunk = chunk
+        self._lock = threading.Lock()
+        self._ready: dict[int, tuple[int, list[tuple[bytes, int, int]], bool]] = {}
+        self._made = 0  # blocks made so far
+        self._done = False  # the stream ended (or failed)
+        self._pend: list[tuple[bytes, int, int]] = []  # spans of the block being made
+        self._base = 0  # offset of its first byte
+        self._size = 0  # its bytes so far
+        self._prev = b""  # the stream's last bytes (a marker may straddle chunks)
 
-    def _run(self, path: str, chunk: int) -> None:
-        try:
-            with open_bytes(path) as f:
-                pend: list[tuple[bytes, int, int]] = []  # spans of the current block
-                base = 0  # offset of the block's first byte
-                size = 0  # bytes in `pend`
-                prev = b""  # the stream's last bytes before `more` (a marker may straddle)
-                while not self._stop.is_set():
-                    more = _read_into(f, chunk)
-                    if not more:
-                        if size:
-                            self._put((base, pend, True))
-                        self._put(_END)
-                        return
-                    cut = _last_frame_start(prev, more)
-                    pend.append((more, 0, len(more)))
-                    if cut is not None and size + cut > 0:  # a frame starts inside the block
-                        block, pend = _split(pend, size + cut)
-                        self._put((base, block, False))
-                        base += size + cut
-                        size = len(more) - cut
-                    else:
-                        size += len(more)
-                    w = len(_NL_MARKER)
-                    prev = more[-w:] if len(more) >= w else (prev + more)[-w:]
-        except BaseException as e:  # delivered to the consumer, in order
-            self._put(e)
+    def block(self, k: int) -> tuple[int, list[tuple[bytes, int, int]], bool] | None:
+        """Block `k` as ``(base, spans, final)``: its offset in the decompressed
+        stream, its spans, and whether it ends the stream; None past the end.
 
-    def _put(self, item: object) -> None:
-        while not self._stop.is_set():
-            try:
-                self._q.put(item, timeout=0.1)
-                return
-            except queue.Full:
-                continue
+        Raises what decompression raises (then every later block is None).
+        """
+        with self._lock:
+            while k not in self._ready and not self._done:
+                try:
+                    self._step()
+                except BaseException:
+                    self._done = True
+                    raise
+            return self._ready.pop(k, None)
 
-    def __iter__(self) -> Iterator[tuple[int, list[tuple[bytes, int, int]], bool]]:
-        while True:
-            item = self._q.get()
-            if item is _END:
-                return
-            if isinstance(item, BaseException):
-                raise item
-            yield item
+    def _emit(self, spans: list[tuple[bytes, int, int]], final: bool) -> None:
+        self._ready[self._made] = (self._base, spans, final)
+        self._made += 1
+
+    def _step(self) -> None:
+        """Decompress one chunk; make the block it completes, if any."""
+        more = _read_into(self._f, self._chunk)
+        if not more:
+            if self._size:
+                self._emit(self._pend, True)
+            self._done = True
+            return
+        cut = _last_frame_start(self._prev, more)
+        self._pend.append((more, 0, len(more)))
+        if cut is not None and self._size + cut > 0:  # a frame starts inside the block
+            block, self._pend = _split(self._pend, self._size + cut)
+            self._emit(block, False)
+            self._base += self._size + cut
+            self._size = len(more) - cut
+        else:
+            self._size += len(more)
+        w = len(_NL_MARKER)
+        self._prev = more[-w:] if len(more) >= w else (self._prev + more)[-w:]
 
     def close(self) -> None:
-        """Stop and join the background thread."""
-        self._stop.set()
-        self._t.join()
+        """Close the file (call once no worker uses it)."""
+        self._f.close()
+
+
+def _decompress_and_parse(
+    blocks: _Blocks, k: int, build: Callable[[Parsed], object]
+) -> tuple[list[tuple] | None, BaseException | None]:
+    """Make block `k` and parse it (one worker's job); items None past the end."""
+    try:
+        got = blocks.block(k)
+    except BaseException as e:  # raised by the consumer after the blocks before it
+        return [], e
+    if got is None:
+        return None, None
+    return _parse_block(*got, build)
 
 
 def _split(pieces: list[tuple[bytes, int, int]], at: int) -> tuple[list, list]:
@@ -313,11 +326,12 @@ def parallel_items(
     """(offset, header, built payload, truncated) of a file, parsed by `threads` workers.
 
     A plain file is cut into byte ranges that the workers read themselves; a
-    compressed one is decompressed by one more thread (:class:`_Blocks`) into
-    blocks of about `range_bytes` (default :data:`RANGE_BYTES`) that the
-    workers parse, so that decompression overlaps parsing.  `build` turns a
-    :class:`Parsed` into the payload (e.g. a Frame) inside the worker; it may
-    return an exception instance to be raised in order.
+    compressed one into blocks of about `range_bytes` (default
+    :data:`RANGE_BYTES`) decompressed on demand by the workers themselves
+    (:class:`_Blocks`), so that decompression overlaps parsing.  `build`
+    turns a :class:`Parsed` into the payload (e.g. a Frame) inside the worker;
+    it may return an exception instance to be raised in order.  Results come
+    in file order, with at most ``2 * threads`` jobs in flight.
     """
     range_bytes = RANGE_BYTES if range_bytes is None else range_bytes
     blocks: _Blocks | None = None
@@ -327,34 +341,24 @@ def parallel_items(
         )
     else:
         blocks = _Blocks(path, range_bytes)
-        jobs = ((_parse_block, base, pieces, final, build) for base, pieces, final in blocks)
-    late: list[BaseException] = []  # an error of the decompressing thread
-
-    def take() -> tuple | None:
-        """The next job, or None at the end (or once the block source failed)."""
-        if late:
-            return None
-        try:
-            return next(jobs, None)
-        except BaseException as e:  # raised after the blocks before it
-            late.append(e)
-            return None
-
+        jobs = ((_decompress_and_parse, blocks, k, build) for k in itertools.count())
     try:
         with ThreadPoolExecutor(max_workers=threads) as pool:
             pending: deque = deque()
             try:
-                while len(pending) < 2 * threads and (job := take()) is not None:
+                for job in itertools.islice(jobs, 2 * threads):
                     pending.append(pool.submit(*job))
+                ended = False
                 while pending:
                     items, err = pending.popleft().result()
-                    if (job := take()) is not None:
+                    if items is None:  # past the end of a compressed stream
+                        ended = True
+                        continue
+                    if not ended and (job := next(jobs, None)) is not None:
                         pending.append(pool.submit(*job))
                     yield from items
                     if err is not None:
                         raise err
-                if late:
-                    raise late[0]
             finally:  # an error, or the caller stopped early: drop the work not started
                 for fut in pending:
                     fut.cancel()

@@ -1,5 +1,5 @@
 """The multi-thread plumbing of ``_parallel``: frame starts across chunks, decompressed
-blocks, and the in-order error of the decompressing thread."""
+blocks, and the in-order error of decompression."""
 
 from __future__ import annotations
 
@@ -77,7 +77,10 @@ def test_blocks_cut_the_stream_at_frame_starts(tmp_path, chunk):
     starts = {0} | {m.start() + 1 for m in re.finditer(re.escape(NL_MARKER), text)}
     blocks = _Blocks(str(gz), chunk)
     try:
-        got = list(blocks)
+        got = []
+        while (block := blocks.block(len(got))) is not None:
+            got.append(block)
+        assert blocks.block(len(got) + 3) is None  # past the end, for any later block
     finally:
         blocks.close()
     datas = [b"".join(bytes(b[lo:hi]) for b, lo, hi in pieces) for _, pieces, _ in got]
@@ -93,8 +96,8 @@ def test_blocks_cut_the_stream_at_frame_starts(tmp_path, chunk):
 
 
 def test_decompression_error_comes_after_the_good_frames(tmp_path, monkeypatch):
-    """An error of the decompressing thread is raised in stream order: the frames of
-    the blocks before it are yielded first."""
+    """An error of decompression is raised in stream order: the frames of the blocks
+    before it are yielded first."""
     text = _dump_bytes(tmp_path)
     gz = tmp_path / "d.dump.gz"
     gz.write_bytes(gzip.compress(text))
@@ -118,4 +121,4 @@ def test_decompression_error_comes_after_the_good_frames(tmp_path, monkeypatch):
         for frame in open_dump(str(gz)).iter_frames(threads=2):
             steps.append(frame.step)
     assert steps == [0]  # the first frame, then the error
-    assert threading.active_count() == before  # the decompressing thread is joined
+    assert threading.active_count() == before  # no worker left behind
