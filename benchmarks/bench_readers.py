@@ -24,7 +24,7 @@ Sections:
    independent ``threads=1`` processes reading the file at once;
 3. gz: collisio on the ``.gz`` (1 and 2 threads) vs decompression alone
    (isal ``igzip``, zlib-ng ``gzip_ng``, the stdlib ``gzip``); with
-   ``threads=2`` one more thread decompresses while two parse;
+   ``threads=2`` one worker decompresses a block while the other parses one;
 4. memory: peak RSS of a fresh process iterating the first 50 frames and all
    200 frames of the same dump, plain and gz, 1 and 2 threads.
 """

@@ -532,10 +532,10 @@ def open_dump(paths: PathArg, *, require: Iterable[str] = (), threads: int = 1) 
     threads : int
         Worker threads that parse while iterating (the parse kernel releases the
         GIL).  A plain file is cut into byte ranges of whole frames, one per
-        worker at a time; a compressed file, with ``threads > 1``, is
-        decompressed by one more thread into blocks of whole frames that the
-        workers parse, so decompression overlaps parsing.  ``threads=1`` reads
-        and parses in the calling thread only.
+        worker at a time; a compressed file, with ``threads > 1``, into
+        blocks of whole frames that each worker decompresses (one at a time)
+        and then parses, so decompression overlaps parsing.  ``threads=1``
+        reads and parses in the calling thread only.
 
     Returns
     -------
