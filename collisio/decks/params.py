@@ -15,27 +15,18 @@ from dataclasses import dataclass
 from typing import Any
 
 from collisio.errors import ParameterError
+from collisio.physics import hertz_contact_time as _hertz
 
 __all__ = ["SiloParams", "hertz_contact_time"]
 
 
 def hertz_contact_time(params: SiloParams, speed: float = 0.1) -> float:
-    """Hertz contact time of two grains colliding head-on, in s.
+    """Hertz contact time of two grains of ``params`` colliding head-on at ``speed`` m/s, s.
 
-    ``t_c = 2.87 (m*^2 / (R* Y*^2 v))^(1/5)`` with ``m* = m/2``, ``R* = d/4``,
-    ``Y* = Y / (2 (1 - nu^2))``.
-
-    Parameters
-    ----------
-    params : SiloParams
-        Material and grain size.
-    speed : float
-        Normal approach speed in m/s.
+    See :func:`collisio.physics.hertz_contact_time`.
     """
-    d = params.diameter
-    m = params.density * math.pi * d**3 / 6.0
-    y_star = params.youngs_modulus / (2.0 * (1.0 - params.poisson_ratio**2))
-    return 2.87 * ((m / 2.0) ** 2 / ((d / 4.0) * y_star**2 * speed)) ** 0.2
+    return _hertz(params.diameter, params.density, params.youngs_modulus,
+                  params.poisson_ratio, speed=speed)
 
 
 @dataclass(frozen=True)

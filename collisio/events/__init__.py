@@ -24,18 +24,35 @@ A collision is a pair in contact at frame t and not at frame t-1 (Arevalo
 ``docs/ARCHITECTURE.md``; the store in :mod:`collisio.store`.
 """
 
-from collisio.events.extractor import EventExtractor, ExtractorConfig
-from collisio.events.guards import DataQualityWarning, hertz_contact_time
-from collisio.events.kernels import (
-    contact_geometry,
-    find_contacts,
-    match_sorted,
-    pair_keys,
-    split_keys,
-)
-from collisio.events.pipeline import extract
-from collisio.events.runner import run
+from importlib import import_module
+from typing import Any
 
-__all__ = ["DataQualityWarning", "EventExtractor", "ExtractorConfig", "contact_geometry",
-           "extract", "find_contacts", "hertz_contact_time", "match_sorted", "pair_keys", "run",
-           "split_keys"]
+#: Public name -> module; imported on first access (PEP 562), so that importing a light
+#: submodule such as :mod:`collisio.events.schema` (the store does) loads no numba.
+_EXPORTS = {
+    "DataQualityWarning": "collisio.events.guards",
+    "EventExtractor": "collisio.events.extractor",
+    "ExtractorConfig": "collisio.events.extractor",
+    "contact_geometry": "collisio.events.kernels",
+    "extract": "collisio.events.pipeline",
+    "find_contacts": "collisio.events.kernels",
+    "hertz_contact_time": "collisio.physics",
+    "match_sorted": "collisio.events.kernels",
+    "pair_keys": "collisio.events.kernels",
+    "run": "collisio.events.runner",
+    "split_keys": "collisio.events.kernels",
+}
+
+__all__ = sorted(_EXPORTS)
+
+
+def __getattr__(name: str) -> Any:
+    if name not in _EXPORTS:
+        raise AttributeError(f"module 'collisio.events' has no attribute {name!r}")
+    value = getattr(import_module(_EXPORTS[name]), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted([*globals(), *_EXPORTS])

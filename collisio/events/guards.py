@@ -19,51 +19,16 @@ durations and peak overlaps are then coarse even if no contact is missed).
 
 from __future__ import annotations
 
-import math
 import warnings
+
+from collisio.physics import REFERENCE_SPEED, hertz_contact_time
 
 __all__ = ["DataQualityWarning", "REFERENCE_SPEED", "check_dump_interval",
            "hertz_contact_time", "missed_fraction"]
 
-#: Impact speed used for t_c when none is given, m/s (typical near the outlet).
-REFERENCE_SPEED = 0.1
-
 
 class DataQualityWarning(UserWarning):
     """The dumps limit what can be measured (interval, precision, gaps)."""
-
-
-def hertz_contact_time(diameter: float, density: float, youngs_modulus: float,
-                       poisson_ratio: float, speed: float = REFERENCE_SPEED) -> float:
-    """Hertz contact duration of two equal spheres, s.
-
-    Parameters
-    ----------
-    diameter : float
-        Sphere diameter, m.
-    density : float
-        kg/m^3.
-    youngs_modulus : float
-        Pa.
-    poisson_ratio : float
-        Dimensionless.
-    speed : float
-        Normal impact speed, m/s.
-    """
-    from collisio.errors import ParameterError
-
-    for name, v in (("diameter", diameter), ("density", density),
-                    ("youngs_modulus", youngs_modulus), ("speed", speed)):
-        if not (v > 0 and math.isfinite(v)):
-            raise ParameterError(f"{name} must be positive and finite, got {v}")
-    if not (-1 < poisson_ratio < 0.5):
-        raise ParameterError(f"poisson_ratio must lie in (-1, 0.5), got {poisson_ratio}")
-    r = diameter / 2
-    m = density * 4.0 / 3.0 * math.pi * r**3
-    m_eff = m / 2
-    r_eff = r / 2
-    y_eff = youngs_modulus / (2 * (1 - poisson_ratio**2))
-    return 2.87 * (m_eff**2 / (r_eff * y_eff**2 * speed)) ** 0.2
 
 
 def missed_fraction(frame_spacing: float, contact_time: float) -> float:
