@@ -11,7 +11,7 @@ from __future__ import annotations
 import bz2
 import lzma
 import os
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from typing import BinaryIO
 
 from collisio.errors import DumpFormatError
@@ -56,12 +56,110 @@ def open_bytes(path: str | os.PathLike[str]) -> BinaryIO:
     if kind == "gz":
         from isal import igzip
 
-        return igzip.open(path, "rb")
+        return _EndsEarlyIsEOF(lambda: igzip.open(path, "rb"), str(path))
     if kind == "bz2":
-        return bz2.open(path, "rb")
+        return _EndsEarlyIsEOF(lambda: bz2.open(path, "rb"), str(path))
     if kind == "xz":
-        return lzma.open(path, "rb")
+        return _EndsEarlyIsEOF(lambda: lzma.open(path, "rb"), str(path))
     return open(path, "rb", buffering=0)
+
+
+class _EndsEarlyIsEOF:
+    """A decompressing file whose cut-off stream reads as end of file, with one warning.
+
+    A run killed while its dump was being compressed leaves a stream without
+    its end marker; the decompressors raise ``EOFError`` there, and the read
+    that hit it returns nothing, not even the data decoded before the cut.  On
+    that error this wrapper decompresses the stream again up to the last byte
+    it delivered and salvages the rest in small reads, then reports the end of
+    the data, so the reader's truncated-last-frame policy applies: the complete
+    frames are kept, with a ``DumpWarning`` that names the file.
+
+    Parameters
+    ----------
+    opener : callable
+        Opens the decompressed stream afresh (used again only on a cut stream).
+    path : str
+        For the warning.
+    """
+
+    SALVAGE_READ = 1 << 14
+
+    def __init__(self, opener: Callable[[], BinaryIO], path: str) -> None:
+        self._opener = opener
+        self._f = opener()
+        self._path = path
+        self._pos = 0
+        self._tail = b""
+        self._ended = False
+
+    def _salvage(self) -> None:
+        """Re-decompress to the delivered position and keep what lies before the cut."""
+        import warnings
+
+        from collisio.readers.dump import DumpWarning
+
+        parts = []
+        with self._opener() as g:
+            g.seek(self._pos)
+            while True:
+                try:
+                    b = g.read(self.SALVAGE_READ)
+                except EOFError:
+                    break
+                if not b:
+                    break
+                parts.append(b)
+        self._tail = b"".join(parts)
+        self._ended = True
+        warnings.warn(f"{self._path}: the compressed stream ends early (the file was cut off, "
+                      "e.g. by a killed run); the frames before the cut are kept",
+                      DumpWarning, stacklevel=3)
+
+    def read(self, n: int = -1) -> bytes:
+        if not self._ended:
+            try:
+                b = self._f.read(n)
+                self._pos += len(b)
+                return b
+            except EOFError:
+                self._salvage()
+        k = len(self._tail) if n is None or n < 0 else min(n, len(self._tail))
+        b, self._tail = self._tail[:k], self._tail[k:]
+        self._pos += len(b)
+        return b
+
+    def readinto(self, buffer: memoryview | bytearray) -> int:
+        if not self._ended:
+            try:
+                n = self._f.readinto(buffer)
+                self._pos += n
+                return n
+            except EOFError:
+                self._salvage()
+        b = self.read(len(buffer))
+        buffer[: len(b)] = b
+        return len(b)
+
+    def seek(self, offset: int, whence: int = 0) -> int:
+        self._ended, self._tail = False, b""
+        self._pos = self._f.seek(offset, whence)
+        return self._pos
+
+    def tell(self) -> int:
+        return self._pos
+
+    def close(self) -> None:
+        self._f.close()
+
+    def __enter__(self) -> _EndsEarlyIsEOF:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def __getattr__(self, name: str) -> object:
+        return getattr(self._f, name)
 
 
 def _read_into(f: BinaryIO, n: int) -> bytes:
