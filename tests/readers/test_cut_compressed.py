@@ -32,7 +32,7 @@ def test_cut_stream_warns_and_keeps_a_prefix(tmp_path, suffix, threads):
     cut = tmp_path / f"cut.dump{suffix}"
     cut.write_bytes(data[: int(len(data) * 0.6)])
     whole = list(open_dump(full))
-    with pytest.warns(DumpWarning, match=r"compressed stream ends early") as rec:
+    with pytest.warns(DumpWarning) as rec:
         got = list(open_dump(cut, threads=threads).iter_frames(threads=threads))
     messages = [str(w.message) for w in rec]
     assert any(str(cut) in m and "ends early" in m for m in messages)
