@@ -52,7 +52,7 @@ def command(ctx: click.Context, dumps: tuple[str, ...], out_dir: str, sidecar: s
     Geometry and material come from the run.json sidecar beside the dumps; for
     dumps without one, pass them in SI (dt may also come from a log.liggghts).
     """
-    from collisio.readers.dump import expand_paths
+    from collisio.readers.paths import expand_paths
     from collisio.report.summary import format_summary_table
 
     settings = settings_from_kwargs(kwargs)

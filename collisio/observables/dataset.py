@@ -662,11 +662,14 @@ def analyze_plain(
     PlainDataset
     """
     tables: dict[str, pd.DataFrame] = {}
-    for name in TABLES:
-        try:
-            tables[name] = store.table(name)
-        except (CollisioError, KeyError, FileNotFoundError):
-            continue
+    if hasattr(store, "tables"):  # an EventStore: every segment is opened once
+        tables = store.tables(*TABLES)
+    else:  # any object with .table(name) and .attrs
+        for name in TABLES:
+            try:
+                tables[name] = store.table(name)
+            except (CollisioError, KeyError, FileNotFoundError):
+                continue
     if wall_forces is not None:
         tables["wall_forces"] = wall_forces
     return analyze_tables_plain(tables, dict(store.attrs), **kwargs)

@@ -21,8 +21,6 @@ Policies for damaged input (each is tested):
 
 from __future__ import annotations
 
-import glob as _glob
-import os
 import warnings
 from collections import deque
 from collections.abc import Iterable, Iterator, Sequence
@@ -40,40 +38,14 @@ from collisio.readers._parallel import parallel_items
 from collisio.readers._parse import BodyError, ParsedTable, parse_body
 from collisio.readers._stream import HeaderAt, stream_parsed
 from collisio.readers.frame import Frame
+from collisio.readers.paths import PathArg, expand_paths
 
 __all__ = ["DumpTrajectory", "DumpWarning", "expand_paths", "open_dump"]
 
-PathArg = str | os.PathLike[str] | Iterable[str | os.PathLike[str]]
 
 
 class DumpWarning(UserWarning):
     """A dump was damaged but could be read (restart duplicates, truncated last frame)."""
-
-
-def expand_paths(paths: PathArg) -> list[str]:
-    """Expand a path, a glob or a list of either into a list of existing files.
-
-    Raises
-    ------
-    DumpFormatError
-        When a path does not exist or a glob matches nothing.
-    """
-    items = [paths] if isinstance(paths, str | os.PathLike) else list(paths)
-    out: list[str] = []
-    for item in items:
-        p = os.fspath(item)
-        if _glob.has_magic(p) and not os.path.exists(p):
-            hits = sorted(_glob.glob(p))
-            if not hits:
-                raise DumpFormatError(p, None, "the glob matches no file; check the pattern")
-            out.extend(hits)
-        elif os.path.isfile(p):
-            out.append(p)
-        else:
-            raise DumpFormatError(p, None, "no such file; check the path")
-    if not out:
-        raise DumpFormatError("<none>", None, "no dump file given")
-    return out
 
 
 @dataclass(frozen=True, slots=True)

@@ -194,37 +194,54 @@ class EventStore:
         """True when nothing has been committed."""
         return not self._manifest["segments"]
 
-    def _columns(self, name: str) -> dict[str, np.ndarray]:
+    def _columns(self, names: tuple[str, ...]) -> dict[str, dict[str, np.ndarray]]:
+        """The columns of several tables, opening each segment file once."""
         import netCDF4
 
-        if name not in TABLES:
-            raise StoreError(f"{self.path}: no table {name!r}; tables are {', '.join(TABLES)}")
-        parts: dict[str, list[np.ndarray]] = {c: [] for c, *_ in TABLES[name]}
+        for name in names:
+            if name not in TABLES:
+                raise StoreError(f"{self.path}: no table {name!r}; tables are "
+                                 f"{', '.join(TABLES)}")
+        parts = {name: {c: [] for c, *_ in TABLES[name]} for name in names}
         for seg in self._manifest["segments"]:
-            if not seg["rows"].get(name):
+            wanted = [name for name in names if seg["rows"].get(name)]
+            if not wanted:
                 continue
             f = self.path / seg["file"]
             try:
                 with netCDF4.Dataset(f, "r") as ds:
-                    g = ds.groups[name]
-                    for c in parts:
-                        v = g.variables[c]
-                        v.set_auto_mask(False)
-                        parts[c].append(np.asarray(v[:]))
+                    for name in wanted:
+                        g = ds.groups[name]
+                        for c, acc in parts[name].items():
+                            v = g.variables[c]
+                            v.set_auto_mask(False)
+                            acc.append(np.asarray(v[:]))
             except (OSError, KeyError) as exc:
                 raise StoreError(f"{f}: segment listed in the manifest is missing or corrupt "
                                  f"({exc}); delete the store and analyze again") from None
-        return {c: (np.concatenate(v) if v else np.empty(0, dtype=dt))
-                for (c, dt, _, _), v in zip(TABLES[name], parts.values(), strict=True)}
+        return {name: {c: (np.concatenate(v) if v else np.empty(0, dtype=dt))
+                       for (c, dt, _, _), v in zip(TABLES[name], parts[name].values(),
+                                                  strict=True)}
+                for name in names}
+
+    def tables(self, *names: str) -> dict[str, Any]:
+        """Several tables as :class:`pandas.DataFrame` s, reading each segment once.
+
+        Equivalent to ``{name: self.table(name) for name in names}``.
+        """
+        return {name: self._frame(name, cols) for name, cols in self._columns(names).items()}
 
     def table(self, name: str):
         """One table as a :class:`pandas.DataFrame` (columns and units as in the schema).
 
         ``flow.kind`` and ``flow.source`` are returned as strings.
         """
+        return self._frame(name, self._columns((name,))[name])
+
+    @staticmethod
+    def _frame(name: str, cols: dict[str, np.ndarray]):
         import pandas as pd
 
-        cols = self._columns(name)
         df = pd.DataFrame(cols)
         if name == "flow":
             df["kind"] = np.asarray(FLOW_KINDS, dtype=object)[cols["kind"].astype(np.int64)]
@@ -243,8 +260,9 @@ class EventStore:
         import xarray as xr
 
         data = {}
+        columns = self._columns(tuple(TABLES))
         for name, schema in TABLES.items():
-            cols = self._columns(name)
+            cols = columns[name]
             for c, _, units, long_name in schema:
                 data[f"{name}_{c}"] = xr.Variable(
                     (name,), cols[c], attrs={"units": units, "long_name": long_name})
