@@ -408,7 +408,8 @@ def simulate(params: SiloParams, out_dir: str | os.PathLike[str], *, np: int = 1
     with (out / "screen.txt").open("w") as screen:
         try:
             proc = subprocess.Popen(cmd, cwd=out, stdout=subprocess.PIPE,
-                                    stderr=subprocess.STDOUT, text=True, env=env, bufsize=1)
+                                    stderr=subprocess.STDOUT, text=True, encoding="utf-8",
+                                    errors="replace", env=env, bufsize=1)
         except OSError as exc:
             raise SimulationError(f"cannot start LIGGGHTS ({' '.join(cmd)}): {exc}") from None
         if np == 1:
