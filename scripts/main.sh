@@ -11,6 +11,6 @@ out=out/fixtures
 .venv/bin/collisio report "$out"
 for run in fixtures/silo_D3_clog fixtures/silo_D6_flow; do
   echo "== $run"
-  .venv/bin/collisio analyze "$run"/traj.dump.gz -o "$out/runs/$(basename "$run")" -q
+  .venv/bin/collisio analyze "$run"/traj.dump.gz -o "$out/runs/$(basename "$run")"
 done
 echo "main: results in $out/ (report: $out/report.html)"

@@ -33,4 +33,4 @@ if [[ $want_test -eq 1 ]]; then
 else
   .venv/bin/python -m pip install -q -e ".[bench]"
 fi
-echo "setup: done ($(.venv/bin/collisio --version); $(liggghts -h 2>/dev/null | grep -m1 -o 'LIGGGHTS[^)]*' || echo liggghts))" >&2
+echo "setup: done ($(.venv/bin/collisio --version), LIGGGHTS at $(command -v liggghts))" >&2
