@@ -6,7 +6,10 @@ This is the library function behind ``collisio analyze`` and each task of
 - ``OUT/events/``: the event store (resumable; re-running on the same dumps
   processes no frame again, so another window or binning only replays events);
 - ``OUT/observables.nc``: the observables dataset (netCDF4, plain xarray opens it);
-- ``OUT/summary.json``: the ``--json`` summary, the settings and the inputs.
+- ``OUT/summary.json``: the ``--json`` summary, the settings and the inputs;
+- ``OUT/tables.npz`` and ``OUT/wall_forces.npz``: read caches (the store's tables
+  in one file, the wall-force table), keyed on what they were made from and
+  rebuilt when stale; deleting them changes nothing but the time of a re-run.
 
 ``summary.json`` is written last: its presence with the same settings and
 inputs marks the run as done (the sweep's resume test).  It also records what
@@ -45,6 +48,8 @@ DATASET_NAME = "observables.nc"
 SUMMARY_NAME = "summary.json"
 #: Cache of the wall-force table read from the sidecar's wall dumps (Janssen profile).
 WALLS_NAME = "wall_forces.npz"
+#: Consolidated copy of the event store's tables (one file instead of every segment).
+TABLES_CACHE_NAME = "tables.npz"
 
 
 @dataclass(frozen=True)
@@ -347,6 +352,7 @@ def analyze_run(
                             rule=settings.window_rule)  # type: ignore[arg-type]
             ds = analyze_plain(store, window=window, vc_band=settings.vc_band,
                          wall_forces=_wall_forces(params.sidecar, out / WALLS_NAME),
+                         tables_cache=out / TABLES_CACHE_NAME,
                          include_flagged=settings.include_flagged,
                          lag_edges=settings.lag_edges(), duration_edges=settings.lag_edges(),
                          u_edges=settings.u_edges(), **params.overrides())

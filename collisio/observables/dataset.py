@@ -8,6 +8,7 @@ The schema (names, dims, units, definitions) is ``docs/observables.md``.
 from __future__ import annotations
 
 import json
+import os
 from dataclasses import asdict
 from datetime import UTC, datetime
 from typing import TYPE_CHECKING, Any
@@ -642,7 +643,8 @@ def analyze(
 
 
 def analyze_plain(
-    store: Any, *, wall_forces: pd.DataFrame | None = None, **kwargs: Any
+    store: Any, *, wall_forces: pd.DataFrame | None = None,
+    tables_cache: str | os.PathLike[str] | None = None, **kwargs: Any
 ) -> PlainDataset:
     """Observables of the run in an event store, as plain arrays (:func:`analyze_tables_plain`).
 
@@ -654,6 +656,10 @@ def analyze_plain(
         Wall-force table (``step``, ``z``, ``fx``) for the Janssen profile, e.g.
         :func:`collisio.observables.wall_forces_from_frames` of the run's
         ``walls.dump``; the event store itself holds no wall data.
+    tables_cache : path-like, optional
+        Consolidated copy of the store's tables (``.npz``), read instead of the
+        segments while the store is unchanged (see
+        :meth:`collisio.store.EventStore.tables`); only for an ``EventStore``.
     **kwargs
         Passed to :func:`analyze_tables`.
 
@@ -663,7 +669,8 @@ def analyze_plain(
     """
     tables: dict[str, pd.DataFrame] = {}
     if hasattr(store, "tables"):  # an EventStore: every segment is opened once
-        tables = store.tables(*TABLES)
+        tables = (store.tables(*TABLES) if tables_cache is None
+                  else store.tables(*TABLES, cache=tables_cache))
     else:  # any object with .table(name) and .attrs
         for name in TABLES:
             try:

@@ -61,6 +61,30 @@ def _atomic_write_bytes(path: Path, data: bytes) -> None:
     _fsync_dir(path.parent)
 
 
+def _load_consolidated(path: Path, key: str,
+                       names: tuple[str, ...]) -> dict[str, dict[str, np.ndarray]] | None:
+    """The tables ``names`` from a consolidated ``.npz`` written with ``key``, else None."""
+    try:
+        with np.load(path, allow_pickle=False) as npz:
+            if str(npz["key"]) != key:
+                return None
+            return {name: {c: npz[f"{name}.{c}"] for c, *_ in TABLES[name]} for name in names}
+    except (OSError, ValueError, KeyError, EOFError):  # missing, truncated, other schema
+        return None
+
+
+def _save_consolidated(path: Path, key: str, cols: dict[str, dict[str, np.ndarray]]) -> None:
+    """Write every table's columns and ``key`` to ``path`` atomically (skipped on OSError)."""
+    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}.npz")
+    try:
+        np.savez(tmp, key=np.array(key),
+                 **{f"{name}.{c}": a for name, table in cols.items() for c, a in table.items()})
+        os.replace(tmp, path)
+    except OSError:
+        with contextlib.suppress(OSError):
+            tmp.unlink()
+
+
 class EventStore:
     """A folder of event tables; open it with :meth:`open`.
 
@@ -194,14 +218,16 @@ class EventStore:
         """True when nothing has been committed."""
         return not self._manifest["segments"]
 
-    def _columns(self, names: tuple[str, ...]) -> dict[str, dict[str, np.ndarray]]:
-        """The columns of several tables, opening each segment file once."""
-        import netCDF4
-
+    def _check_names(self, names: tuple[str, ...]) -> None:
         for name in names:
             if name not in TABLES:
                 raise StoreError(f"{self.path}: no table {name!r}; tables are "
                                  f"{', '.join(TABLES)}")
+
+    def _read_segments(self, names: tuple[str, ...]) -> dict[str, dict[str, np.ndarray]]:
+        """The columns of several tables from the segments, opening each segment file once."""
+        import netCDF4
+
         parts = {name: {c: [] for c, *_ in TABLES[name]} for name in names}
         for seg in self._manifest["segments"]:
             wanted = [name for name in names if seg["rows"].get(name)]
@@ -224,12 +250,71 @@ class EventStore:
                                                   strict=True)}
                 for name in names}
 
-    def tables(self, *names: str) -> dict[str, Any]:
+    def fingerprint(self) -> str:
+        """What the committed tables depend on, as a JSON string.
+
+        The store version, attrs and committed segments (file, steps, frame and
+        row counts, and each segment file's size and mtime): two stores, or one
+        store at two moments, with the same fingerprint hold the same tables.
+
+        Raises
+        ------
+        StoreError
+            When a segment listed in the manifest is missing.
+        """
+        segs = []
+        for seg in self._manifest["segments"]:
+            f = self.path / seg["file"]
+            try:
+                st = os.stat(f)
+            except OSError as exc:
+                raise StoreError(f"{f}: segment listed in the manifest is missing ({exc}); "
+                                 "delete the store and analyze again") from None
+            segs.append({**seg, "size": st.st_size, "mtime_ns": st.st_mtime_ns})
+        return json.dumps({"path": str(self.path.resolve()),
+                           "store_version": self._manifest.get("store_version"),
+                           "attrs": self._manifest.get("attrs"), "segments": segs},
+                          sort_keys=True)
+
+    def _columns(self, names: tuple[str, ...],
+                 cache: str | os.PathLike[str] | None = None) -> dict[str, dict[str, np.ndarray]]:
+        """The columns of several tables, from ``cache`` when it is of this very store state.
+
+        Without ``cache``, each segment file is opened once.  With it, an
+        ``.npz`` file holding every table's columns and :meth:`fingerprint`:
+        read when the fingerprint matches, else (missing, stale or unreadable)
+        rebuilt from the segments.  A cache that cannot be written is skipped.
+        """
+        self._check_names(names)
+        if cache is None:
+            return self._read_segments(names)
+        cache = Path(cache)
+        key = self.fingerprint()
+        cols = _load_consolidated(cache, key, names)
+        if cols is None:
+            cols = self._read_segments(tuple(TABLES))
+            _save_consolidated(cache, key, cols)
+        return {name: cols[name] for name in names}
+
+    def tables(self, *names: str,
+               cache: str | os.PathLike[str] | None = None) -> dict[str, Any]:
         """Several tables as :class:`pandas.DataFrame` s, reading each segment once.
 
         Equivalent to ``{name: self.table(name) for name in names}``.
+
+        Parameters
+        ----------
+        *names : str
+            Table names (of :data:`collisio.events.schema.TABLES`).
+        cache : path-like, optional
+            A consolidated copy of all the tables (``.npz``, outside the store
+            folder, e.g. ``OUT/tables.npz``), keyed on :meth:`fingerprint`.  It
+            is read instead of the segments while the store is unchanged and
+            (re)written otherwise: a re-run reads one file, not every segment.
+            The values are the same either way.
         """
-        return {name: self._frame(name, cols) for name, cols in self._columns(names).items()}
+        return {name: self._frame(name, cols)
+                for name, cols in self._columns(names, cache).items()}
 
     def table(self, name: str):
         """One table as a :class:`pandas.DataFrame` (columns and units as in the schema).
