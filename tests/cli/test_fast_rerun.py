@@ -5,7 +5,8 @@
 - :class:`PlainDataset.to_netcdf` writes the file xarray writes (dims, variables,
   dtypes, attrs, CF coordinates, fill values, values), and xarray reads it back
   identical;
-- a re-run imports neither xarray, dask, distributed nor scipy.stats;
+- a re-run imports neither xarray, dask, distributed nor scipy, and reads the
+  store's tables from ``OUT/tables.npz``, not from the segments;
 - an unchanged re-run rewrites nothing; the dumps' diameter is remembered only
   for unchanged dumps.
 
@@ -27,12 +28,12 @@ import pytest
 import xarray as xr
 from click.testing import CliRunner
 from scipy import stats
-from scipy.special import ndtr
+from scipy.special import chdtri, ndtr
 
 from collisio.cli.main import cli
 from collisio.cli.pipeline import SUMMARY_NAME, known_dump_diameter
 from collisio.observables import PlainDataset, Window, analyze_plain
-from collisio.observables._special import chi2_upper_quantile, normal_cdf
+from collisio.observables._special import CHI2_QUANTILE_99, chi2_upper_quantile, normal_cdf
 from collisio.observables.kinematics import _ks_normal, _moment_shape
 from collisio.store import EventStore
 
@@ -75,10 +76,23 @@ def test_chi2_quantile_matches_scipy_stats():
         chi2_upper_quantile(1.0, 3)
 
 
+def test_chi2_table_is_chdtri_bit_for_bit():
+    assert len(CHI2_QUANTILE_99) == 64
+    for k in range(1, 65):
+        assert CHI2_QUANTILE_99[k - 1] == float(chdtri(k, 1.0 - 0.99)), k
+        assert chi2_upper_quantile(0.99, k) == CHI2_QUANTILE_99[k - 1]
+    assert chi2_upper_quantile(0.99, 65) == float(chdtri(65, 1.0 - 0.99))  # beyond: scipy
+
+
 def test_normal_cdf_matches_scipy_special():
     x = np.linspace(-12.0, 12.0, 24001)
     assert np.max(np.abs(normal_cdf(x) - ndtr(x))) <= 4.5e-16
+    r = np.random.default_rng(3).normal(scale=3.0, size=100_000)
+    assert np.max(np.abs(normal_cdf(r) - ndtr(r))) <= 2.3e-16  # 1 ulp of 1
     assert normal_cdf(np.array([0.0]))[0] == 0.5
+    edge = normal_cdf(np.array([np.nan, np.inf, -np.inf, -40.0, 40.0]))
+    assert np.isnan(edge[0]) and edge[1:].tolist() == [1.0, 0.0, 0.0, 1.0]
+    assert normal_cdf(np.empty(0)).shape == (0,)
 
 
 def test_block_average_decisions_match_the_scipy_criterion():
@@ -169,7 +183,7 @@ def test_plain_netcdf_refuses_bad_attrs(tmp_path):
         clash.to_netcdf(tmp_path / "clash.nc")
 
 
-def test_rerun_imports_no_xarray_dask_or_scipy(analyzed, tmp_path):
+def test_rerun_imports_no_xarray_dask_scipy_or_numba(analyzed, tmp_path):
     dump, out, _ = analyzed
     work = tmp_path / "out"
     shutil.copytree(out, work)
@@ -179,7 +193,7 @@ def test_rerun_imports_no_xarray_dask_or_scipy(analyzed, tmp_path):
         f"rc = main(['-q', 'analyze', {str(dump)!r}, '-o', {str(work)!r}, *{FLAGS!r},"
         " '--window-height', '0.002', '--json'])\n"
         "heavy = sorted(m for m in ('xarray', 'dask', 'distributed',"
-        " 'scipy.stats', 'matplotlib')"
+        " 'scipy', 'matplotlib', 'numba')"
         " if m in sys.modules)\n"
         "print(json.dumps({'rc': rc, 'heavy': heavy}), file=sys.stderr)\n"
     )
@@ -205,6 +219,32 @@ def test_rerun_equals_a_fresh_run(analyzed, tmp_path):
             xr.open_dataset(tmp_path / "fresh" / "observables.nc") as b:
         xr.testing.assert_identical(a.drop_attrs(), b.drop_attrs())
         assert a.sizes["lag"] == 40
+
+
+def test_rerun_reads_the_consolidated_tables_not_the_segments(analyzed, tmp_path,
+                                                              monkeypatch):
+    from collisio.cli.pipeline import TABLES_CACHE_NAME
+
+    dump, out, _ = analyzed
+    assert (out / TABLES_CACHE_NAME).is_file()  # written by the first run
+    work = tmp_path / "out"
+    shutil.copytree(out, work)  # another path: the cache is stale and rebuilt once
+    args = ["analyze", str(dump), "-o", str(work), *FLAGS, "--json"]
+    first = CliRunner().invoke(cli, [*args, "--window-height", "0.002"])
+    assert first.exit_code == 0, first.output
+
+    def _no_segments(self, names):
+        raise AssertionError("the segments were read")
+
+    monkeypatch.setattr(EventStore, "_read_segments", _no_segments)
+    again = CliRunner().invoke(cli, [*args, "--window-height", "0.0025"])
+    assert again.exit_code == 0, (again.output, again.exception)
+    monkeypatch.undo()
+    fresh = CliRunner().invoke(cli, ["analyze", str(dump), "-o", str(tmp_path / "fresh"),
+                                     *FLAGS, "--json", "--window-height", "0.0025"])
+    assert fresh.exit_code == 0
+    assert json.loads(again.stdout) == json.loads(fresh.stdout)
+    assert json.loads(again.stdout) != json.loads(first.stdout)  # the window did change
 
 
 def test_unchanged_rerun_rewrites_nothing(analyzed, tmp_path):

@@ -198,3 +198,62 @@ def test_open_refuses_foreign_folders_and_bad_modes(tmp_path):
     (tmp_path / "bad" / "manifest.json").write_text("{not json")
     with pytest.raises(StoreError, match="unreadable manifest"):
         EventStore.open(tmp_path / "bad")
+
+
+def test_consolidated_cache_is_the_segments_and_follows_the_store(tmp_path, reference,
+                                                                  monkeypatch):
+    path, cache = tmp_path / "c", tmp_path / "tables.npz"
+    frames = gas_frames(N_FRAMES, **GAS)
+    extract(frames[:23], path, **OPTS)
+    st = EventStore.open(path)
+    direct = st.tables(*TABLES)
+    cached = st.tables(*TABLES, cache=cache)  # cold: read from the segments, written
+    assert cache.is_file()
+    for name in TABLES:
+        pd.testing.assert_frame_equal(cached[name], direct[name], check_exact=True, obj=name)
+        assert cached[name].attrs == direct[name].attrs
+    with np.load(cache) as npz:
+        assert str(npz["key"]) == st.fingerprint()
+
+    def _no_segments(self, names):
+        raise AssertionError("the segments were read")
+
+    with monkeypatch.context() as m:
+        m.setattr(EventStore, "_read_segments", _no_segments)
+        warm = st.tables("exit", "flow", cache=cache)  # warm: only the cache is read
+        with pytest.raises(AssertionError, match="segments were read"):
+            st.tables("exit")  # (the patch is in force)
+    assert list(warm) == ["exit", "flow"]
+    for name in ("exit", "flow"):
+        pd.testing.assert_frame_equal(warm[name], direct[name], check_exact=True, obj=name)
+    # the store grows: the cache is stale, the tables are the grown store's
+    extract(frames, path, **OPTS)
+    grown = EventStore.open(path)
+    assert grown.fingerprint() != st.fingerprint()
+    after = grown.tables(*TABLES, cache=cache)
+    ref = tables(reference)
+    for name in TABLES:
+        pd.testing.assert_frame_equal(after[name], ref[name], check_exact=True, obj=name)
+    with np.load(cache) as npz:
+        assert str(npz["key"]) == grown.fingerprint()
+    # an unreadable cache is rebuilt; an unknown table is refused either way
+    cache.write_bytes(b"not a zip file")
+    again = grown.tables("contact_begin", cache=cache)["contact_begin"]
+    pd.testing.assert_frame_equal(again, ref["contact_begin"], check_exact=True)
+    with pytest.raises(StoreError, match="no table 'nope'"):
+        grown.tables("nope", cache=cache)
+    assert not [f for f in tmp_path.iterdir() if ".tmp-" in f.name]
+
+
+def test_fingerprint_changes_when_a_segment_file_changes(tmp_path):
+    path = tmp_path / "f"
+    extract(gas_frames(8, **GAS), path, **OPTS)
+    st = EventStore.open(path)
+    before = st.fingerprint()
+    seg = path / st.segments[0]["file"]
+    s = os.stat(seg)
+    os.utime(seg, ns=(s.st_atime_ns, s.st_mtime_ns + 10**9))
+    assert EventStore.open(path).fingerprint() != before
+    seg.unlink()
+    with pytest.raises(StoreError, match="missing"):
+        EventStore.open(path).fingerprint()
