@@ -239,6 +239,94 @@ def _strip_search(s0, s1, s2, sr, rr, order, start, c0a, c1a, c2a, n0, n1, n2, L
 
 
 @njit(cache=True, nogil=True)
+def _layer_search(s0, s1, s2, sr, rr, order, start, c2a, n1, n2, L1, w1, pa, pb, pd,
+                  pr):  # pragma: no cover - compiled
+    """:func:`_strip_search` for a grid of one layer along the first axis (quasi-2D).
+
+    The contract is :func:`_strip_search`'s, for ``n0 == 1``, a last axis that
+    does not wrap and no per-pair minimum image.  The half stencil is then two
+    strips: the forward part of the particle's own strip and the strip of
+    cells ``c2 - 1 .. c2 + 1`` in the next row (``d1 = +1``, wrapped when
+    ``w1``).  Rows are the outer loop, so the next row's base and image shift
+    are computed once per row, not once per particle and strip.
+    """
+    cap = pa.shape[0]
+    k = 0
+    for r in range(n1):
+        e1 = r + 1
+        h1 = 0.0
+        has_next = True
+        if e1 >= n1:
+            if w1 and n1 > 1:
+                e1 -= n1
+                h1 = L1
+            else:
+                has_next = False
+        base_own = r * n2
+        base_nx = e1 * n2
+        for ta in range(start[base_own], start[base_own + n2]):
+            c2 = c2a[ta]
+            xa = s0[ta]
+            ya = s1[ta]
+            za = s2[ta]
+            ra = sr[ta]
+            qa = rr[ta]
+            oa = order[ta]
+            ya_nx = ya - h1
+            lo_c = max(c2 - 1, 0)
+            hi_c = min(c2 + 1, n2 - 1) + 1
+            own1 = start[base_own + hi_c]
+            nx0 = start[base_nx + lo_c] if has_next else 0
+            nx1 = start[base_nx + hi_c] if has_next else 0
+            if k + (own1 - ta - 1) + (nx1 - nx0) <= cap:
+                # every candidate is written at k, k moves on for a pair only
+                for tb in range(ta + 1, own1):
+                    dx = s0[tb] - xa
+                    dy = s1[tb] - ya
+                    dz = s2[tb] - za
+                    cut = ra + sr[tb]
+                    d2 = dx * dx + dy * dy + dz * dz
+                    ob = order[tb]
+                    pa[k] = min(oa, ob)
+                    pb[k] = max(oa, ob)
+                    pd[k] = d2
+                    pr[k] = qa + rr[tb]
+                    k += d2 < cut * cut
+                for tb in range(nx0, nx1):
+                    dx = s0[tb] - xa
+                    dy = s1[tb] - ya_nx
+                    dz = s2[tb] - za
+                    cut = ra + sr[tb]
+                    d2 = dx * dx + dy * dy + dz * dz
+                    ob = order[tb]
+                    pa[k] = min(oa, ob)
+                    pb[k] = max(oa, ob)
+                    pd[k] = d2
+                    pr[k] = qa + rr[tb]
+                    k += d2 < cut * cut
+            else:  # near the end of the buffers: checked writes, then only counts
+                for part in range(2):
+                    t0 = ta + 1 if part == 0 else nx0
+                    t1 = own1 if part == 0 else nx1
+                    yb = ya if part == 0 else ya_nx
+                    for tb in range(t0, t1):
+                        dx = s0[tb] - xa
+                        dy = s1[tb] - yb
+                        dz = s2[tb] - za
+                        cut = ra + sr[tb]
+                        d2 = dx * dx + dy * dy + dz * dz
+                        if d2 < cut * cut:
+                            if k < cap:
+                                ob = order[tb]
+                                pa[k] = min(oa, ob)
+                                pb[k] = max(oa, ob)
+                                pd[k] = d2
+                                pr[k] = qa + rr[tb]
+                            k += 1
+    return k
+
+
+@njit(cache=True, nogil=True)
 def _contacts_kernel(pos, radius, lo, hi, periodic, margin, fws, iws, pws, dws, outi,
                      outf):  # pragma: no cover - compiled
     """Cell-list contact search; see :func:`find_contacts` for the contract.
@@ -353,8 +441,12 @@ def _contacts_kernel(pos, radius, lo, hi, periodic, margin, fws, iws, pws, dws, 
     pb = pws[cap: 2 * cap]
     pd = dws[:cap]
     pr = dws[cap: 2 * cap]
-    k = _strip_search(s0, s1, s2, sr, rr, order, start, c0a, c1a, c2a, n0, n1, n2, L0, L1, L2,
-                      w0, w1, w2, m0, m1, m2, pa, pb, pd, pr)
+    if n0 == 1 and not w2 and m0 == 0.0 and m1 == 0.0 and m2 == 0.0:
+        # one layer along the first axis (a quasi-2D system): two strips per particle
+        k = _layer_search(s0, s1, s2, sr, rr, order, start, c2a, n1, n2, L1, w1, pa, pb, pd, pr)
+    else:
+        k = _strip_search(s0, s1, s2, sr, rr, order, start, c0a, c1a, c2a, n0, n1, n2, L0, L1,
+                          L2, w0, w1, w2, m0, m1, m2, pa, pb, pd, pr)
     if k > cap:
         e = np.empty(0, dtype=np.int64)
         return e, e.copy(), np.empty(0), k

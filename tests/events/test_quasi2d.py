@@ -126,3 +126,16 @@ def test_workspace_reused_across_quasi2d_and_3d_frames():
         np.testing.assert_array_equal(got[0], want[0])
         np.testing.assert_array_equal(got[1], want[1])
         np.testing.assert_allclose(got[2], want[2], rtol=0, atol=1e-15)
+
+
+def test_quasi2d_pair_buffer_overflow_grows_and_agrees():
+    # margin 0.8 d: cut-off 1.8 d reaches the second neighbours, ~6 pairs per particle,
+    # beyond the first pair buffer (4n + 16): the search counts, the buffer grows, again
+    ws = ContactWorkspace()
+    ws.buffers(600)
+    first_cap = ws.pairs.shape[0] // 2  # the pair capacity of a first call
+    pos, r, box = _slab(5, 600, 1, 1.1 * D, (False, False, True), poly=False)
+    got = _assert_equal_to_brute_force(pos, r, box, (False, False, True), margin=0.8 * D,
+                                       workspace=ws)
+    assert len(got[0]) > first_cap
+    assert ws.pairs.shape[0] // 2 >= len(got[0])
