@@ -327,9 +327,12 @@ def _layer_search(s0, s1, s2, sr, rr, order, start, c2a, n1, n2, L1, w1, pa, pb,
 
 
 @njit(cache=True, nogil=True)
-def _contacts_kernel(pos, radius, lo, hi, periodic, margin, fws, iws, pws, dws, outi,
+def _contacts_kernel(pos, radius, lo, hi, periodic, margin, rmax, ext, fws, iws, pws, dws, outi,
                      outf):  # pragma: no cover - compiled
     """Cell-list contact search; see :func:`find_contacts` for the contract.
+
+    ``rmax`` (the largest radius, m, >= 0) and ``ext`` (2, 3: per-axis minimum
+    and maximum of the positions, m) come from :func:`_scan`.
 
     ``fws`` (>= 8N float64), ``iws`` (>= 13N + 131 int64), ``pws`` (pair
     buffer, 2 * capacity int64) and ``dws`` (2 * capacity float64) are caller-owned
@@ -340,10 +343,6 @@ def _contacts_kernel(pos, radius, lo, hi, periodic, margin, fws, iws, pws, dws, 
     must call again with buffers for ``k`` pairs.
     """
     n = pos.shape[0]
-    rmax = 0.0
-    for i in range(n):
-        if radius[i] > rmax:
-            rmax = radius[i]
     cutmax = 2.0 * rmax + margin
     if cutmax <= 0.0:
         cutmax = 1.0
@@ -357,14 +356,8 @@ def _contacts_kernel(pos, radius, lo, hi, periodic, margin, fws, iws, pws, dws, 
             origin[a] = lo[a]
             length[a] = hi[a] - lo[a]
         elif n > 0:
-            mn = pos[0, a]
-            mx = pos[0, a]
-            for i in range(n):
-                v = pos[i, a]
-                mn = min(mn, v)
-                mx = max(mx, v)
-            origin[a] = mn
-            length[a] = mx - mn
+            origin[a] = ext[0, a]
+            length[a] = ext[1, a] - ext[0, a]
         ncell[a] = max(int(np.floor(length[a] / cutmax)), 1)
     while ncell[0] * ncell[1] * ncell[2] > 2 * n + 64:  # keep memory O(N)
         for a in range(3):
@@ -493,7 +486,11 @@ def _sort_pairs(pa, pb, pd, pr, k, n, ii, jj, dd, rs, fill):  # pragma: no cover
 
 @njit(cache=True, nogil=True)
 def _pair_geometry(w, radius, ii, jj, lo, length, periodic, ov, cp, nv):  # pragma: no cover
-    """Overlap, contact point (midpoint between the surfaces) and unit normal of each pair."""
+    """Overlap, contact point (midpoint between the surfaces) and unit normal of each pair.
+
+    ``ov`` may be empty (shape (0,)): the overlaps are then not written.
+    """
+    want_ov = ov.shape[0] > 0
     px = periodic[0]
     py = periodic[1]
     pz = periodic[2]
@@ -516,7 +513,8 @@ def _pair_geometry(w, radius, ii, jj, lo, length, periodic, ov, cp, nv):  # prag
         if pz:
             dz -= np.rint(dz * iz) * lz
         dist = np.sqrt(dx * dx + dy * dy + dz * dz)
-        ov[p] = radius[i] + radius[j] - dist
+        if want_ov:
+            ov[p] = radius[i] + radius[j] - dist
         inv = 1.0 / dist if dist > 0.0 else 0.0
         s = 0.5 * (radius[i] - radius[j] + dist)
         nx = dx * inv
@@ -552,7 +550,7 @@ def _begin_kernel(w, radius, lo, length, periodic, ids, ci, cj, ov, b, vx, vy, v
     for t in range(nb):
         bi[t] = ci[b[t]]
         bj[t] = cj[b[t]]
-    dummy = np.empty(nb)
+    dummy = np.empty(0)
     nv = np.empty((nb, 3))
     _pair_geometry(w, radius, bi, bj, lo, length, periodic, dummy, cp, nv)
     for t in range(nb):
@@ -633,15 +631,23 @@ def begin_columns(positions: np.ndarray, radius: np.ndarray, box: np.ndarray,
 
 
 @njit(cache=True, nogil=True)
-def _scan(pos, rad):  # pragma: no cover - compiled
-    """One pass: (all finite, min radius, max radius)."""
+def _scan(pos, rad, ext):  # pragma: no cover - compiled
+    """One pass: (all finite, min radius, max radius); ``ext`` (2, 3) gets the
+    per-axis minimum and maximum of the positions (unchanged when N = 0)."""
     ok = True
     rmin = np.inf
     rmax = 0.0
+    if pos.shape[0] > 0:
+        for a in range(3):
+            ext[0, a] = pos[0, a]
+            ext[1, a] = pos[0, a]
     for i in range(pos.shape[0]):
         for a in range(3):
-            if not np.isfinite(pos[i, a]):
+            v = pos[i, a]
+            if not np.isfinite(v):
                 ok = False
+            ext[0, a] = min(ext[0, a], v)
+            ext[1, a] = max(ext[1, a], v)
         r = rad[i]
         if not np.isfinite(r):
             ok = False
@@ -1066,7 +1072,8 @@ def find_contacts(
         raise ParameterError(f"radius must have shape ({pos.shape[0]},), got {rad.shape}")
     if margin < 0 or not np.isfinite(margin):
         raise ParameterError(f"margin must be finite and >= 0, got {margin}")
-    finite, rmin, rmax = _scan(pos, rad)
+    ext = np.zeros((2, 3))
+    finite, rmin, rmax = _scan(pos, rad, ext)
     if not finite:
         raise ParameterError("positions or radii contain NaN or inf")
     if rad.size and rmin < 0:
@@ -1087,8 +1094,8 @@ def find_contacts(
     ws = workspace if workspace is not None else ContactWorkspace()
     fws, iws = ws.buffers(pos.shape[0])
     while True:
-        i, j, ov, k = _contacts_kernel(pos, rad, lo, hi, per, float(margin), fws, iws,
-                                       ws.pairs, ws.dist2, ws.out_i8, ws.out_f8)
+        i, j, ov, k = _contacts_kernel(pos, rad, lo, hi, per, float(margin), float(rmax), ext,
+                                       fws, iws, ws.pairs, ws.dist2, ws.out_i8, ws.out_f8)
         if k <= ws.pairs.shape[0] // 2:
             break
         ws.grow_pairs(k)
@@ -1104,7 +1111,7 @@ def _geometry(pos, rad, lo, hi, per, i, j):
     m = i.shape[0]
     cp = np.empty((m, 3))
     nv = np.empty((m, 3))
-    ov = np.empty(m)
+    ov = np.empty(0)  # the overlaps are known: not written again
     # minimum images and the wrap of the contact point into the box are done per pair,
     # so unwrapped positions need no copy
     _pair_geometry(pos, rad, i, j, lo, hi - lo, per, ov, cp, nv)
