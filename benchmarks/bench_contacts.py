@@ -8,7 +8,8 @@ radius; all times are wall-clock minima over repeats, on one core.
 Methods (particle-frames/s = particles x frames / s):
 
 * ``collisio``: :func:`collisio.events.find_contacts` (cell list, numba, one
-  core, a work-array ``ContactWorkspace`` reused across frames as the
+  core; the slab is thinner than two cut-offs, so the grid has one layer along
+  y and the quasi-2D search runs, a work-array ``ContactWorkspace`` reused across frames as the
   extractor does) -> sorted (i, j) + overlap + contact point + normal, then the
   int64 pair keys (:func:`collisio.events.kernels.row_pair_keys`); and the
   same with ``geometry=False`` (sorted pairs + overlaps + keys, what the

@@ -10,6 +10,14 @@ A contact is a pair of spheres with ``|x_i - x_j| < r_i + r_j``; along a
 periodic axis the displacement is the minimum image.  Pairs are identified by
 an int64 *key* ``id_i * 2**32 + id_j`` with ``id_i < id_j``, so that sorting by
 key is sorting by ``(id_i, id_j)``.
+
+The cell grid is chosen per frame from the data: cells at least one cut-off
+wide, so an axis along which the particles (or a periodic box) span less than
+two cut-offs gets a single cell layer.  A quasi-2D silo slab (1.1 d deep) thus
+gets a 2D grid, searched by :func:`_layer_search` (a half stencil of two strips
+per particle: the forward part of its own, and three cells of the next row);
+other grids use the 3D half stencil of :func:`_strip_search`.  Both give the
+same pairs, in the same order, as the brute-force twin in the tests.
 """
 
 from __future__ import annotations
@@ -467,11 +475,11 @@ def _sort_pairs(pa, pb, pd, pr, k, n, ii, jj, dd, rs, fill):  # pragma: no cover
     for p in range(k):
         oa = pa[p]
         t = fill[oa]
-        ii[t] = oa
         jj[t] = pb[p]
         dd[t] = pr[p] - np.sqrt(pd[p])
         fill[oa] = t + 1
     for i in range(n):
+        ii[rs[i]: rs[i + 1]] = i
         for p in range(rs[i] + 1, rs[i + 1]):
             tj = jj[p]
             td = dd[p]
