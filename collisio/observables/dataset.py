@@ -44,6 +44,11 @@ __all__ = ["analyze", "analyze_plain", "analyze_tables", "analyze_tables_plain",
 
 #: The store tables the observables read.
 TABLES = ("contact_begin", "contact_end", "exit", "flow", "frames", "samples")
+#: The columns the observables read of the two big tables (the others are read whole).
+COLUMNS_USED = {
+    "contact_begin": ("step", "i", "j", "cx", "cz", "flags"),
+    "contact_end": ("i", "j", "begin_step", "duration"),
+}
 
 #: Keys of :func:`collisio.observables.summary` (the CLI ``--json`` keys), besides ``warnings``.
 SUMMARY_KEYS = (
@@ -669,8 +674,8 @@ def analyze_plain(
     """
     tables: dict[str, pd.DataFrame] = {}
     if hasattr(store, "tables"):  # an EventStore: every segment is opened once
-        tables = (store.tables(*TABLES) if tables_cache is None
-                  else store.tables(*TABLES, cache=tables_cache))
+        # only the columns the observables read of the contact tables (40 % of them)
+        tables = store.tables(*TABLES, cache=tables_cache, columns=COLUMNS_USED)
     else:  # any object with .table(name) and .attrs
         for name in TABLES:
             try:

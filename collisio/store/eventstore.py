@@ -61,14 +61,16 @@ def _atomic_write_bytes(path: Path, data: bytes) -> None:
     _fsync_dir(path.parent)
 
 
-def _load_consolidated(path: Path, key: str,
-                       names: tuple[str, ...]) -> dict[str, dict[str, np.ndarray]] | None:
-    """The tables ``names`` from a consolidated ``.npz`` written with ``key``, else None."""
+def _load_consolidated(path: Path, key: str, selection: dict[str, tuple[str, ...]]
+                       ) -> dict[str, dict[str, np.ndarray]] | None:
+    """The columns ``selection`` (table -> columns) of a consolidated ``.npz`` written with
+    ``key``, else None."""
     try:
         with np.load(path, allow_pickle=False) as npz:
             if str(npz["key"]) != key:
                 return None
-            return {name: {c: npz[f"{name}.{c}"] for c, *_ in TABLES[name]} for name in names}
+            return {name: {c: npz[f"{name}.{c}"] for c in cols}
+                    for name, cols in selection.items()}
     except (OSError, ValueError, KeyError, EOFError):  # missing, truncated, other schema
         return None
 
@@ -218,19 +220,38 @@ class EventStore:
         """True when nothing has been committed."""
         return not self._manifest["segments"]
 
-    def _check_names(self, names: tuple[str, ...]) -> None:
-        for name in names:
+    def _selection(self, names: tuple[str, ...], columns: dict[str, Any] | None
+                   ) -> dict[str, tuple[str, ...]]:
+        """table -> the columns to read (all of the schema's unless ``columns`` names some)."""
+        columns = dict(columns or {})
+        for name in (*names, *columns):
             if name not in TABLES:
                 raise StoreError(f"{self.path}: no table {name!r}; tables are "
                                  f"{', '.join(TABLES)}")
+        out = {}
+        for name in names:
+            schema = [c for c, *_ in TABLES[name]]
+            wanted = columns.get(name)
+            if wanted is None:
+                out[name] = tuple(schema)
+                continue
+            unknown = sorted(set(wanted) - set(schema))
+            if unknown:
+                raise StoreError(f"{self.path}: table {name!r} has no column(s) {unknown}; "
+                                 f"its columns are {', '.join(schema)}")
+            out[name] = tuple(c for c in schema if c in set(wanted))
+        return out
 
-    def _read_segments(self, names: tuple[str, ...]) -> dict[str, dict[str, np.ndarray]]:
-        """The columns of several tables from the segments, opening each segment file once."""
+    def _read_segments(self, selection: dict[str, tuple[str, ...]]
+                       ) -> dict[str, dict[str, np.ndarray]]:
+        """The columns ``selection`` (table -> columns) from the segments, opening each
+        segment file once."""
         import netCDF4
 
-        parts = {name: {c: [] for c, *_ in TABLES[name]} for name in names}
+        dtypes = {name: {c: dt for c, dt, *_ in TABLES[name]} for name in selection}
+        parts = {name: {c: [] for c in cols} for name, cols in selection.items()}
         for seg in self._manifest["segments"]:
-            wanted = [name for name in names if seg["rows"].get(name)]
+            wanted = [name for name in selection if seg["rows"].get(name)]
             if not wanted:
                 continue
             f = self.path / seg["file"]
@@ -245,10 +266,9 @@ class EventStore:
             except (OSError, KeyError) as exc:
                 raise StoreError(f"{f}: segment listed in the manifest is missing or corrupt "
                                  f"({exc}); delete the store and analyze again") from None
-        return {name: {c: (np.concatenate(v) if v else np.empty(0, dtype=dt))
-                       for (c, dt, _, _), v in zip(TABLES[name], parts[name].values(),
-                                                  strict=True)}
-                for name in names}
+        return {name: {c: (np.concatenate(v) if v else np.empty(0, dtype=dtypes[name][c]))
+                       for c, v in cols.items()}
+                for name, cols in parts.items()}
 
     def fingerprint(self) -> str:
         """What the committed tables depend on, as a JSON string.
@@ -277,27 +297,29 @@ class EventStore:
                           sort_keys=True)
 
     def _columns(self, names: tuple[str, ...],
-                 cache: str | os.PathLike[str] | None = None) -> dict[str, dict[str, np.ndarray]]:
-        """The columns of several tables, from ``cache`` when it is of this very store state.
+                 cache: str | os.PathLike[str] | None = None,
+                 columns: dict[str, Any] | None = None) -> dict[str, dict[str, np.ndarray]]:
+        """Columns of several tables, from ``cache`` when it is of this very store state.
 
         Without ``cache``, each segment file is opened once.  With it, an
-        ``.npz`` file holding every table's columns and :meth:`fingerprint`:
+        ``.npz`` file holding every column of every table and :meth:`fingerprint`:
         read when the fingerprint matches, else (missing, stale or unreadable)
         rebuilt from the segments.  A cache that cannot be written is skipped.
         """
-        self._check_names(names)
+        selection = self._selection(names, columns)
         if cache is None:
-            return self._read_segments(names)
+            return self._read_segments(selection)
         cache = Path(cache)
         key = self.fingerprint()
-        cols = _load_consolidated(cache, key, names)
+        cols = _load_consolidated(cache, key, selection)
         if cols is None:
-            cols = self._read_segments(tuple(TABLES))
-            _save_consolidated(cache, key, cols)
-        return {name: cols[name] for name in names}
+            every = self._read_segments({n: tuple(c for c, *_ in t) for n, t in TABLES.items()})
+            _save_consolidated(cache, key, every)
+            cols = {name: {c: every[name][c] for c in cs} for name, cs in selection.items()}
+        return cols
 
-    def tables(self, *names: str,
-               cache: str | os.PathLike[str] | None = None) -> dict[str, Any]:
+    def tables(self, *names: str, cache: str | os.PathLike[str] | None = None,
+               columns: dict[str, Any] | None = None) -> dict[str, Any]:
         """Several tables as :class:`pandas.DataFrame` s, reading each segment once.
 
         Equivalent to ``{name: self.table(name) for name in names}``.
@@ -312,9 +334,17 @@ class EventStore:
             is read instead of the segments while the store is unchanged and
             (re)written otherwise: a re-run reads one file, not every segment.
             The values are the same either way.
+        columns : dict of str to sequence of str, optional
+            table -> the columns to read (in schema order); tables not named are
+            read whole.  ``flow`` needs ``kind`` and ``source`` for their names.
+
+        Raises
+        ------
+        StoreError
+            For an unknown table or column.
         """
         return {name: self._frame(name, cols)
-                for name, cols in self._columns(names, cache).items()}
+                for name, cols in self._columns(names, cache, columns).items()}
 
     def table(self, name: str):
         """One table as a :class:`pandas.DataFrame` (columns and units as in the schema).
@@ -328,11 +358,11 @@ class EventStore:
         import pandas as pd
 
         df = pd.DataFrame(cols)
-        if name == "flow":
+        if name == "flow" and {"kind", "source"} <= set(cols):
             df["kind"] = np.asarray(FLOW_KINDS, dtype=object)[cols["kind"].astype(np.int64)]
             df["source"] = np.asarray(FLOW_SOURCES, dtype=object)[
                 cols["source"].astype(np.int64)]
-        df.attrs["units"] = {c: u for c, _, u, _ in TABLES[name]}
+        df.attrs["units"] = {c: u for c, _, u, _ in TABLES[name] if c in cols}
         return df
 
     def to_xarray(self):

@@ -301,3 +301,22 @@ def test_wall_forces_are_cached_while_the_wall_dumps_are_unchanged(tmp_path, mon
     other = {**sidecar, "stages": {**(sidecar.get("stages") or {}), "open_step": 1}}
     with pytest.raises(AssertionError, match="parsed again"):
         _wall_forces(other, cache)  # another first step: the cache does not apply
+
+
+def test_projection_of_the_used_columns_equals_that_of_whole_tables(analyzed):
+    from collisio.observables import TABLES, analyze_tables_plain
+
+    _, out, _ = analyzed
+    kw = {"window": Window(), "outlet_width": 0.003, "outlet_center_x": 0.005, "base_z": 0.0,
+          "density": 2500.0, "dt": 1e-5, "friction": 0.5}
+    with EventStore.open(out / "events") as st:
+        used = analyze_plain(st, **kw)
+        whole = analyze_tables_plain(st.tables(*TABLES), dict(st.attrs), **kw)
+    assert list(used.data_vars) == list(whole.data_vars)
+    assert float(used["collisions_in_window"].values) > 0
+    for name in [*used.data_vars, *used.coords]:
+        a, b = used[name], whole[name]
+        assert a.dims == b.dims and a.attrs == b.attrs, name
+        assert np.array_equal(a.values, b.values, equal_nan=a.values.dtype.kind == "f"), name
+    assert {k: v for k, v in used.attrs.items() if k != "created"} == \
+        {k: v for k, v in whole.attrs.items() if k != "created"}

@@ -257,3 +257,23 @@ def test_fingerprint_changes_when_a_segment_file_changes(tmp_path):
     seg.unlink()
     with pytest.raises(StoreError, match="missing"):
         EventStore.open(path).fingerprint()
+
+
+def test_selected_columns_are_the_full_tables_columns(tmp_path, reference):
+    st = EventStore.open(reference)
+    full = st.tables(*TABLES)
+    pick = {"contact_begin": ("cz", "step", "i"), "flow": ("step",)}
+    cache = tmp_path / "t.npz"
+    for source in (None, cache, cache):  # the segments, a cold cache, a warm cache
+        some = st.tables("contact_begin", "flow", "exit", cache=source, columns=pick)
+        assert list(some["contact_begin"].columns) == ["step", "i", "cz"]  # schema order
+        pd.testing.assert_frame_equal(some["contact_begin"],
+                                      full["contact_begin"][["step", "i", "cz"]],
+                                      check_exact=True)
+        assert some["contact_begin"].attrs["units"] == {"step": "1", "i": "1", "cz": "m"}
+        assert list(some["flow"].columns) == ["step"]
+        pd.testing.assert_frame_equal(some["exit"], full["exit"], check_exact=True)
+    with pytest.raises(StoreError, match=r"table 'exit' has no column\(s\) \['nope'\]"):
+        st.tables("exit", columns={"exit": ("x", "nope")})
+    with pytest.raises(StoreError, match="no table 'nada'"):
+        st.tables("exit", columns={"nada": ("x",)})
