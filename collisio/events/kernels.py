@@ -398,6 +398,12 @@ def _contacts_kernel(pos, radius, lo, hi, periodic, margin, rmax, ext, fws, iws,
             perm[q] = a
             q += 1
     perm[2] = last
+    if ncell[perm[1]] == 1 and ncell[perm[0]] > 1:
+        # a single layer goes first, so that a quasi-2D grid (one layer along any
+        # axis) takes the two-strip search
+        t = perm[0]
+        perm[0] = perm[1]
+        perm[1] = t
     # Wrapped coordinates, cell of each particle, counting sort by cell.
     w = fws[: 3 * n].reshape((n, 3))
     cell = iws[:n]
