@@ -110,8 +110,8 @@ def write_reproduction(root: str | os.PathLike[str], doc: str | os.PathLike[str]
     (root / "table1.json").write_text(json.dumps({"rows": rows}, indent=2) + "\n")
     figs = save_figures(combined, figures, formats=("png",), dpi=110, fits=plot_fits(combined))
     cross = crossover_fits(combined)
-    tails = _tail_exponents(paths)
-    cases = _case_rows(paths)
+    cases = _case_rows(paths)  # sorted by (mu, dt, D)
+    tails = _tail_exponents([root / "results" / f"{c['name']}.nc" for c in cases])
 
     rel = os.path.relpath(figures, doc.parent)
     lines = [
