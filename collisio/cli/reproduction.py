@@ -182,7 +182,12 @@ def write_reproduction(root: str | os.PathLike[str], doc: str | os.PathLike[str]
     lines += ["", "## Time-lag tail exponents (window-wide lags, maximum likelihood)", "",
               "| case | α | tail points |", "| --- | --- | --- |"]
     lines += [f"| {n} | {_fmt(a, e)} | {k} |" for n, a, e, k in tails]
-    lines += ["", "Paper: the PDF falls roughly as ΔT⁻².", "", "## Figures", ""]
+    lines += ["", "Paper: the PDF falls roughly as ΔT⁻² (a guide to the eye over the middle "
+              "decades of Fig. 7a). The maximum-likelihood fit (Clauset-style choice of the "
+              "tail's start x_min) instead takes the part of the PDF that is best described by "
+              "a power law; for large D that is the far tail, where many collisions per second "
+              "make long lags exponentially rare, so α grows with D. Fig. 7 below shows the "
+              "slope −2 guide beside the PDFs.", "", "## Figures", ""]
     for f in figs:
         lines.append(f"![{f.stem}]({rel}/{f.name})")
     lines += ["", "## Differences from the paper", "",
