@@ -26,7 +26,7 @@ from collections import deque
 from collections.abc import Iterable, Iterator, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
-from typing import BinaryIO, overload
+from typing import Any, BinaryIO, overload
 
 import numpy as np
 
@@ -46,6 +46,21 @@ __all__ = ["DumpTrajectory", "DumpWarning", "expand_paths", "open_dump"]
 
 class DumpWarning(UserWarning):
     """A dump was damaged but could be read (restart duplicates, truncated last frame)."""
+
+
+def _with_dump_errors(it: Iterator[Any], path: str) -> Iterator[Any]:
+    """Yield from ``it``, turning the parsers' header/body errors into ``DumpFormatError``."""
+    while True:
+        try:
+            item = next(it)
+        except StopIteration:
+            return
+        except HeaderAt as e:
+            line = line_of(path, e.offset) + e.error.rel_line
+            raise DumpFormatError(path, line, e.error.message) from None
+        except BodyError as e:
+            raise DumpFormatError(path, line_of(path, e.pos), e.message) from None
+        yield item
 
 
 @dataclass(frozen=True, slots=True)
@@ -197,17 +212,7 @@ class DumpTrajectory(Sequence[Frame]):
 
     def _parsed_items(self, f: BinaryIO, path: str) -> Iterator[tuple]:
         """(offset, header, ParsedTable, truncated) from the single-pass parser."""
-        it = stream_parsed(f)
-        while True:
-            try:
-                item = next(it)
-            except StopIteration:
-                return
-            except HeaderAt as e:
-                line = line_of(path, e.offset) + e.error.rel_line
-                raise DumpFormatError(path, line, e.error.message) from None
-            except BodyError as e:
-                raise DumpFormatError(path, line_of(path, e.pos), e.message) from None
+        for item in _with_dump_errors(stream_parsed(f), path):
             yield item.offset, item.header, item.table, item.truncated
 
     def _parallel_items(self, k: int, threads: int) -> Iterator[tuple]:
@@ -224,18 +229,7 @@ class DumpTrajectory(Sequence[Frame]):
             except BodyError as e:
                 return BodyError(item.offset + e.pos, e.message, e.truncated)
 
-        it = parallel_items(path, threads, build)
-        while True:
-            try:
-                item = next(it)
-            except StopIteration:
-                return
-            except HeaderAt as e:
-                line = line_of(path, e.offset) + e.error.rel_line
-                raise DumpFormatError(path, line, e.error.message) from None
-            except BodyError as e:
-                raise DumpFormatError(path, line_of(path, e.pos), e.message) from None
-            yield item
+        yield from _with_dump_errors(parallel_items(path, threads, build), path)
 
     def _items(self, k: int, mode: str, threads: int = 1) -> Iterator[tuple]:
         path = self.files[k]
