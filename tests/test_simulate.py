@@ -116,6 +116,25 @@ def test_grain_number_is_conserved_through_reintroduction(run) -> None:
     assert wrapped, "no grain was re-introduced at the top"
 
 
+def test_exit_counter_equals_the_wraps_seen_in_the_sparse_dump(run) -> None:
+    """``n_exited`` (minus the z image-flag sum) counts every re-introduction, exactly."""
+    e, info = run["energy"], run["info"]
+    assert info["dumps"]["energy"]["columns"][-1] == "n_exited"
+    n_exit = dict(zip(e[:, 0].astype(int), e[:, 5].astype(int), strict=True))
+    assert np.all(np.diff(e[:, 5]) >= 0)
+    assert n_exit[info["stages"]["open_step"]] == 0
+    frames = _frames(run["dir"] / "sparse.dump.gz")
+    (_, _), (_, _), (zlo, zhi) = info["geometry"]["box"]
+    height = zhi - zlo
+    checked = 0
+    for (s0, rows0), (s1, rows1) in zip(frames, frames[1:], strict=False):
+        z0 = {r[0]: float(r[4]) for r in rows0}
+        wraps = sum(float(r[4]) - z0[r[0]] > height / 2 for r in rows1)
+        assert n_exit[s1] - n_exit[s0] == wraps, (s0, s1)
+        checked += wraps
+    assert checked >= 10
+
+
 def test_grains_leave_only_after_the_outlet_opens(run) -> None:
     e, open_step = run["energy"], run["info"]["stages"]["open_step"]
     before, after = e[e[:, 0] <= open_step], e[e[:, 0] > open_step]

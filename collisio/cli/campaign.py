@@ -41,7 +41,7 @@ import click
 from collisio.errors import ParameterError
 
 __all__ = ["Case", "paper_grid", "quick_grid", "case_params", "run_case", "run_campaign",
-           "command"]
+           "discharge_dataset", "command"]
 
 log = logging.getLogger(__name__)
 
@@ -251,7 +251,7 @@ def _run_case_locked(case: Case, root: Path, result: Path, case_dir: Path, *, si
     if analysis.exists():
         shutil.rmtree(analysis)  # always from scratch: a result must not mix code versions
     res = analyze_run(dumps, analysis, rp)
-    ds = res.dataset
+    ds = res.dataset.merge(discharge_dataset(side, run_dir))
     ds.attrs["campaign_case"] = case.name
     ds.attrs["campaign_size"] = size
     _write_result(ds, result)
@@ -263,6 +263,61 @@ def _run_case_locked(case: Case, root: Path, result: Path, case_dir: Path, *, si
         shutil.rmtree(case_dir)
     return {"case": case.name, "status": status, "result": str(result),
             "seconds": time.perf_counter() - t0, "summary": res.summary}
+
+
+def discharge_dataset(side: dict[str, Any], run_dir: Path) -> Any:
+    """Avalanches over the whole discharge of a run (opening to end), as a Dataset.
+
+    Parameters
+    ----------
+    side : dict
+        The run's sidecar (``run.json``): its ``stages``, ``clogs``, ``dt`` and
+        ``dumps.energy``.
+    run_dir : Path
+        The run folder holding the energy series.
+
+    Returns
+    -------
+    xarray.Dataset
+        Variables with the prefix ``discharge_`` (dim ``discharge_avalanche``);
+        see :func:`collisio.observables.discharge.discharge_avalanches` for
+        the definitions.  Sizes are NaN for runs of decks older than the exit
+        counter (``n_exited``).
+    """
+    import xarray as xr
+
+    from collisio.observables.discharge import discharge_avalanches
+    from collisio.readers.series import read_print_series
+
+    stages = side["stages"]
+    files = side.get("dumps", {}).get("energy", {}).get("files", [])
+    series = read_print_series(run_dir / files[0]) if files else {}
+    counter = series.get("n_exited")
+    clogs = side.get("clogs", [])
+    av = discharge_avalanches(
+        int(stages["open_step"]), int(stages["record_end_step"]), float(side["dt"]),
+        [c["detected_step"] for c in clogs], [c["n_moved"] for c in clogs],
+        series.get("step") if counter is not None else None, counter)
+    dim = ("discharge_avalanche",)
+    how = ("exits between consecutive clog detections, arch grains included"
+           if av["has_counter"] else "unknown: the run's deck had no exit counter")
+    return xr.Dataset({
+        "discharge_avalanche_size": (dim, av["size"], {"units": "1", "long_name": how}),
+        "discharge_avalanche_duration": (dim, av["duration"], {
+            "units": "s", "long_name": "time between consecutive clog detections"}),
+        "discharge_avalanche_arch_size": (dim, av["arch_size"], {
+            "units": "1", "long_name": "grains of the arch removed at the avalanche's start"}),
+        "discharge_avalanche_start_step": (dim, av["start_step"], {
+            "units": "1", "long_name": "step of the clog detection that starts it"}),
+        "discharge_n_clogs": ((), av["n_clogs"], {
+            "units": "1", "long_name": "clogs detected from the opening to the end"}),
+        "discharge_time": ((), av["discharge_time"], {
+            "units": "s", "long_name": "time from the opening to the end of the run"}),
+        "discharge_n_exited": ((), av["n_exited_total"], {
+            "units": "1", "long_name": "grains out from the opening to the end"}),
+        "discharge_initial_size": ((), av["initial_size"], {
+            "units": "1", "long_name": "grains out before the first clog (censored)"}),
+    }, attrs={"discharge_definition": "collisio.observables.discharge (docs/observables.md)"})
 
 
 def run_campaign(cases: Iterable[Case], root: str | os.PathLike[str], *, size: str = "paper",

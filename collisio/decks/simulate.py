@@ -525,7 +525,11 @@ def _finish(p: SiloParams, out: Path, files: DeckFiles, state: _RunState, cmd: l
                                  "opposite force)"},
             "energy": {"files": [files.energy], "interval": p.energy_every,
                        "columns": ["step", "natoms", "ke_translational", "ke_rotational",
-                                   "n_below_base"], "units": "J"},
+                                   "n_below_base", "n_exited"], "units": "J",
+                       "meaning": "n_below_base: grains below the base now; n_exited: "
+                                  "cumulative grains that fell through the outlet and were "
+                                  "re-introduced at the top (minus the sum of z image "
+                                  "flags, exact)"},
         },
         "stages": {
             "fill_end_step": int(mk["FILLED"][0]), "settle_step": int(mk["SETTLED"][0]),

@@ -4,6 +4,7 @@
 - :func:`open_local_dump` -> :class:`LocalDumpTrajectory` of :class:`LocalFrame`
   (``dump local`` of ``compute pair/gran/local``),
 - :func:`write_dump`, a ``dump custom`` writer,
+- :func:`read_print_series`, a ``fix print`` series (the deck's ``energy.txt``),
 - ``collisio.readers.mda`` (import it to register the MDAnalysis ``"LIGGGHTS"``
   format) and the xarray backend ``engine="liggghts"``.
 
@@ -23,6 +24,7 @@ __all__ = [
     "LocalFrame",
     "open_dump",
     "open_local_dump",
+    "read_print_series",
     "write_dump",
 ]
 
@@ -35,6 +37,7 @@ _WHERE = {
     "LocalFrame": "local",
     "open_local_dump": "local",
     "write_dump": "writer",
+    "read_print_series": "series",
 }
 
 

@@ -48,6 +48,13 @@ def test_run_case_then_skip_then_clean_restart(tmp_path, liggghts_bin) -> None:
     assert ds.attrs["campaign_case"] == case.name
     assert int(ds["n_frames"]) == 1001  # every step of the 1000-step record
     assert 0.3 < float(ds["phi"]) < 0.85
+    # avalanches over the whole discharge, from the deck's exact exit counter
+    assert float(ds["discharge_time"]) == pytest.approx(11_000 * 1e-5)
+    n_out = float(ds["discharge_n_exited"])
+    assert n_out >= float(ds["n_exits_vc"]) > 0  # the record is part of the discharge
+    sizes = ds["discharge_avalanche_size"].values
+    assert sizes.size == max(int(ds["discharge_n_clogs"]) - 1, 0)
+    assert float(ds["discharge_initial_size"]) + sizes.sum() <= n_out
     ds.close()
     meta = json.loads((root / "results" / f"{case.name}.json").read_text())
     assert meta["summary"]["n_frames"] == 1001
