@@ -20,7 +20,7 @@ Usage::
 
     python benchmarks/bench_extract.py [--dump benchmarks/data/silo_10000_g.liggghts]
                                        [--frames N] [--threads 1] [--repeat 3]
-                                       [--prefetch 0]
+                                       [--prefetch 4]
 """
 
 from __future__ import annotations
@@ -97,7 +97,7 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--frames", type=int, default=None, help="first N frames only")
     ap.add_argument("--threads", type=int, default=1, help="reader parse threads")
     ap.add_argument("--repeat", type=int, default=3, help="interleaved rounds")
-    ap.add_argument("--prefetch", type=int, default=0,
+    ap.add_argument("--prefetch", type=int, default=4,
                     help="also time extract(prefetch=N): parse N frames ahead in a thread")
     args = ap.parse_args(argv)
     if not args.dump.exists():

@@ -56,7 +56,7 @@ def extract(
     segment_frames: int = DEFAULT_SEGMENT_FRAMES,
     inputs: list[dict[str, Any]] | None = None,
     progress: Callable[[int, int | None], None] | None = None,
-    prefetch: int = 0,
+    prefetch: int | None = None,
 ) -> dict[str, Any]:
     """Extract the event tables of a frame stream into a store.
 
@@ -101,10 +101,13 @@ def extract(
         Input files (``path``, ``size``) recorded in the attrs.
     progress : callable, optional
         Called as ``progress(frames_done, frames_total_or_None)`` after each frame.
-    prefetch : int
-        Frames read ahead in a worker thread (0, the default: read in the
-        calling thread).  Measured on the 2-core test machine under load it
-        gave no gain; it can help where a core is free.
+    prefetch : int, optional
+        Frames read ahead in a worker thread (0: read in the calling thread).
+        The default (None) reads 4 frames ahead when this process may use more
+        than one core: on the 10k x 200 benchmark dump it cuts the whole
+        extraction from 1.15 s to 0.91 s on two free cores
+        (``benchmarks/bench_extract.py --prefetch 4``).  Results are identical
+        either way.
 
     Returns
     -------
@@ -237,6 +240,8 @@ def _extract(frames, st, *, dt, geometry, material, sidecar, correction, precisi
           else EventExtractor.from_state(config, state))
     total = len(frames) - skipped if hasattr(frames, "__len__") else None
     n_before = ex.n_frames
+    if prefetch is None:
+        prefetch = 4 if len(os.sched_getaffinity(0)) > 1 else 0
     ahead = _prefetched(it, prefetch) if prefetch > 0 else it
     try:
         _loop(itertools.chain(head, ahead), ex, st, segment_frames, progress, total)
