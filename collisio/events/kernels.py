@@ -466,11 +466,14 @@ def _contacts_kernel(pos, radius, lo, hi, periodic, margin, rmax, ext, fws, iws,
 
 @njit(cache=True, nogil=True)
 def _sort_pairs(pa, pb, pd, pr, k, n, ii, jj, dd, rs, fill):  # pragma: no cover - compiled
-    """Sort pairs (rows ``pa < pb``) by ``(pa, pb)``: counting sort by pa, insertion sort by pb.
+    """Sort pairs (rows ``pa < pb``) by ``(pa, pb)``: a counting sort by pa that
+    insertion-sorts each pair into its row's bucket as it is placed.
 
     The overlap ``pr - sqrt(pd)`` (radius sum minus distance, from the squared
     distance ``pd``) travels with the pairs into ``dd``.  ``rs`` (n + 1) and
-    ``fill`` (>= n) are work arrays.
+    ``fill`` (>= n) are work arrays.  One pass over the pairs after the
+    counts: a row's bucket ``rs[a] .. fill[a]`` is kept sorted, so no pass over
+    the rows follows (the pair of ``pb`` values is unique within a row).
     """
     rs[:] = 0
     for p in range(k):
@@ -480,22 +483,18 @@ def _sort_pairs(pa, pb, pd, pr, k, n, ii, jj, dd, rs, fill):  # pragma: no cover
     fill[:n] = rs[:-1]
     for p in range(k):
         oa = pa[p]
+        tj = pb[p]
+        td = pr[p] - np.sqrt(pd[p])
         t = fill[oa]
-        jj[t] = pb[p]
-        dd[t] = pr[p] - np.sqrt(pd[p])
         fill[oa] = t + 1
-    for i in range(n):
-        ii[rs[i]: rs[i + 1]] = i
-        for p in range(rs[i] + 1, rs[i + 1]):
-            tj = jj[p]
-            td = dd[p]
-            q = p - 1
-            while q >= rs[i] and jj[q] > tj:
-                jj[q + 1] = jj[q]
-                dd[q + 1] = dd[q]
-                q -= 1
-            jj[q + 1] = tj
-            dd[q + 1] = td
+        ii[t] = oa
+        b0 = rs[oa]
+        while t > b0 and jj[t - 1] > tj:
+            jj[t] = jj[t - 1]
+            dd[t] = dd[t - 1]
+            t -= 1
+        jj[t] = tj
+        dd[t] = td
 
 
 @njit(cache=True, nogil=True)
