@@ -40,8 +40,8 @@ import click
 
 from collisio.errors import ParameterError
 
-__all__ = ["Case", "paper_grid", "quick_grid", "case_params", "run_case", "run_campaign",
-           "discharge_dataset", "command"]
+__all__ = ["Case", "paper_grid", "avalanche_grid", "quick_grid", "case_params", "run_case",
+           "run_campaign", "discharge_dataset", "command"]
 
 log = logging.getLogger(__name__)
 
@@ -65,16 +65,21 @@ class Case:
         mu.
     dt : float
         Time step, s.
+    kind : {"paper", "avalanche"}
+        ``paper``: the paper's protocol (:func:`case_params`); ``avalanche``: a
+        long discharge (10 s) with a short record, for avalanche statistics.
     """
 
     outlet_width_d: float
     friction: float
     dt: float = 1e-5
+    kind: str = "paper"
 
     @property
     def name(self) -> str:
-        """Folder-safe name, e.g. ``D4.5_mu0.5_dt1e-05``."""
-        return f"D{self.outlet_width_d:g}_mu{self.friction:g}_dt{self.dt:g}"
+        """Folder-safe name, e.g. ``D4.5_mu0.5_dt1e-05`` (``..._avalanche`` for that kind)."""
+        base = f"D{self.outlet_width_d:g}_mu{self.friction:g}_dt{self.dt:g}"
+        return base if self.kind == "paper" else f"{base}_{self.kind}"
 
 
 def paper_grid() -> list[Case]:
@@ -86,6 +91,22 @@ def paper_grid() -> list[Case]:
     cases = [Case(d, mu, 1e-5) for mu in (0.5, 0.25, 0.75) for d in PAPER_D]
     cases += [Case(d, 0.5, 5e-6) for d in PAPER_SMALL_DT_D]
     return cases
+
+
+#: D/d of the long discharges for avalanche statistics (the paper sees clogs up to 5 d).
+AVALANCHE_D: tuple[float, ...] = (3, 3.5, 4, 4.5, 5)
+#: Flow (discharge) steps of an avalanche case at dt = 1e-5 s: 10 s.
+AVALANCHE_FLOW_STEPS = 1_000_000
+
+
+def avalanche_grid() -> list[Case]:
+    """Long discharges at mu = 0.5 for D = 3-5 d: the avalanches between clogs.
+
+    The paper's protocol discharges for 3 s, which holds a dozen clogs at
+    D = 3 d and none at 5 d; these cases discharge for 10 s with the same deck
+    and seed (so their first 3 s are the paper case's, step for step).
+    """
+    return [Case(d, 0.5, 1e-5, "avalanche") for d in AVALANCHE_D]
 
 
 def quick_grid() -> list[Case]:
@@ -130,9 +151,16 @@ def case_params(case: Case, *, size: str = "paper", seed: int = 1,
     from collisio.decks.params import SiloParams
 
     scale = max(1, round(1e-5 / case.dt))
-    if size == "paper":
+    if case.kind not in ("paper", "avalanche"):
+        raise ParameterError(f"case kind must be 'paper' or 'avalanche', not {case.kind!r}")
+    if size == "paper" and case.kind == "avalanche":
+        kw: dict[str, Any] = dict(silo_width_d=50.0,
+                                  silo_height_d=silo_height_d(case.outlet_width_d),
+                                  flow_steps=AVALANCHE_FLOW_STEPS * scale,
+                                  record_steps=2_000 * scale, sparse_every=100_000 * scale)
+    elif size == "paper":
         height = silo_height_d(case.outlet_width_d)
-        kw: dict[str, Any] = dict(silo_width_d=50.0, silo_height_d=height,
+        kw = dict(silo_width_d=50.0, silo_height_d=height,
                                   flow_steps=300_000 * scale, record_steps=20_000 * scale,
                                   sparse_every=10_000 * scale)
         if height >= 200:
@@ -397,8 +425,10 @@ def run_campaign(cases: Iterable[Case], root: str | os.PathLike[str], *, size: s
 
 @click.command("campaign")
 @click.argument("root", type=click.Path(file_okay=False), default="results/campaign")
-@click.option("--grid", type=click.Choice(["paper", "quick"]), default="paper", show_default=True,
-              help="paper: 11 D x 3 mu at 1e-5 s + dt = 5e-6 s checks; quick: 3 D at mu 0.5.")
+@click.option("--grid", type=click.Choice(["paper", "avalanche", "quick"]), default="paper",
+              show_default=True,
+              help="paper: 11 D x 3 mu at 1e-5 s + dt = 5e-6 s checks; avalanche: 10 s "
+              "discharges at mu 0.5, D 3-5 d; quick: 3 D at mu 0.5.")
 @click.option("--size", type=click.Choice(["paper", "small"]), default="paper",
               show_default=True, help="Silo size and run lengths (small: machinery trials).")
 @click.option("--only", multiple=True, metavar="CASE",
@@ -433,7 +463,7 @@ def command(root: str, grid: str, size: str, only: tuple[str, ...], workers: int
     """
     if not logging.getLogger().isEnabledFor(logging.INFO):
         logging.getLogger("distributed").setLevel(logging.WARNING)
-    cases = paper_grid() if grid == "paper" else quick_grid()
+    cases = {"paper": paper_grid, "avalanche": avalanche_grid, "quick": quick_grid}[grid]()
     if only:
         names = {c.name: c for c in cases}
         unknown = [n for n in only if n not in names]

@@ -45,6 +45,73 @@ def _case_rows(paths: list[Path]) -> list[dict[str, Any]]:
     return sorted(rows, key=lambda r: (r["mu"] or 0, -(r["dt"] or 0), r["D"] or 0))
 
 
+def _case_meta(path: Path) -> dict[str, Any]:
+    """Name, kind, friction and D/d of a finished case (from its JSON record)."""
+    meta_path = path.with_suffix(".json")
+    meta = json.loads(meta_path.read_text()) if meta_path.is_file() else {}
+    case = meta.get("case", {})
+    return {"name": path.stem, "kind": case.get("kind", "paper"),
+            "friction": case.get("friction"), "outlet_width_d": case.get("outlet_width_d")}
+
+
+def _avalanche_section(cases: list[tuple[dict[str, Any], Any]]) -> list[str]:
+    """The page's avalanche table, growth fits and answer to the paper's question."""
+    from collisio.report.avalanches import avalanche_rows, fit_growth, growth_points, verdict
+
+    rows = avalanche_rows(cases)
+    lines = ["", "## Avalanches and the critical outlet size", "",
+             "An avalanche is the discharge between two consecutive clog detections (arch "
+             "grains included; `collisio.observables.discharge`). Sizes are exact, from the "
+             "deck's exit counter, where the case has one; older cases have only durations, "
+             "and their size is estimated as the record's flow rate times the mean duration "
+             "(*est.*). Means are over complete avalanches; ± is one standard error.", "",
+             "| case | discharge (s) | clogs | complete | ⟨T⟩ (s) | ⟨s⟩ exact | ⟨s⟩ est. "
+             "| exact / est. |", "| --- | --- | --- | --- | --- | --- | --- | --- |"]
+    ratios = []
+    for r in rows:
+        if not r.n_clogs:
+            continue
+        ratio = r.mean_size / r.estimated_size if r.has_exact and r.estimated_size else None
+        if ratio is not None and np.isfinite(ratio) and r.n_complete >= 2:
+            ratios.append(ratio)
+        lines.append(f"| {r.case} | {r.discharge_time:.3g} | {r.n_clogs} | {r.n_complete} "
+                     f"| {_fmt(r.mean_duration, r.mean_duration_stderr)} "
+                     f"| {_fmt(r.mean_size, r.mean_size_stderr)} "
+                     f"| {_fmt(r.estimated_size, r.estimated_size_stderr)} "
+                     f"| {_fmt(ratio)} |")
+    no_clog = sorted({(r.friction, r.outlet_width_d) for r in rows if not r.n_clogs})
+    if no_clog:
+        by_mu: dict[float, list[float]] = {}
+        for mu, d in no_clog:
+            by_mu.setdefault(mu, []).append(d)
+        lines += ["", "No clog in the whole discharge: " + "; ".join(
+            f"μ = {mu:g} at D = {', '.join(f'{d:g}' for d in ds)} d"
+            for mu, ds in sorted(by_mu.items())) + "."]
+    if ratios:
+        lines += ["", f"Estimator check on the {len(ratios)} case(s) with an exact size and "
+                  f"≥ 2 avalanches: exact / estimated = {min(ratios):.2f}–{max(ratios):.2f} "
+                  f"(mean {np.mean(ratios):.2f})."]
+    lines += ["", "Growth of ⟨s⟩ with D (points: the longest discharge at each D with ≥ 2 "
+              "complete avalanches). Fitted in log space: critical ⟨s⟩ = A (D_c − D)^−γ "
+              "(Janda et al. 2008) against A e^{D/ℓ} and A e^{cD²} (no divergence; the "
+              "second is the inverse of the clogging-configuration fraction of Thomas & "
+              "Durian 2015). Rule: a divergence is claimed only if the critical law is best "
+              "by AIC by more than 2 over each other and puts D_c within 1.5 × the largest "
+              "D, with a standard error below D_c − D_max.", ""]
+    for mu in sorted({r.friction for r in rows}):
+        pts = growth_points(rows, mu)
+        cmp_ = fit_growth(pts)
+        used = ", ".join(f"{p[0].outlet_width_d:g}{'' if p[3] else ' (est.)'}" for p in pts)
+        if isinstance(cmp_, str):
+            lines.append(f"- μ = {mu:g}: no fit ({cmp_}; D = {used or 'none'})")
+            continue
+        aic = ", ".join(f"{k} {v:.2g}" for k, v in sorted(cmp_.delta_aic.items()))
+        d_max = max(p[0].outlet_width_d for p in pts)
+        lines.append(f"- μ = {mu:g} (D = {used} d): best {cmp_.best}; ΔAIC {aic}. "
+                     f"Verdict: {verdict(cmp_, d_max)}.")
+    return lines
+
+
 def _tail_exponents(paths: list[Path]) -> list[tuple[str, float, float, int]]:
     """(case, alpha, stderr, n_tail) of the window-wide time-lag tail of each case."""
     import xarray as xr
@@ -101,7 +168,15 @@ def write_reproduction(root: str | os.PathLike[str], doc: str | os.PathLike[str]
         from collisio.errors import ParameterError
 
         raise ParameterError(f"{root / 'results'}: no finished case yet; run the campaign first")
-    datasets = [xr.load_dataset(p) for p in paths]
+    loaded = [xr.load_dataset(p) for p in paths]
+    metas = [_case_meta(p) for p in paths]
+    # Table I and the figures use the paper's protocol only; the long avalanche
+    # discharges repeat a paper case's D and mu and would count it twice.
+    datasets = [ds for ds, m in zip(loaded, metas, strict=True) if m["kind"] == "paper"]
+    if not datasets:
+        from collisio.errors import ParameterError
+
+        raise ParameterError(f"{root / 'results'}: no finished case of the paper's grid yet")
     combined = combine(datasets)
     tmp = root / "combined.nc.tmp"
     combined.to_netcdf(tmp, engine="netcdf4")
@@ -121,7 +196,10 @@ def write_reproduction(root: str | os.PathLike[str], doc: str | os.PathLike[str]
         f"`{root}/results/` (one netCDF dataset of observables per case; the dumps are not "
         "kept). Every number below is computed from those datasets.",
         "",
-        f"## Cases finished: {len(paths)}" + (f" of {len(planned)}" if planned else ""),
+        f"## Cases finished: {len(paths)}" + (
+            f" ({sum(p.stem in planned for p in paths)} of the {len(planned)} planned)"
+            if planned and any(p.stem not in planned for p in paths)
+            else f" of {len(planned)}" if planned else ""),
         "",
         "| case | N | Γ (s⁻¹) | φ | Γ* (s⁻¹ mm⁻²) | V_c (m/s) | T (m²/s²) | T_L* (s mm²) | clogs "
         "| flowing time (s) | LIGGGHTS CPU (s) |",
@@ -179,6 +257,7 @@ def write_reproduction(root: str | os.PathLike[str], doc: str | os.PathLike[str]
                          f"D× = {_fmt(p['x_cross'], e['x_cross'])} mm, α₂ = "
                          f"{_fmt(p['alpha2'], e['alpha2'])} above (paper: 3 and 2, crossover "
                          "≈ 7 d)")
+    lines += _avalanche_section(list(zip(metas, loaded, strict=True)))
     lines += ["", "## Time-lag tail exponents (window-wide lags, maximum likelihood)", "",
               "| case | α | tail points |", "| --- | --- | --- |"]
     lines += [f"| {n} | {_fmt(a, e)} | {k} |" for n, a, e, k in tails]
@@ -205,10 +284,12 @@ def write_reproduction(root: str | os.PathLike[str], doc: str | os.PathLike[str]
               "removals, and a failed removal is followed by another.",
               "- **Tall silos.** H = 200 d from D = 10 d (the paper does not say where its "
               "200 d starts) and 220 d at D = 15 d.",
-              "- **Avalanches.** A 0.2 s record holds at most a clog or two, so the avalanche "
-              "statistics needed to answer the question of a critical outlet size are not "
-              "measured by these runs; that answer needs the long discharge stage analyzed "
-              "for exits as well, which the campaign does not yet keep.",
+              "- **Avalanches.** The paper does not measure avalanches; it answers the "
+              "question of a critical outlet size from the smoothness of Γ* and of the "
+              "velocity PDFs. The avalanche section above adds the direct test of Janda et "
+              "al. (2008) on collisio's own discharges, which are short (3 s, and 10 s for "
+              "the avalanche cases) next to experiments (hours), so the largest outlets that "
+              "clog contribute few avalanches.",
               ""]
     doc.parent.mkdir(parents=True, exist_ok=True)
     doc.write_text("\n".join(lines))

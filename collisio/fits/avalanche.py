@@ -7,7 +7,9 @@ growth without a divergence.  Both are fitted in log space and compared by AIC
 that grow exponentially the critical law degenerates towards it (``D_c`` and
 ``gamma`` run away together, with huge standard errors): its AIC is then about
 2 above the exponential's, the price of the extra parameter, and ``D_c`` lies
-far beyond the data.  That is the paper's point that both forms fit.
+far beyond the data (the fit bounds it at 50 data spans beyond the largest D,
+and gamma at 1000, so that a runaway stops there instead of spending the
+evaluation budget).  That is the paper's point that both forms fit.
 """
 
 from __future__ import annotations
@@ -116,20 +118,16 @@ def fit_avalanche_growth(
         return log_amp - gamma * np.log(np.clip(x_c - xx, 1e-300, None))
 
     xmax = float(x.max())
+    lo_xc, hi_xc = xmax * (1 + 1e-9) + 1e-12, xmax + 50 * span
     best_crit: FitResult | None = None
-    for gap in span * np.array([0.05, 0.2, 0.5, 1.0, 3.0]):
-        xc0 = xmax + gap
-        g0 = max(np.polyfit(-np.log(xc0 - x), ly, 1)[0], 0.1)
+    start = _critical_start(x, ly, None if ls is None else 1.0 / ls, lo_xc, hi_xc)
+    if start is not None:
         try:
-            r = fit_curve(log_crit, x, ly, (float(np.mean(ly + g0 * np.log(xc0 - x))), g0, xc0),
-                          ("log_amp", "gamma", "x_c"), sigma=ls,
-                          bounds=([-np.inf, 0.0, xmax * (1 + 1e-9) + 1e-12],
-                                  [np.inf, np.inf, np.inf]),
-                          model="amp*(D_c - D)^-gamma", space="log")
+            best_crit = fit_curve(log_crit, x, ly, start, ("log_amp", "gamma", "x_c"),
+                                  sigma=ls, bounds=([-np.inf, 0.0, lo_xc], [np.inf, 1e3, hi_xc]),
+                                  model="amp*(D_c - D)^-gamma", space="log")
         except ParameterError:
-            continue
-        if best_crit is None or r.chi2 < best_crit.chi2:
-            best_crit = r
+            best_crit = None
     if best_crit is not None:
         fits["critical"] = _to_linear(best_crit, critical_growth, ("amp", "gamma", "x_c"))
     if not fits:
@@ -140,6 +138,45 @@ def fit_avalanche_growth(
     w = {k: float(np.exp(-d / 2)) for k, d in delta.items()}
     total = sum(w.values())
     return AvalancheComparison(fits, aic, best, delta, {k: v / total for k, v in w.items()})
+
+
+def _critical_start(x: np.ndarray, ly: np.ndarray, w: np.ndarray | None, lo: float,
+                    hi: float) -> tuple[float, float, float] | None:
+    """Best (log_amp, gamma, x_c) of the critical law by profiling over x_c.
+
+    For a fixed ``x_c`` the law is linear in (log_amp, gamma) in log space, so
+    the exact least-squares optimum is found on a geometric grid of ``x_c - x_max``
+    and refined by a bounded 1-D search.  Started there, the full fit needs a
+    few evaluations instead of thousands (log_amp and gamma are nearly
+    degenerate when the data grow exponentially).
+    """
+    from scipy.optimize import minimize_scalar
+
+    wt = np.ones_like(x) if w is None else w
+
+    def solve(xc: float) -> tuple[np.ndarray, float]:
+        a = np.column_stack([np.ones_like(x), -np.log(xc - x)])
+        coef, *_ = np.linalg.lstsq(a * wt[:, None], ly * wt, rcond=None)
+        if coef[1] < 0:  # gamma >= 0: the best non-negative gamma is 0, a constant
+            coef = np.array([np.average(ly, weights=wt * wt), 0.0])
+        r = (ly - a @ coef) * wt
+        return coef, float(r @ r)
+
+    xmax = lo
+    grid = xmax + (hi - xmax) * np.geomspace(1e-6, 1.0, 121)
+    chi = np.array([solve(g)[1] for g in grid])
+    if not np.all(np.isfinite(chi)):
+        return None
+    k = int(np.argmin(chi))
+    a, b = grid[max(k - 1, 0)], grid[min(k + 1, grid.size - 1)]
+    xc = float(grid[k])
+    if b > a:
+        res = minimize_scalar(lambda v: solve(v)[1], bounds=(a, b), method="bounded",
+                              options={"xatol": 1e-10 * (hi - lo)})
+        if res.success and res.fun <= chi[k]:
+            xc = float(res.x)
+    coef, _ = solve(xc)
+    return float(coef[0]), float(min(max(coef[1], 1e-6), 1e3)), xc
 
 
 def _to_linear(res: FitResult, function, names: tuple[str, ...]) -> FitResult:

@@ -20,7 +20,8 @@ __all__ = ["summary", "combine", "SWEEP_DIMS", "PER_RUN_DIMS", "BIN_DIMS"]
 #: Dimensions ``combine`` stacks runs along.
 SWEEP_DIMS = ("outlet_width", "friction", "dt")
 #: Per-run dimensions whose length differs between runs (time series, event lists).
-PER_RUN_DIMS = ("frame", "sample", "avalanche", "clog", "window_lag", "particle_lag")
+PER_RUN_DIMS = ("frame", "sample", "avalanche", "clog", "window_lag", "particle_lag",
+                "discharge_avalanche")
 #: Bin dimensions, which must be identical in every run that is combined.
 BIN_DIMS = ("u", "lag", "duration", "exit_x")
 
@@ -69,7 +70,7 @@ def combine(datasets: Iterable[xr.Dataset], *, series: bool = False) -> xr.Datas
         ``friction``, ``dt``; no two runs may share all three.
     series : bool
         Keep the per-run series (dims ``frame``, ``sample``, ``avalanche``,
-        ``clog``, ``window_lag``, ``particle_lag``), padded with NaN to the
+        ``clog``, ``window_lag``, ``particle_lag``, ``discharge_avalanche``), padded with NaN to the
         longest run.  By default they are dropped: only scalars, PDFs and
         profiles are stacked.
 

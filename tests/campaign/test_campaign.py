@@ -38,6 +38,20 @@ def test_case_params_paper_size() -> None:
     assert math.isclose(small_dt.dt, 5e-6)
 
 
+def test_avalanche_grid_discharges_ten_seconds_with_the_paper_deck() -> None:
+    grid = cp.avalanche_grid()
+    assert [c.name for c in grid] == [f"D{d}_mu0.5_dt1e-05_avalanche"
+                                      for d in ("3", "3.5", "4", "4.5", "5")]
+    a, p = cp.case_params(grid[2]), cp.case_params(cp.Case(4, 0.5, 1e-5))
+    assert a.flow_steps * a.dt == pytest.approx(10.0) and a.record_steps == 2000
+    # the same silo, material and seed as the paper case: its first 3 s are that run
+    same = ("silo_width_d", "silo_height_d", "outlet_width_d", "friction", "dt", "seed",
+            "check_every", "clog_kinetic_energy", "energy_every")
+    assert all(getattr(a, k) == getattr(p, k) for k in same)
+    with pytest.raises(cp.ParameterError, match="kind"):
+        cp.case_params(cp.Case(4, 0.5, 1e-5, "long"))
+
+
 def test_run_case_then_skip_then_clean_restart(tmp_path, liggghts_bin) -> None:
     case = cp.Case(4, 0.5, 1e-5)
     root, work = tmp_path / "camp", tmp_path / "work"

@@ -1,0 +1,191 @@
+"""Avalanche statistics across a campaign: is there a critical outlet size?
+
+Each finished case holds the avalanches of its whole discharge
+(``discharge_*`` variables, :mod:`collisio.observables.discharge`).  This
+module turns them into one row per case and fits the growth of the mean
+avalanche size with the outlet width, by friction
+(:func:`collisio.fits.fit_avalanche_growth`: a critical divergence
+``A (D_c - D)^-gamma`` against growth without one).
+
+Sizes are exact (the deck's exit counter) when the case has it.  Cases from
+decks older than the counter have only durations; for them the size is
+*estimated* as ``Q <T>``, the record's flow rate times the mean duration, and
+the rows say so.  Where both exist, :func:`avalanche_rows` gives both, so the
+estimator is checked on the same runs.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+__all__ = ["AvalancheRow", "avalanche_rows", "growth_points", "fit_growth", "verdict"]
+
+
+@dataclass(frozen=True)
+class AvalancheRow:
+    """Avalanches of one case's discharge.
+
+    Attributes
+    ----------
+    case, kind : str
+        Case name and kind (``paper`` or ``avalanche``).
+    friction, outlet_width_d : float
+        mu and D/d.
+    discharge_time : float
+        Opening to end, s.
+    n_clogs, n_complete : int
+        Clogs detected, and complete avalanches (between two clogs).
+    mean_duration, mean_duration_stderr : float
+        Of the complete avalanches, s (NaN without any).
+    mean_size, mean_size_stderr : float
+        Exact mean size (grains, arch grains included); NaN without a counter.
+    estimated_size, estimated_size_stderr : float
+        ``Q <T>`` with the record's flow rate Q (grains/s), grains.
+    """
+
+    case: str
+    kind: str
+    friction: float
+    outlet_width_d: float
+    discharge_time: float
+    n_clogs: int
+    n_complete: int
+    mean_duration: float
+    mean_duration_stderr: float
+    mean_size: float
+    mean_size_stderr: float
+    estimated_size: float
+    estimated_size_stderr: float
+
+    @property
+    def has_exact(self) -> bool:
+        return bool(np.isfinite(self.mean_size))
+
+
+def _mean_se(x: np.ndarray) -> tuple[float, float]:
+    x = x[np.isfinite(x)]
+    if x.size == 0:
+        return math.nan, math.nan
+    se = float(np.std(x, ddof=1) / np.sqrt(x.size)) if x.size > 1 else math.nan
+    return float(np.mean(x)), se
+
+
+def avalanche_rows(cases: Iterable[tuple[dict[str, Any], Any]]) -> list[AvalancheRow]:
+    """One row per case that holds discharge avalanches.
+
+    Parameters
+    ----------
+    cases : iterable of (dict, xarray.Dataset)
+        The case record (``{"name", "kind", "friction", "outlet_width_d"}``)
+        and its result dataset.
+
+    Returns
+    -------
+    list of AvalancheRow
+        Sorted by (friction, D, kind).
+    """
+    rows = []
+    for meta, ds in cases:
+        if "discharge_avalanche_duration" not in ds:
+            continue
+        dur = np.asarray(ds["discharge_avalanche_duration"].values, dtype=float)
+        size = np.asarray(ds["discharge_avalanche_size"].values, dtype=float)
+        t, t_se = _mean_se(dur)
+        s, s_se = _mean_se(size)
+        q = float(ds["flow_rate_per_s"]) if "flow_rate_per_s" in ds else math.nan
+        q_se = float(ds["flow_rate_per_s_stderr"]) if "flow_rate_per_s_stderr" in ds else 0.0
+        est = q * t
+        est_se = (abs(est) * math.hypot(t_se / t if t else math.nan, q_se / q if q else 0.0)
+                  if np.isfinite(est) else math.nan)
+        rows.append(AvalancheRow(
+            case=meta["name"], kind=meta.get("kind") or "paper",
+            friction=float(meta["friction"]), outlet_width_d=float(meta["outlet_width_d"]),
+            discharge_time=float(ds["discharge_time"]), n_clogs=int(ds["discharge_n_clogs"]),
+            n_complete=int(dur.size), mean_duration=t, mean_duration_stderr=t_se,
+            mean_size=s, mean_size_stderr=s_se, estimated_size=est,
+            estimated_size_stderr=est_se))
+    return sorted(rows, key=lambda r: (r.friction, r.outlet_width_d, r.kind))
+
+
+def growth_points(rows: list[AvalancheRow], friction: float, *, min_avalanches: int = 2
+                  ) -> list[tuple[AvalancheRow, float, float, bool]]:
+    """The mean size at each D of one friction, from the best case there.
+
+    The best case is the one with the longest discharge (an avalanche case over
+    the paper case at the same D: their first 3 s are the same run, so they are
+    never pooled).  Its exact mean is used when it has one, else the estimate.
+
+    Parameters
+    ----------
+    rows : list of AvalancheRow
+    friction : float
+    min_avalanches : int
+        Complete avalanches needed for a point.
+
+    Returns
+    -------
+    list of (row, mean size, stderr, exact)
+    """
+    best: dict[float, AvalancheRow] = {}
+    for r in rows:
+        if r.friction != friction:
+            continue
+        cur = best.get(r.outlet_width_d)
+        if cur is None or r.discharge_time > cur.discharge_time:
+            best[r.outlet_width_d] = r
+    out = []
+    for d in sorted(best):
+        r = best[d]
+        if r.n_complete < min_avalanches:
+            continue
+        if r.has_exact:
+            out.append((r, r.mean_size, r.mean_size_stderr, True))
+        elif np.isfinite(r.estimated_size):
+            out.append((r, r.estimated_size, r.estimated_size_stderr, False))
+    return out
+
+
+def fit_growth(points: list[tuple[AvalancheRow, float, float, bool]]) -> Any:
+    """:func:`collisio.fits.fit_avalanche_growth` of growth points, or a reason string."""
+    from collisio.errors import CollisioError
+    from collisio.fits.avalanche import fit_avalanche_growth
+
+    if len(points) < 4:
+        return f"{len(points)} outlet width(s) with at least 2 complete avalanches; 4 needed"
+    d = np.array([p[0].outlet_width_d for p in points])
+    s = np.array([p[1] for p in points])
+    e = np.array([p[2] for p in points])
+    sigma = e if np.all(np.isfinite(e) & (e > 0)) else None
+    try:
+        return fit_avalanche_growth(d, s, sigma)
+    except CollisioError as exc:
+        return str(exc)
+
+
+def verdict(comparison: Any, d_max: float) -> str:
+    """One sentence on whether the fits single out a critical outlet size.
+
+    Rule (stated on the page): the data point to a divergence only if the
+    critical law is the best by AIC, better than every other by more than 2,
+    and puts D_c within 1.5 times the largest clogging D with a standard
+    error below D_c - d_max.
+    """
+    crit = comparison.fits.get("critical")
+    if crit is None:
+        return "no evidence of a critical outlet size: the critical law did not converge"
+    xc, xc_se = crit.params["x_c"], crit.stderr["x_c"]
+    others = [v for k, v in comparison.delta_aic.items() if k != "critical"]
+    wins = comparison.best == "critical" and all(v > 2 for v in others)
+    near = xc < 1.5 * d_max and np.isfinite(xc_se) and xc_se < xc - d_max
+    where = f"D_c = {xc:.3g} ± {xc_se:.2g} d"
+    if wins and near:
+        return f"the data favour a divergence at {where}"
+    why = ("another law fits as well or better by AIC" if not wins
+           else f"its {where} is not pinned down near the data")
+    return (f"no evidence of a critical outlet size: {why} (critical fit: {where}, "
+            f"ΔAIC = {comparison.delta_aic['critical']:.2g})")

@@ -1,0 +1,75 @@
+"""The campaign's avalanche rows, growth points, fits and verdict, on hand-built datasets."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import xarray as xr
+
+from collisio.report.avalanches import avalanche_rows, fit_growth, growth_points, verdict
+
+
+def _ds(durations, sizes, *, q=100.0, q_se=0.0, time=3.2, clogs=None):
+    dim = ("discharge_avalanche",)
+    return xr.Dataset({
+        "discharge_avalanche_duration": (dim, np.asarray(durations, float)),
+        "discharge_avalanche_size": (dim, np.asarray(sizes, float)),
+        "discharge_time": ((), time),
+        "discharge_n_clogs": ((), len(durations) + 1 if clogs is None else clogs),
+        "flow_rate_per_s": ((), q), "flow_rate_per_s_stderr": ((), q_se),
+    })
+
+
+def _meta(d, mu=0.5, kind="paper"):
+    return {"name": f"D{d:g}_mu{mu:g}_{kind}", "kind": kind, "friction": mu,
+            "outlet_width_d": d}
+
+
+def test_rows_give_exact_and_estimated_means() -> None:
+    rows = avalanche_rows([(_meta(3), _ds([0.1, 0.3], [10, 30], q=100.0))])
+    (r,) = rows
+    assert (r.n_clogs, r.n_complete) == (3, 2)
+    assert r.mean_duration == pytest.approx(0.2)
+    assert r.mean_duration_stderr == pytest.approx(0.1)  # std 0.1414 / sqrt(2)
+    assert r.mean_size == pytest.approx(20.0) and r.mean_size_stderr == pytest.approx(10.0)
+    assert r.estimated_size == pytest.approx(20.0)  # 100 /s x 0.2 s
+    assert r.estimated_size_stderr == pytest.approx(10.0)
+    assert r.has_exact
+
+
+def test_old_cases_have_only_the_estimate_and_long_discharges_win() -> None:
+    rows = avalanche_rows([
+        (_meta(3), _ds([0.1, 0.3], [np.nan, np.nan], q=50.0)),
+        (_meta(3, kind="avalanche"), _ds([0.2, 0.2, 0.5], [15, 25, 50], time=10.0)),
+        (_meta(4), _ds([0.5, 0.7], [np.nan, np.nan], q=200.0)),
+        (_meta(5), _ds([0.9], [90])),  # one complete avalanche: no point
+        (_meta(3, mu=0.25), _ds([1.0, 1.0], [5, 5])),
+    ])
+    by = {r.case: r for r in rows}
+    old = by["D3_mu0.5_paper"]
+    assert not old.has_exact and old.estimated_size == pytest.approx(10.0)  # 50 /s x 0.2 s
+    pts = growth_points(rows, 0.5)
+    assert [(p[0].case, p[1], p[3]) for p in pts] == [
+        ("D3_mu0.5_avalanche", pytest.approx(30.0), True),
+        ("D4_mu0.5_paper", pytest.approx(120.0), False)]
+    assert fit_growth(pts).startswith("2 outlet width(s)")
+
+
+def test_exponential_growth_gets_no_critical_verdict() -> None:
+    d = np.array([3.0, 3.5, 4.0, 4.5, 5.0])
+    rows = avalanche_rows([(_meta(x), _ds([1.0, 1.0], [s * 0.9, s * 1.1]))
+                           for x, s in zip(d, 20 * np.exp(d / 0.7), strict=True)])
+    cmp_ = fit_growth(growth_points(rows, 0.5))
+    assert cmp_.best in ("exponential", "gaussian")
+    assert verdict(cmp_, 5.0).startswith("no evidence of a critical outlet size")
+
+
+def test_a_divergence_close_to_the_data_is_recognized() -> None:
+    d = np.array([3.0, 3.5, 4.0, 4.5, 5.0, 5.5])
+    mean = 500 * (6.0 - d) ** -2.5
+    rows = avalanche_rows([(_meta(x), _ds([1.0, 1.0], [s * 0.99, s * 1.01]))
+                           for x, s in zip(d, mean, strict=True)])
+    cmp_ = fit_growth(growth_points(rows, 0.5))
+    assert cmp_.best == "critical"
+    assert cmp_.fits["critical"].params["x_c"] == pytest.approx(6.0, rel=0.02)
+    assert verdict(cmp_, 5.5).startswith("the data favour a divergence at D_c = 6")
