@@ -46,44 +46,51 @@ def _grow(a, n):  # pragma: no cover - compiled
 
 
 @njit(cache=True, nogil=True)
-def _bin(pos, lo, length, periodic, origin, csize, ncell, perm, w, cell, kk):  # pragma: no cover
-    """Wrap positions into the box on periodic axes (into ``w``) and bin them.
+def _bin(pos, lo, length, periodic, origin, csize, ncell, perm, w, cell, kk,
+         start):  # pragma: no cover - compiled
+    """Wrap positions into the box on periodic axes and bin them, in grid-axis order.
 
-    ``cell`` gets the flat cell index, ``kk`` (3N, axis-major) the cell index along
-    each grid axis (so that no integer division is needed later).
+    ``w`` (3N, axis-major in the grid order ``perm``) gets the wrapped
+    coordinates, ``cell`` the flat cell index, ``kk`` (3N, axis-major) the cell
+    index along each grid axis (so that no integer division is needed later),
+    and ``start[c + 1]`` (zeroed by the caller) the particle count of cell ``c``.
     """
-    inv_l = np.zeros(3)
-    inv_c = np.empty(3)
-    for a in range(3):
-        if periodic[a]:
-            inv_l[a] = 1.0 / length[a]
-        inv_c[a] = 1.0 / csize[a]
-    p0 = perm[0]
-    p1 = perm[1]
-    p2 = perm[2]
     n = pos.shape[0]
-    for i in range(n):
-        for a in range(3):
+    n1 = ncell[perm[1]]
+    n2 = ncell[perm[2]]
+    for q in range(3):
+        a = perm[q]
+        per = periodic[a]
+        la = length[a]
+        inv_l = 1.0 / la if per else 0.0
+        lo_a = lo[a]
+        hi_a = lo_a + la
+        org = origin[a]
+        inv_c = 1.0 / csize[a]
+        top = ncell[a] - 1
+        wq = w[q * n: (q + 1) * n]
+        kq = kk[q * n: (q + 1) * n]
+        for i in range(n):
             v = pos[i, a]
-            if periodic[a] and (v < lo[a] or v >= lo[a] + length[a]):
-                v = v - np.floor((v - lo[a]) * inv_l[a]) * length[a]
-                if v >= lo[a] + length[a]:  # rounding of a value just below lo
-                    v = lo[a]
-            w[i, a] = v
-        k0 = min(max(int((w[i, p0] - origin[p0]) * inv_c[p0]), 0), ncell[p0] - 1)
-        k1 = min(max(int((w[i, p1] - origin[p1]) * inv_c[p1]), 0), ncell[p1] - 1)
-        k2 = min(max(int((w[i, p2] - origin[p2]) * inv_c[p2]), 0), ncell[p2] - 1)
-        cell[i] = (k0 * ncell[p1] + k1) * ncell[p2] + k2
-        kk[i] = k0
-        kk[n + i] = k1
-        kk[2 * n + i] = k2
+            if per and (v < lo_a or v >= hi_a):
+                v = v - np.floor((v - lo_a) * inv_l) * la
+                if v >= hi_a:  # rounding of a value just below lo
+                    v = lo_a
+            wq[i] = v
+            kq[i] = min(max(int((v - org) * inv_c), 0), top)
+    for i in range(n):
+        c = (kk[i] * n1 + kk[n + i]) * n2 + kk[2 * n + i]
+        cell[i] = c
+        start[c + 1] += 1
 
 
 @njit(cache=True, nogil=True)
-def _gather(cell, kk, start, w, radius, half_margin, perm, order, s0, s1, s2, sr, rr, c0a, c1a,
-            c2a, fill):  # pragma: no cover - compiled
-    """Counting sort by cell: ``order`` and the cell-sorted coordinates, radii and cells.
+def _gather(cell, kk, start, w, radius, half_margin, order, s0, s1, s2, sr, rr, c0a, c1a, c2a,
+            fill):  # pragma: no cover - compiled
+    """Counting sort by cell (stable): ``order`` and the cell-sorted coordinates, radii
+    and cells, scattered in one pass over the particles.
 
+    ``start`` holds the cell offsets, ``w`` and ``kk`` come from :func:`_bin`;
     ``sr`` is the search radius (radius + margin / 2), ``rr`` the radius itself.
     """
     n = cell.shape[0]
@@ -91,22 +98,18 @@ def _gather(cell, kk, start, w, radius, half_margin, perm, order, s0, s1, s2, sr
     fill[:] = start[:-1]
     for i in range(n):
         c = cell[i]
-        order[fill[c]] = i
-        fill[c] += 1
-    p0 = perm[0]
-    p1 = perm[1]
-    p2 = perm[2]
-    for t in range(n):
-        o = order[t]
-        s0[t] = w[o, p0]
-        s1[t] = w[o, p1]
-        s2[t] = w[o, p2]
-        r = radius[o]
+        t = fill[c]
+        fill[c] = t + 1
+        order[t] = i
+        s0[t] = w[i]
+        s1[t] = w[n + i]
+        s2[t] = w[2 * n + i]
+        r = radius[i]
         rr[t] = r
         sr[t] = r + half_margin
-        c0a[t] = kk[o]
-        c1a[t] = kk[n + o]
-        c2a[t] = kk[2 * n + o]
+        c0a[t] = kk[i]
+        c1a[t] = kk[n + i]
+        c2a[t] = kk[2 * n + i]
 
 
 @njit(cache=True, nogil=True)
@@ -405,11 +408,10 @@ def _contacts_kernel(pos, radius, lo, hi, periodic, margin, rmax, ext, fws, iws,
         perm[0] = perm[1]
         perm[1] = t
     # Wrapped coordinates, cell of each particle, counting sort by cell.
-    w = fws[: 3 * n].reshape((n, 3))
+    w = fws[: 3 * n]
     cell = iws[:n]
     b = 3 * n + 65  # iws: cell n, start <= 2n + 65, then the arrays below
     kk = iws[b + 7 * n + 66: b + 10 * n + 66]
-    _bin(pos, lo, length, periodic, origin, csize, ncell, perm, w, cell, kk)
     n0 = ncell[perm[0]]
     n1 = ncell[perm[1]]
     n2 = ncell[perm[2]]
@@ -422,8 +424,7 @@ def _contacts_kernel(pos, radius, lo, hi, periodic, margin, rmax, ext, fws, iws,
     nc = n0 * n1 * n2
     start = iws[n: n + nc + 1]
     start[:] = 0
-    for i in range(n):
-        start[cell[i] + 1] += 1
+    _bin(pos, lo, length, periodic, origin, csize, ncell, perm, w, cell, kk, start)
     for c in range(nc):
         start[c + 1] += start[c]
     order = iws[b: b + n]
@@ -437,8 +438,8 @@ def _contacts_kernel(pos, radius, lo, hi, periodic, margin, rmax, ext, fws, iws,
     s2 = fws[5 * n: 6 * n]
     sr = fws[6 * n: 7 * n]
     rr = fws[7 * n: 8 * n]
-    _gather(cell, kk, start, w, radius, 0.5 * margin, perm, order, s0, s1, s2, sr, rr,
-            c0a, c1a, c2a, fill)
+    _gather(cell, kk, start, w, radius, 0.5 * margin, order, s0, s1, s2, sr, rr, c0a, c1a, c2a,
+            fill)
     # 1/L on periodic axes with a single cell: minimum image per pair.
     m0 = 1.0 / L0 if (periodic[perm[0]] and not w0) else 0.0
     m1 = 1.0 / L1 if (periodic[perm[1]] and not w1) else 0.0
@@ -646,27 +647,41 @@ def begin_columns(positions: np.ndarray, radius: np.ndarray, box: np.ndarray,
 @njit(cache=True, nogil=True)
 def _scan(pos, rad, ext):  # pragma: no cover - compiled
     """One pass: (all finite, min radius, max radius); ``ext`` (2, 3) gets the
-    per-axis minimum and maximum of the positions (unchanged when N = 0)."""
-    ok = True
+    per-axis minimum and maximum of the positions (unchanged when N = 0).
+
+    Scalar accumulators and no branch in the loop, so that it vectorizes; a
+    NaN makes the finiteness test fail (``v - v`` is NaN for NaN and inf).
+    """
+    n = pos.shape[0]
+    if n == 0:
+        return True, np.inf, 0.0
+    x0 = x1 = pos[0, 0]
+    y0 = y1 = pos[0, 1]
+    z0 = z1 = pos[0, 2]
+    bad = 0.0
     rmin = np.inf
     rmax = 0.0
-    if pos.shape[0] > 0:
-        for a in range(3):
-            ext[0, a] = pos[0, a]
-            ext[1, a] = pos[0, a]
-    for i in range(pos.shape[0]):
-        for a in range(3):
-            v = pos[i, a]
-            if not np.isfinite(v):
-                ok = False
-            ext[0, a] = min(ext[0, a], v)
-            ext[1, a] = max(ext[1, a], v)
+    for i in range(n):
+        x = pos[i, 0]
+        y = pos[i, 1]
+        z = pos[i, 2]
         r = rad[i]
-        if not np.isfinite(r):
-            ok = False
+        bad += (x - x) + (y - y) + (z - z) + (r - r)
+        x0 = min(x0, x)
+        x1 = max(x1, x)
+        y0 = min(y0, y)
+        y1 = max(y1, y)
+        z0 = min(z0, z)
+        z1 = max(z1, z)
         rmin = min(rmin, r)
         rmax = max(rmax, r)
-    return ok, rmin, rmax
+    ext[0, 0] = x0
+    ext[0, 1] = y0
+    ext[0, 2] = z0
+    ext[1, 0] = x1
+    ext[1, 1] = y1
+    ext[1, 2] = z1
+    return bad == 0.0, rmin, rmax
 
 
 @njit(cache=True, nogil=True)
