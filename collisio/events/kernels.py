@@ -85,13 +85,13 @@ def _bin(pos, lo, length, periodic, origin, csize, ncell, perm, w, cell, kk,
 
 
 @njit(cache=True, nogil=True)
-def _gather(cell, kk, start, w, radius, half_margin, order, s0, s1, s2, sr, rr, c0a, c1a, c2a,
+def _gather(cell, kk, start, w, radius, half_margin, order, s0, s1, s2, sr, c0a, c1a, c2a,
             fill):  # pragma: no cover - compiled
     """Counting sort by cell (stable): ``order`` and the cell-sorted coordinates, radii
     and cells, scattered in one pass over the particles.
 
     ``start`` holds the cell offsets, ``w`` and ``kk`` come from :func:`_bin`;
-    ``sr`` is the search radius (radius + margin / 2), ``rr`` the radius itself.
+    ``sr`` is the search radius (radius + margin / 2).
     """
     n = cell.shape[0]
     fill = fill[: start.shape[0] - 1]
@@ -104,25 +104,23 @@ def _gather(cell, kk, start, w, radius, half_margin, order, s0, s1, s2, sr, rr, 
         s0[t] = w[i]
         s1[t] = w[n + i]
         s2[t] = w[2 * n + i]
-        r = radius[i]
-        rr[t] = r
-        sr[t] = r + half_margin
+        sr[t] = radius[i] + half_margin
         c0a[t] = kk[i]
         c1a[t] = kk[n + i]
         c2a[t] = kk[2 * n + i]
 
 
 @njit(cache=True, nogil=True)
-def _strip_search(s0, s1, s2, sr, rr, order, start, c0a, c1a, c2a, n0, n1, n2, L0, L1, L2, w0,
-                  w1, w2, m0, m1, m2, pa, pb, pd, pr):  # pragma: no cover - compiled
+def _strip_search(s0, s1, s2, sr, order, start, c0a, c1a, c2a, n0, n1, n2, L0, L1, L2, w0,
+                  w1, w2, m0, m1, m2, pa, pb, pd):  # pragma: no cover - compiled
     """Pairs closer than ``sr[a] + sr[b]``, as rows ``pa < pb`` of the input order.
 
     Cells are sorted with the last axis fastest, so the neighbour cells of a
     particle along that axis form a contiguous *strip* of particles.  The half
     shell is the forward part of the particle's own strip plus the strips at
     (d0, d1) in (0, 1), (1, -1), (1, 0), (1, 1).  Writes at most ``len(pa)``
-    pairs into ``pa``/``pb`` (squared distances into ``pd``, radius sums
-    ``rr[a] + rr[b]`` into ``pr``) and returns the number found (larger when
+    pairs into ``pa``/``pb`` (squared distances into ``pd``; the radius sums
+    are formed in :func:`_sort_pairs`) and returns the number found (larger when
     the buffers were too short: call again with longer ones).  The output
     buffers come from the caller: allocating them here makes numba's loop 3x
     slower.
@@ -150,7 +148,6 @@ def _strip_search(s0, s1, s2, sr, rr, order, start, c0a, c1a, c2a, n0, n1, n2, L
         ya = s1[ta]
         za = s2[ta]
         ra = sr[ta]
-        qa = rr[ta]
         oa = order[ta]
         for q in range(ns):
             e0 = c0 + st0[q]
@@ -210,7 +207,6 @@ def _strip_search(s0, s1, s2, sr, rr, order, start, c0a, c1a, c2a, n0, n1, n2, L
                         pa[k] = min(oa, ob)
                         pb[k] = max(oa, ob)
                         pd[k] = d2
-                        pr[k] = qa + rr[tb]
                         k += d2 < cut * cut
                 elif k + (tb1 - tb0) <= cap:  # minimum image per pair
                     for tb in range(tb0, tb1):
@@ -226,7 +222,6 @@ def _strip_search(s0, s1, s2, sr, rr, order, start, c0a, c1a, c2a, n0, n1, n2, L
                         pa[k] = min(oa, ob)
                         pb[k] = max(oa, ob)
                         pd[k] = d2
-                        pr[k] = qa + rr[tb]
                         k += d2 < cut * cut
                 else:  # near the end of the buffers: checked writes, then only counts
                     for tb in range(tb0, tb1):
@@ -244,14 +239,13 @@ def _strip_search(s0, s1, s2, sr, rr, order, start, c0a, c1a, c2a, n0, n1, n2, L
                                 pa[k] = min(oa, ob)
                                 pb[k] = max(oa, ob)
                                 pd[k] = d2
-                                pr[k] = qa + rr[tb]
                             k += 1
     return k
 
 
 @njit(cache=True, nogil=True)
-def _layer_search(s0, s1, s2, sr, rr, order, start, c2a, n1, n2, L1, w1, pa, pb, pd,
-                  pr):  # pragma: no cover - compiled
+def _layer_search(s0, s1, s2, sr, order, start, c2a, n1, n2, L1, w1, pa, pb,
+                  pd):  # pragma: no cover - compiled
     """:func:`_strip_search` for a grid of one layer along the first axis (quasi-2D).
 
     The contract is :func:`_strip_search`'s, for ``n0 == 1``, a last axis that
@@ -281,7 +275,6 @@ def _layer_search(s0, s1, s2, sr, rr, order, start, c2a, n1, n2, L1, w1, pa, pb,
             ya = s1[ta]
             za = s2[ta]
             ra = sr[ta]
-            qa = rr[ta]
             oa = order[ta]
             ya_nx = ya - h1
             lo_c = max(c2 - 1, 0)
@@ -301,7 +294,6 @@ def _layer_search(s0, s1, s2, sr, rr, order, start, c2a, n1, n2, L1, w1, pa, pb,
                     pa[k] = min(oa, ob)
                     pb[k] = max(oa, ob)
                     pd[k] = d2
-                    pr[k] = qa + rr[tb]
                     k += d2 < cut * cut
                 for tb in range(nx0, nx1):
                     dx = s0[tb] - xa
@@ -313,7 +305,6 @@ def _layer_search(s0, s1, s2, sr, rr, order, start, c2a, n1, n2, L1, w1, pa, pb,
                     pa[k] = min(oa, ob)
                     pb[k] = max(oa, ob)
                     pd[k] = d2
-                    pr[k] = qa + rr[tb]
                     k += d2 < cut * cut
             else:  # near the end of the buffers: checked writes, then only counts
                 for part in range(2):
@@ -332,7 +323,6 @@ def _layer_search(s0, s1, s2, sr, rr, order, start, c2a, n1, n2, L1, w1, pa, pb,
                                 pa[k] = min(oa, ob)
                                 pb[k] = max(oa, ob)
                                 pd[k] = d2
-                                pr[k] = qa + rr[tb]
                             k += 1
     return k
 
@@ -345,7 +335,7 @@ def _contacts_kernel(pos, radius, lo, hi, periodic, margin, rmax, ext, fws, iws,
     ``rmax`` (the largest radius, m, >= 0) and ``ext`` (2, 3: per-axis minimum
     and maximum of the positions, m) come from :func:`_scan`.
 
-    ``fws`` (>= 8N float64), ``iws`` (>= 13N + 131 int64), ``pws`` (pair
+    ``fws`` (>= 7N float64), ``iws`` (>= 13N + 131 int64), ``pws`` (pair
     buffer, 2 * capacity int64) and ``dws`` (2 * capacity float64) are caller-owned
     work arrays reused across frames (fresh allocations cost page faults);
     ``outi`` (2 * capacity int64) and ``outf`` (capacity float64) receive the
@@ -437,9 +427,7 @@ def _contacts_kernel(pos, radius, lo, hi, periodic, margin, rmax, ext, fws, iws,
     s1 = fws[4 * n: 5 * n]
     s2 = fws[5 * n: 6 * n]
     sr = fws[6 * n: 7 * n]
-    rr = fws[7 * n: 8 * n]
-    _gather(cell, kk, start, w, radius, 0.5 * margin, order, s0, s1, s2, sr, rr, c0a, c1a, c2a,
-            fill)
+    _gather(cell, kk, start, w, radius, 0.5 * margin, order, s0, s1, s2, sr, c0a, c1a, c2a, fill)
     # 1/L on periodic axes with a single cell: minimum image per pair.
     m0 = 1.0 / L0 if (periodic[perm[0]] and not w0) else 0.0
     m1 = 1.0 / L1 if (periodic[perm[1]] and not w1) else 0.0
@@ -448,33 +436,33 @@ def _contacts_kernel(pos, radius, lo, hi, periodic, margin, rmax, ext, fws, iws,
     pa = pws[:cap]
     pb = pws[cap: 2 * cap]
     pd = dws[:cap]
-    pr = dws[cap: 2 * cap]
     if n0 == 1 and not w2 and m0 == 0.0 and m1 == 0.0 and m2 == 0.0:
         # one layer along the first axis (a quasi-2D system): two strips per particle
-        k = _layer_search(s0, s1, s2, sr, rr, order, start, c2a, n1, n2, L1, w1, pa, pb, pd, pr)
+        k = _layer_search(s0, s1, s2, sr, order, start, c2a, n1, n2, L1, w1, pa, pb, pd)
     else:
-        k = _strip_search(s0, s1, s2, sr, rr, order, start, c0a, c1a, c2a, n0, n1, n2, L0, L1,
-                          L2, w0, w1, w2, m0, m1, m2, pa, pb, pd, pr)
+        k = _strip_search(s0, s1, s2, sr, order, start, c0a, c1a, c2a, n0, n1, n2, L0, L1,
+                          L2, w0, w1, w2, m0, m1, m2, pa, pb, pd)
     if k > cap:
         e = np.empty(0, dtype=np.int64)
         return e, e.copy(), np.empty(0), k
     ii = outi[:k]
     jj = outi[cap: cap + k]
     ov = outf[:k]
-    _sort_pairs(pa, pb, pd, pr, k, n, ii, jj, ov, rs, fill)
+    _sort_pairs(pa, pb, pd, radius, k, n, ii, jj, ov, rs, fill)
     return ii, jj, ov, k
 
 
 @njit(cache=True, nogil=True)
-def _sort_pairs(pa, pb, pd, pr, k, n, ii, jj, dd, rs, fill):  # pragma: no cover - compiled
+def _sort_pairs(pa, pb, pd, radius, k, n, ii, jj, dd, rs, fill):  # pragma: no cover - compiled
     """Sort pairs (rows ``pa < pb``) by ``(pa, pb)``: a counting sort by pa that
     insertion-sorts each pair into its row's bucket as it is placed.
 
-    The overlap ``pr - sqrt(pd)`` (radius sum minus distance, from the squared
-    distance ``pd``) travels with the pairs into ``dd``.  ``rs`` (n + 1) and
+    The overlap ``radius[pa] + radius[pb] - sqrt(pd)`` (radius sum minus
+    distance, from the squared distance ``pd``) travels with the pairs into
+    ``dd``.  ``rs`` (n + 1) and
     ``fill`` (>= n) are work arrays.  One pass over the pairs after the
     counts: a row's bucket ``rs[a] .. fill[a]`` is kept sorted, so no pass over
-    the rows follows (the pair of ``pb`` values is unique within a row).
+    the rows follows (a ``pb`` value is unique within a row).
     """
     rs[:] = 0
     for p in range(k):
@@ -485,7 +473,7 @@ def _sort_pairs(pa, pb, pd, pr, k, n, ii, jj, dd, rs, fill):  # pragma: no cover
     for p in range(k):
         oa = pa[p]
         tj = pb[p]
-        td = pr[p] - np.sqrt(pd[p])
+        td = (radius[oa] + radius[tj]) - np.sqrt(pd[p])
         t = fill[oa]
         fill[oa] = t + 1
         ii[t] = oa
@@ -1019,8 +1007,8 @@ class ContactWorkspace:
 
     def buffers(self, n: int) -> tuple[np.ndarray, np.ndarray]:
         """Float and int work arrays for ``n`` particles (and a pair buffer of >= 4n pairs)."""
-        if self.fws.shape[0] < 8 * n:
-            self.fws = np.empty(int(8 * n * 1.25) + 16)
+        if self.fws.shape[0] < 7 * n:
+            self.fws = np.empty(int(7 * n * 1.25) + 16)
         if self.iws.shape[0] < 13 * n + 140:
             self.iws = np.empty(int((13 * n + 140) * 1.25), dtype=np.int64)
         if self.pairs.shape[0] < 2 * (4 * n + 16):
