@@ -37,6 +37,7 @@ from pathlib import Path
 from typing import Any
 
 import click
+import numpy as np
 
 from collisio.errors import ParameterError
 
@@ -345,7 +346,53 @@ def discharge_dataset(side: dict[str, Any], run_dir: Path) -> Any:
             "units": "1", "long_name": "grains out from the opening to the end"}),
         "discharge_initial_size": ((), av["initial_size"], {
             "units": "1", "long_name": "grains out before the first clog (censored)"}),
+        **_sparse_phi(side, run_dir),
     }, attrs={"discharge_definition": "collisio.observables.discharge (docs/observables.md)"})
+
+
+#: Sparse frames this long after the opening are left out of the discharge averages, steps
+#: at dt = 1e-5 s (0.5 s: the flow out of a settled packing takes ~0.3 s to become steady).
+SPARSE_SKIP_S = 0.5
+
+
+def _sparse_phi(side: dict[str, Any], run_dir: Path) -> dict[str, Any]:
+    """phi in the D x D window averaged over the sparse frames of the discharge.
+
+    This is the paper's averaging protocol (frames 10,000 steps apart, Sec.
+    II.C), with the frames the run has (about 27 over 3 s, against the paper's
+    1000 over 10 s), beside the every-step record's phi.  The window and the
+    area rule are the analysis defaults: the exact area of each disk inside
+    the window.  Frames during clogs are included, as the paper says nothing of
+    leaving them out.
+    """
+    from collisio.observables.area import disk_rectangle_area
+    from collisio.readers import open_dump
+
+    info = side.get("dumps", {}).get("sparse") or {}
+    files = [run_dir / f for f in info.get("files", [])]
+    nan = ((), np.nan, {"units": "1", "long_name": "no sparse dump in the run"})
+    if not files or not all(f.is_file() for f in files):
+        return {"discharge_phi": nan, "discharge_phi_stderr": nan}
+    g = side["geometry"]
+    width, xc, z0 = float(g["outlet_width"]), float(g["outlet_center_x"]), float(g["base_z"])
+    first = int(side["stages"]["open_step"]) + round(SPARSE_SKIP_S / float(side["dt"]))
+    phis = []
+    for f in open_dump([str(p) for p in files]):
+        if f.step < first:
+            continue
+        pos = f.positions
+        area = disk_rectangle_area(pos[:, 0], pos[:, 2], f.radius, xc - width / 2,
+                                   xc + width / 2, z0, z0 + width)
+        phis.append(float(area.sum()) / width**2)
+    v = np.asarray(phis)
+    mean = float(v.mean()) if v.size else np.nan
+    err = float(v.std(ddof=1) / np.sqrt(v.size)) if v.size > 1 else np.nan
+    what = (f"area fraction in the D x D window over {v.size} sparse frames from "
+            f"{SPARSE_SKIP_S:g} s after the opening")
+    return {"discharge_phi": ((), mean, {"units": "1", "long_name": what}),
+            "discharge_phi_stderr": ((), err, {"units": "1",
+                                               "long_name": "standard error of discharge_phi "
+                                                            "(frames taken as independent)"})}
 
 
 def run_campaign(cases: Iterable[Case], root: str | os.PathLike[str], *, size: str = "paper",

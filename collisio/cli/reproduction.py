@@ -45,6 +45,29 @@ def _case_rows(paths: list[Path]) -> list[dict[str, Any]]:
     return sorted(rows, key=lambda r: (r["mu"] or 0, -(r["dt"] or 0), r["D"] or 0))
 
 
+def _sparse_phi_rows(combined: Any, labels: dict[str, str]) -> list[str]:
+    """Eq. 12 for phi averaged the paper's way: sparse frames over the whole discharge."""
+    from collisio.report.fitcurves import table1_rows
+
+    if "discharge_phi" not in combined or not np.isfinite(combined["discharge_phi"]).any():
+        return []
+    alt = combined.assign(phi=combined["discharge_phi"],
+                          phi_stderr=combined["discharge_phi_stderr"])
+    rows = [r for r in table1_rows(alt) if r["key"].startswith("phi")]
+    out = ["", "φ averaged as the paper does, over frames 10,000 steps apart through the "
+           "whole discharge (`discharge_phi`: the sparse dump from 0.5 s after the opening, "
+           "about 27 frames), against the every-step record above:", "",
+           "| quantity | μ | collisio, sparse frames | paper | runs | χ²/dof |",
+           "| --- | --- | --- | --- | --- | --- |"]
+    for r in rows:
+        ours = (f"— ({r['reason']})" if r["value"] is None else _fmt(r["value"], r["stderr"]))
+        paper = "—" if r["paper"] is None else f"{r['paper']:g}"
+        chi2 = "—" if r["chi2_dof"] is None else f"{r['chi2_dof']:.3g}"
+        out.append(f"| {labels[r['key']]} | {r['friction']:g} | {ours} | {paper} "
+                   f"| {r['n'] or '—'} | {chi2} |")
+    return out
+
+
 def _case_meta(path: Path) -> dict[str, Any]:
     """Name, kind, friction and D/d of a finished case (from its JSON record)."""
     meta_path = path.with_suffix(".json")
@@ -241,6 +264,7 @@ def write_reproduction(root: str | os.PathLike[str], doc: str | os.PathLike[str]
         chi2 = "—" if r["chi2_dof"] is None else f"{r['chi2_dof']:.3g}"
         lines.append(f"| {labels[r['key']]} | {r['friction']:g} | {ours} | {paper} "
                      f"| {r['n'] or '—'} | {chi2} |")
+    lines += _sparse_phi_rows(combined, labels)
     lines.append("")
     lines += ["## Γ ∝ D^α", ""]
     for (_, mu), fit in sorted(cross.items()):
