@@ -85,11 +85,14 @@ def _avalanche_section(cases: list[tuple[dict[str, Any], Any]]) -> list[str]:
     lines = ["", "## Avalanches and the critical outlet size", "",
              "An avalanche is the discharge between two consecutive clog detections (arch "
              "grains included; `collisio.observables.discharge`). Sizes are exact, from the "
-             "deck's exit counter, where the case has one; older cases have only durations, "
+             "deck's exit counter, where the case has one (an arch removal after which only "
+             "the arch grains leave did not restart the flow: a *failed removal*, not an "
+             "avalanche); older cases have only durations, "
              "and their size is estimated as the record's flow rate times the mean duration "
              "(*est.*). Means are over complete avalanches; ± is one standard error.", "",
-             "| case | discharge (s) | clogs | complete | ⟨T⟩ (s) | ⟨s⟩ exact | ⟨s⟩ est. "
-             "| exact / est. |", "| --- | --- | --- | --- | --- | --- | --- | --- |"]
+             "| case | discharge (s) | clogs | complete | failed removals | ⟨T⟩ (s) "
+             "| ⟨s⟩ exact | ⟨s⟩ est. | exact / est. |",
+             "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
     ratios = []
     for r in rows:
         if not r.n_clogs:
@@ -98,6 +101,7 @@ def _avalanche_section(cases: list[tuple[dict[str, Any], Any]]) -> list[str]:
         if ratio is not None and np.isfinite(ratio) and r.n_complete >= 2:
             ratios.append(ratio)
         lines.append(f"| {r.case} | {r.discharge_time:.3g} | {r.n_clogs} | {r.n_complete} "
+                     f"| {r.n_failed_removals if r.has_exact else '—'} "
                      f"| {_fmt(r.mean_duration, r.mean_duration_stderr)} "
                      f"| {_fmt(r.mean_size, r.mean_size_stderr)} "
                      f"| {_fmt(r.estimated_size, r.estimated_size_stderr)} "

@@ -38,8 +38,10 @@ class AvalancheRow:
         mu and D/d.
     discharge_time : float
         Opening to end, s.
-    n_clogs, n_complete : int
-        Clogs detected, and complete avalanches (between two clogs).
+    n_clogs, n_complete, n_failed_removals : int
+        Clogs detected; complete avalanches (between two clogs); arch removals
+        that did not restart the flow (only the arch grains left before the next
+        detection), which are not counted as avalanches.
     mean_duration, mean_duration_stderr : float
         Of the complete avalanches, s (NaN without any).
     mean_size, mean_size_stderr : float
@@ -55,6 +57,7 @@ class AvalancheRow:
     discharge_time: float
     n_clogs: int
     n_complete: int
+    n_failed_removals: int
     mean_duration: float
     mean_duration_stderr: float
     mean_size: float
@@ -95,6 +98,12 @@ def avalanche_rows(cases: Iterable[tuple[dict[str, Any], Any]]) -> list[Avalanch
             continue
         dur = np.asarray(ds["discharge_avalanche_duration"].values, dtype=float)
         size = np.asarray(ds["discharge_avalanche_size"].values, dtype=float)
+        arch = (np.asarray(ds["discharge_avalanche_arch_size"].values, dtype=float)
+                if "discharge_avalanche_arch_size" in ds else np.zeros_like(size))
+        # A removal that did not restart the flow lets out its arch grains only: not an
+        # avalanche (known only with the exit counter; NaN sizes are kept).
+        failed = np.isfinite(size) & (size <= arch)
+        dur, size = dur[~failed], size[~failed]
         t, t_se = _mean_se(dur)
         s, s_se = _mean_se(size)
         q = float(ds["flow_rate_per_s"]) if "flow_rate_per_s" in ds else math.nan
@@ -106,7 +115,8 @@ def avalanche_rows(cases: Iterable[tuple[dict[str, Any], Any]]) -> list[Avalanch
             case=meta["name"], kind=meta.get("kind") or "paper",
             friction=float(meta["friction"]), outlet_width_d=float(meta["outlet_width_d"]),
             discharge_time=float(ds["discharge_time"]), n_clogs=int(ds["discharge_n_clogs"]),
-            n_complete=int(dur.size), mean_duration=t, mean_duration_stderr=t_se,
+            n_complete=int(dur.size), n_failed_removals=int(failed.sum()),
+            mean_duration=t, mean_duration_stderr=t_se,
             mean_size=s, mean_size_stderr=s_se, estimated_size=est,
             estimated_size_stderr=est_se))
     return sorted(rows, key=lambda r: (r.friction, r.outlet_width_d, r.kind))

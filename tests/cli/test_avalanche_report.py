@@ -37,6 +37,14 @@ def test_rows_give_exact_and_estimated_means() -> None:
     assert r.has_exact
 
 
+def test_a_removal_that_lets_out_only_its_arch_is_not_an_avalanche() -> None:
+    ds = _ds([0.2, 0.4, 0.3], [3, 40, 20]).assign(
+        discharge_avalanche_arch_size=("discharge_avalanche", np.array([3, 4, 2])))
+    (r,) = avalanche_rows([(_meta(3), ds)])
+    assert (r.n_complete, r.n_failed_removals) == (2, 1)
+    assert r.mean_size == pytest.approx(30.0) and r.mean_duration == pytest.approx(0.35)
+
+
 def test_old_cases_have_only_the_estimate_and_long_discharges_win() -> None:
     rows = avalanche_rows([
         (_meta(3), _ds([0.1, 0.3], [np.nan, np.nan], q=50.0)),
