@@ -86,12 +86,13 @@ def _bin(pos, lo, length, periodic, origin, csize, ncell, perm, w, cell, kk,
 
 @njit(cache=True, nogil=True)
 def _gather(cell, kk, start, w, radius, half_margin, order, s0, s1, s2, sr, c0a, c1a, c2a,
-            fill):  # pragma: no cover - compiled
+            fill, all_axes):  # pragma: no cover - compiled
     """Counting sort by cell (stable): ``order`` and the cell-sorted coordinates, radii
     and cells, scattered in one pass over the particles.
 
     ``start`` holds the cell offsets, ``w`` and ``kk`` come from :func:`_bin`;
-    ``sr`` is the search radius (radius + margin / 2).
+    ``sr`` is the search radius (radius + margin / 2).  ``c0a`` and ``c1a`` are
+    written only when ``all_axes`` (:func:`_layer_search` reads ``c2a`` alone).
     """
     n = cell.shape[0]
     fill = fill[: start.shape[0] - 1]
@@ -105,9 +106,10 @@ def _gather(cell, kk, start, w, radius, half_margin, order, s0, s1, s2, sr, c0a,
         s1[t] = w[n + i]
         s2[t] = w[2 * n + i]
         sr[t] = radius[i] + half_margin
-        c0a[t] = kk[i]
-        c1a[t] = kk[n + i]
         c2a[t] = kk[2 * n + i]
+        if all_axes:
+            c0a[t] = kk[i]
+            c1a[t] = kk[n + i]
 
 
 @njit(cache=True, nogil=True)
@@ -427,17 +429,19 @@ def _contacts_kernel(pos, radius, lo, hi, periodic, margin, rmax, ext, fws, iws,
     s1 = fws[4 * n: 5 * n]
     s2 = fws[5 * n: 6 * n]
     sr = fws[6 * n: 7 * n]
-    _gather(cell, kk, start, w, radius, 0.5 * margin, order, s0, s1, s2, sr, c0a, c1a, c2a, fill)
     # 1/L on periodic axes with a single cell: minimum image per pair.
     m0 = 1.0 / L0 if (periodic[perm[0]] and not w0) else 0.0
     m1 = 1.0 / L1 if (periodic[perm[1]] and not w1) else 0.0
     m2 = 1.0 / L2 if (periodic[perm[2]] and not w2) else 0.0
+    # one layer along the first axis (a quasi-2D system): two strips per particle
+    layer = n0 == 1 and not w2 and m0 == 0.0 and m1 == 0.0 and m2 == 0.0
+    _gather(cell, kk, start, w, radius, 0.5 * margin, order, s0, s1, s2, sr, c0a, c1a, c2a, fill,
+            not layer)
     cap = pws.shape[0] // 2
     pa = pws[:cap]
     pb = pws[cap: 2 * cap]
     pd = dws[:cap]
-    if n0 == 1 and not w2 and m0 == 0.0 and m1 == 0.0 and m2 == 0.0:
-        # one layer along the first axis (a quasi-2D system): two strips per particle
+    if layer:
         k = _layer_search(s0, s1, s2, sr, order, start, c2a, n1, n2, L1, w1, pa, pb, pd)
     else:
         k = _strip_search(s0, s1, s2, sr, order, start, c0a, c1a, c2a, n0, n1, n2, L0, L1,
