@@ -102,6 +102,29 @@ def test_contacts_bad_input():
         find_contacts(np.full((2, 3), np.nan), np.full(2, 0.0005), np.zeros((3, 2)))
 
 
+@pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf])
+def test_scan_equals_numpy_and_flags_every_non_finite_value(bad):
+    from collisio.events.kernels import _scan
+
+    rng = np.random.default_rng(2)
+    pos = rng.normal(0.0, 0.01, (1001, 3))
+    r = rng.uniform(0.0004, 0.0006, 1001)
+    ext = np.zeros((2, 3))
+    ok, rmin, rmax = _scan(pos, r, ext)
+    assert ok and rmin == r.min() and rmax == r.max()
+    np.testing.assert_array_equal(ext, np.stack([pos.min(0), pos.max(0)]))
+    for row, col in [(0, 0), (500, 1), (1000, 2)]:
+        p = pos.copy()
+        p[row, col] = bad
+        assert not _scan(p, r, np.zeros((2, 3)))[0]
+    q = r.copy()
+    q[999] = bad
+    assert not _scan(pos, q, np.zeros((2, 3)))[0]
+    empty = np.full((2, 3), 7.0)
+    assert _scan(pos[:0], r[:0], empty) == (True, np.inf, 0.0)
+    assert np.all(empty == 7.0)  # unchanged when N = 0
+
+
 def test_empty_and_single():
     for n in (0, 1):
         out = find_contacts(np.zeros((n, 3)), np.full(n, 0.0005), np.zeros((3, 2)))

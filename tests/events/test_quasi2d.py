@@ -139,3 +139,16 @@ def test_quasi2d_pair_buffer_overflow_grows_and_agrees():
                                        workspace=ws)
     assert len(got[0]) > first_cap
     assert ws.pairs.shape[0] // 2 >= len(got[0])
+
+
+@pytest.mark.parametrize("inplane_periodic", [(False, False), (False, True)])
+def test_quasi2d_rows_in_random_order(inplane_periodic):
+    # rows in no spatial order: the pairs reach the sort far from their row order, and
+    # each is insertion-sorted into its row's bucket (the slabs above are in lattice order)
+    periodic = (inplane_periodic[0], False, inplane_periodic[1])
+    pos, r, box = _slab(21, 800, 1, 1.1 * D, periodic, poly=True)
+    perm = np.random.default_rng(4).permutation(pos.shape[0])
+    got = _assert_equal_to_brute_force(pos[perm], r[perm], box, periodic)
+    # every row's partners are strictly increasing: the (i, j) order of the keys
+    assert np.all((got[0][1:] > got[0][:-1]) | ((got[0][1:] == got[0][:-1])
+                                                & (got[1][1:] > got[1][:-1])))
