@@ -85,14 +85,16 @@ def _bin(pos, lo, length, periodic, origin, csize, ncell, perm, w, cell, kk,
 
 
 @njit(cache=True, nogil=True)
-def _gather(cell, kk, start, w, radius, half_margin, order, s0, s1, s2, sr, c0a, c1a, c2a,
-            fill, all_axes):  # pragma: no cover - compiled
-    """Counting sort by cell (stable): ``order`` and the cell-sorted coordinates, radii
-    and cells, scattered in one pass over the particles.
+def _gather(cell, kk, start, w, radius, half_margin, order, sc, c0a, c1a, c2a, fill,
+            all_axes):  # pragma: no cover - compiled
+    """Counting sort by cell (stable): ``order`` and the cell-sorted coordinates, search
+    radii and cells, scattered in one pass over the particles.
 
-    ``start`` holds the cell offsets, ``w`` and ``kk`` come from :func:`_bin`;
-    ``sr`` is the search radius (radius + margin / 2).  ``c0a`` and ``c1a`` are
-    written only when ``all_axes`` (:func:`_layer_search` reads ``c2a`` alone).
+    ``start`` holds the cell offsets, ``w`` and ``kk`` come from :func:`_bin`.
+    ``sc`` (4N) gets, at ``4 t .. 4 t + 3`` for the particle at cell-sorted
+    position ``t``, its wrapped coordinates in grid-axis order and its search
+    radius (radius + margin / 2).  ``c0a`` and ``c1a`` are written only when
+    ``all_axes`` (:func:`_layer_search` reads ``c2a`` alone).
     """
     n = cell.shape[0]
     fill = fill[: start.shape[0] - 1]
@@ -102,10 +104,10 @@ def _gather(cell, kk, start, w, radius, half_margin, order, s0, s1, s2, sr, c0a,
         t = fill[c]
         fill[c] = t + 1
         order[t] = i
-        s0[t] = w[i]
-        s1[t] = w[n + i]
-        s2[t] = w[2 * n + i]
-        sr[t] = radius[i] + half_margin
+        sc[4 * t] = w[i]
+        sc[4 * t + 1] = w[n + i]
+        sc[4 * t + 2] = w[2 * n + i]
+        sc[4 * t + 3] = radius[i] + half_margin
         c2a[t] = kk[2 * n + i]
         if all_axes:
             c0a[t] = kk[i]
@@ -113,21 +115,27 @@ def _gather(cell, kk, start, w, radius, half_margin, order, s0, s1, s2, sr, c0a,
 
 
 @njit(cache=True, nogil=True)
-def _strip_search(s0, s1, s2, sr, order, start, c0a, c1a, c2a, n0, n1, n2, L0, L1, L2, w0,
-                  w1, w2, m0, m1, m2, pa, pb, pd):  # pragma: no cover - compiled
-    """Pairs closer than ``sr[a] + sr[b]``, as rows ``pa < pb`` of the input order.
+def _strip_search(sc, order, start, c0a, c1a, c2a, n0, n1, n2, L0, L1, L2, w0, w1, w2, m0, m1,
+                  m2, pk, pd):  # pragma: no cover - compiled
+    """Pairs closer than the sum of their search radii, as rows ``a < b`` of the input order.
+
+    ``sc`` (4N) holds, for each particle in cell order, its three coordinates
+    in grid-axis order and its search radius (one cache line for two
+    particles; one array instead of four keeps the loop's pointers in
+    registers).
 
     Cells are sorted with the last axis fastest, so the neighbour cells of a
     particle along that axis form a contiguous *strip* of particles.  The half
     shell is the forward part of the particle's own strip plus the strips at
-    (d0, d1) in (0, 1), (1, -1), (1, 0), (1, 1).  Writes at most ``len(pa)``
-    pairs into ``pa``/``pb`` (squared distances into ``pd``; the radius sums
-    are formed in :func:`_sort_pairs`) and returns the number found (larger when
+    (d0, d1) in (0, 1), (1, -1), (1, 0), (1, 1).  Writes at most ``len(pk)``
+    pairs into ``pk`` as ``min(a, b) << 32 | max(a, b)`` (squared distances
+    into ``pd``; the radius sums are formed in :func:`_sort_pairs`) and
+    returns the number found (larger when
     the buffers were too short: call again with longer ones).  The output
     buffers come from the caller: allocating them here makes numba's loop 3x
     slower.
     """
-    n = s0.shape[0]
+    n = order.shape[0]
     sd0 = np.array([0, 0, 1, 1, 1])
     sd1 = np.array([0, 1, -1, 0, 1])
     st0 = np.empty(5, dtype=np.int64)
@@ -139,17 +147,17 @@ def _strip_search(s0, s1, s2, sr, order, start, c0a, c1a, c2a, n0, n1, n2, L0, L
         st0[ns] = sd0[q]
         st1[ns] = sd1[q]
         ns += 1
-    cap = pa.shape[0]
+    cap = pk.shape[0]
     mimg = m0 != 0.0 or m1 != 0.0 or m2 != 0.0  # else the rint terms vanish
     k = 0
     for ta in range(n):
         c0 = c0a[ta]
         c1 = c1a[ta]
         c2 = c2a[ta]
-        xa = s0[ta]
-        ya = s1[ta]
-        za = s2[ta]
-        ra = sr[ta]
+        xa = sc[4 * ta]
+        ya = sc[4 * ta + 1]
+        za = sc[4 * ta + 2]
+        ra = sc[4 * ta + 3]
         oa = order[ta]
         for q in range(ns):
             e0 = c0 + st0[q]
@@ -200,54 +208,50 @@ def _strip_search(s0, s1, s2, sr, order, start, c0a, c1a, c2a, n0, n1, n2, L0, L
                     # every candidate is written at k, k moves on for a pair only
                     # (no unpredictable branch)
                     for tb in range(tb0, tb1):
-                        dx = s0[tb] - xs
-                        dy = s1[tb] - ys
-                        dz = s2[tb] - zs
-                        cut = ra + sr[tb]
+                        dx = sc[4 * tb] - xs
+                        dy = sc[4 * tb + 1] - ys
+                        dz = sc[4 * tb + 2] - zs
+                        cut = ra + sc[4 * tb + 3]
                         d2 = dx * dx + dy * dy + dz * dz
                         ob = order[tb]
-                        pa[k] = min(oa, ob)
-                        pb[k] = max(oa, ob)
+                        pk[k] = (min(oa, ob) << 32) | max(oa, ob)
                         pd[k] = d2
                         k += d2 < cut * cut
                 elif k + (tb1 - tb0) <= cap:  # minimum image per pair
                     for tb in range(tb0, tb1):
-                        dx = s0[tb] - xs
-                        dy = s1[tb] - ys
-                        dz = s2[tb] - zs
+                        dx = sc[4 * tb] - xs
+                        dy = sc[4 * tb + 1] - ys
+                        dz = sc[4 * tb + 2] - zs
                         dx -= np.rint(dx * m0) * L0
                         dy -= np.rint(dy * m1) * L1
                         dz -= np.rint(dz * m2) * L2
-                        cut = ra + sr[tb]
+                        cut = ra + sc[4 * tb + 3]
                         d2 = dx * dx + dy * dy + dz * dz
                         ob = order[tb]
-                        pa[k] = min(oa, ob)
-                        pb[k] = max(oa, ob)
+                        pk[k] = (min(oa, ob) << 32) | max(oa, ob)
                         pd[k] = d2
                         k += d2 < cut * cut
                 else:  # near the end of the buffers: checked writes, then only counts
                     for tb in range(tb0, tb1):
-                        dx = s0[tb] - xs
-                        dy = s1[tb] - ys
-                        dz = s2[tb] - zs
+                        dx = sc[4 * tb] - xs
+                        dy = sc[4 * tb + 1] - ys
+                        dz = sc[4 * tb + 2] - zs
                         dx -= np.rint(dx * m0) * L0
                         dy -= np.rint(dy * m1) * L1
                         dz -= np.rint(dz * m2) * L2
-                        cut = ra + sr[tb]
+                        cut = ra + sc[4 * tb + 3]
                         d2 = dx * dx + dy * dy + dz * dz
                         if d2 < cut * cut:
                             if k < cap:
                                 ob = order[tb]
-                                pa[k] = min(oa, ob)
-                                pb[k] = max(oa, ob)
+                                pk[k] = (min(oa, ob) << 32) | max(oa, ob)
                                 pd[k] = d2
                             k += 1
     return k
 
 
 @njit(cache=True, nogil=True)
-def _layer_search(s0, s1, s2, sr, order, start, c2a, n1, n2, L1, w1, pa, pb,
-                  pd):  # pragma: no cover - compiled
+def _layer_search(sc, order, start, c2a, n1, n2, L1, w1, pk, pd):  # pragma: no cover - compiled
     """:func:`_strip_search` for a grid of one layer along the first axis (quasi-2D).
 
     The contract is :func:`_strip_search`'s, for ``n0 == 1``, a last axis that
@@ -257,7 +261,7 @@ def _layer_search(s0, s1, s2, sr, order, start, c2a, n1, n2, L1, w1, pa, pb,
     ``w1``).  Rows are the outer loop, so the next row's base and image shift
     are computed once per row, not once per particle and strip.
     """
-    cap = pa.shape[0]
+    cap = pk.shape[0]
     k = 0
     for r in range(n1):
         e1 = r + 1
@@ -273,10 +277,10 @@ def _layer_search(s0, s1, s2, sr, order, start, c2a, n1, n2, L1, w1, pa, pb,
         base_nx = e1 * n2
         for ta in range(start[base_own], start[base_own + n2]):
             c2 = c2a[ta]
-            xa = s0[ta]
-            ya = s1[ta]
-            za = s2[ta]
-            ra = sr[ta]
+            xa = sc[4 * ta]
+            ya = sc[4 * ta + 1]
+            za = sc[4 * ta + 2]
+            ra = sc[4 * ta + 3]
             oa = order[ta]
             ya_nx = ya - h1
             lo_c = max(c2 - 1, 0)
@@ -287,25 +291,23 @@ def _layer_search(s0, s1, s2, sr, order, start, c2a, n1, n2, L1, w1, pa, pb,
             if k + (own1 - ta - 1) + (nx1 - nx0) <= cap:
                 # every candidate is written at k, k moves on for a pair only
                 for tb in range(ta + 1, own1):
-                    dx = s0[tb] - xa
-                    dy = s1[tb] - ya
-                    dz = s2[tb] - za
-                    cut = ra + sr[tb]
+                    dx = sc[4 * tb] - xa
+                    dy = sc[4 * tb + 1] - ya
+                    dz = sc[4 * tb + 2] - za
+                    cut = ra + sc[4 * tb + 3]
                     d2 = dx * dx + dy * dy + dz * dz
                     ob = order[tb]
-                    pa[k] = min(oa, ob)
-                    pb[k] = max(oa, ob)
+                    pk[k] = (min(oa, ob) << 32) | max(oa, ob)
                     pd[k] = d2
                     k += d2 < cut * cut
                 for tb in range(nx0, nx1):
-                    dx = s0[tb] - xa
-                    dy = s1[tb] - ya_nx
-                    dz = s2[tb] - za
-                    cut = ra + sr[tb]
+                    dx = sc[4 * tb] - xa
+                    dy = sc[4 * tb + 1] - ya_nx
+                    dz = sc[4 * tb + 2] - za
+                    cut = ra + sc[4 * tb + 3]
                     d2 = dx * dx + dy * dy + dz * dz
                     ob = order[tb]
-                    pa[k] = min(oa, ob)
-                    pb[k] = max(oa, ob)
+                    pk[k] = (min(oa, ob) << 32) | max(oa, ob)
                     pd[k] = d2
                     k += d2 < cut * cut
             else:  # near the end of the buffers: checked writes, then only counts
@@ -314,16 +316,15 @@ def _layer_search(s0, s1, s2, sr, order, start, c2a, n1, n2, L1, w1, pa, pb,
                     t1 = own1 if part == 0 else nx1
                     yb = ya if part == 0 else ya_nx
                     for tb in range(t0, t1):
-                        dx = s0[tb] - xa
-                        dy = s1[tb] - yb
-                        dz = s2[tb] - za
-                        cut = ra + sr[tb]
+                        dx = sc[4 * tb] - xa
+                        dy = sc[4 * tb + 1] - yb
+                        dz = sc[4 * tb + 2] - za
+                        cut = ra + sc[4 * tb + 3]
                         d2 = dx * dx + dy * dy + dz * dz
                         if d2 < cut * cut:
                             if k < cap:
                                 ob = order[tb]
-                                pa[k] = min(oa, ob)
-                                pb[k] = max(oa, ob)
+                                pk[k] = (min(oa, ob) << 32) | max(oa, ob)
                                 pd[k] = d2
                             k += 1
     return k
@@ -425,58 +426,54 @@ def _contacts_kernel(pos, radius, lo, hi, periodic, margin, rmax, ext, fws, iws,
     c2a = iws[b + 3 * n: b + 4 * n]
     fill = iws[b + 4 * n: b + 6 * n + 65]  # nc <= 2n + 64 entries (also >= n for the sort)
     rs = iws[b + 6 * n + 65: b + 7 * n + 66]
-    s0 = fws[3 * n: 4 * n]
-    s1 = fws[4 * n: 5 * n]
-    s2 = fws[5 * n: 6 * n]
-    sr = fws[6 * n: 7 * n]
+    sc = fws[3 * n: 7 * n]
     # 1/L on periodic axes with a single cell: minimum image per pair.
     m0 = 1.0 / L0 if (periodic[perm[0]] and not w0) else 0.0
     m1 = 1.0 / L1 if (periodic[perm[1]] and not w1) else 0.0
     m2 = 1.0 / L2 if (periodic[perm[2]] and not w2) else 0.0
     # one layer along the first axis (a quasi-2D system): two strips per particle
     layer = n0 == 1 and not w2 and m0 == 0.0 and m1 == 0.0 and m2 == 0.0
-    _gather(cell, kk, start, w, radius, 0.5 * margin, order, s0, s1, s2, sr, c0a, c1a, c2a, fill,
-            not layer)
+    _gather(cell, kk, start, w, radius, 0.5 * margin, order, sc, c0a, c1a, c2a, fill, not layer)
     cap = pws.shape[0] // 2
-    pa = pws[:cap]
-    pb = pws[cap: 2 * cap]
+    pk = pws[:cap]
     pd = dws[:cap]
     if layer:
-        k = _layer_search(s0, s1, s2, sr, order, start, c2a, n1, n2, L1, w1, pa, pb, pd)
+        k = _layer_search(sc, order, start, c2a, n1, n2, L1, w1, pk, pd)
     else:
-        k = _strip_search(s0, s1, s2, sr, order, start, c0a, c1a, c2a, n0, n1, n2, L0, L1,
-                          L2, w0, w1, w2, m0, m1, m2, pa, pb, pd)
+        k = _strip_search(sc, order, start, c0a, c1a, c2a, n0, n1, n2, L0, L1, L2, w0, w1, w2,
+                          m0, m1, m2, pk, pd)
     if k > cap:
         e = np.empty(0, dtype=np.int64)
         return e, e.copy(), np.empty(0), k
     ii = outi[:k]
     jj = outi[cap: cap + k]
     ov = outf[:k]
-    _sort_pairs(pa, pb, pd, radius, k, n, ii, jj, ov, rs, fill)
+    _sort_pairs(pk, pd, radius, k, n, ii, jj, ov, rs, fill)
     return ii, jj, ov, k
 
 
 @njit(cache=True, nogil=True)
-def _sort_pairs(pa, pb, pd, radius, k, n, ii, jj, dd, rs, fill):  # pragma: no cover - compiled
-    """Sort pairs (rows ``pa < pb``) by ``(pa, pb)``: a counting sort by pa that
-    insertion-sorts each pair into its row's bucket as it is placed.
+def _sort_pairs(pk, pd, radius, k, n, ii, jj, dd, rs, fill):  # pragma: no cover - compiled
+    """Sort pairs (rows ``a < b`` packed as ``pk = a << 32 | b``) by ``(a, b)``: a
+    counting sort by ``a`` that insertion-sorts each pair into its row's bucket as it
+    is placed (the order of ``pk`` itself).
 
-    The overlap ``radius[pa] + radius[pb] - sqrt(pd)`` (radius sum minus
+    The overlap ``radius[a] + radius[b] - sqrt(pd)`` (radius sum minus
     distance, from the squared distance ``pd``) travels with the pairs into
     ``dd``.  ``rs`` (n + 1) and
     ``fill`` (>= n) are work arrays.  One pass over the pairs after the
     counts: a row's bucket ``rs[a] .. fill[a]`` is kept sorted, so no pass over
-    the rows follows (a ``pb`` value is unique within a row).
+    the rows follows (a ``b`` is unique within a row).
     """
     rs[:] = 0
     for p in range(k):
-        rs[pa[p] + 1] += 1
+        rs[(pk[p] >> 32) + 1] += 1
     for i in range(n):
         rs[i + 1] += rs[i]
     fill[:n] = rs[:-1]
     for p in range(k):
-        oa = pa[p]
-        tj = pb[p]
+        oa = pk[p] >> 32
+        tj = pk[p] & 0xFFFFFFFF
         td = (radius[oa] + radius[tj]) - np.sqrt(pd[p])
         t = fill[oa]
         fill[oa] = t + 1
