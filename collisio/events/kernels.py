@@ -46,57 +46,89 @@ def _grow(a, n):  # pragma: no cover - compiled
 
 
 @njit(cache=True, nogil=True)
-def _bin(pos, lo, length, periodic, origin, csize, ncell, perm, w, cell, kk,
-         start):  # pragma: no cover - compiled
-    """Wrap positions into the box on periodic axes and bin them, in grid-axis order.
-
-    ``w`` (3N, axis-major in the grid order ``perm``) gets the wrapped
-    coordinates, ``cell`` the flat cell index, ``kk`` (3N, axis-major) the cell
-    index along each grid axis (so that no integer division is needed later),
-    and ``start[c + 1]`` (zeroed by the caller) the particle count of cell ``c``.
-    """
-    n = pos.shape[0]
-    n1 = ncell[perm[1]]
-    n2 = ncell[perm[2]]
-    for q in range(3):
-        a = perm[q]
-        per = periodic[a]
-        la = length[a]
-        inv_l = 1.0 / la if per else 0.0
-        lo_a = lo[a]
-        hi_a = lo_a + la
-        org = origin[a]
-        inv_c = 1.0 / csize[a]
-        top = ncell[a] - 1
-        wq = w[q * n: (q + 1) * n]
-        kq = kk[q * n: (q + 1) * n]
-        for i in range(n):
-            v = pos[i, a]
-            if per and (v < lo_a or v >= hi_a):
-                v = v - np.floor((v - lo_a) * inv_l) * la
-                if v >= hi_a:  # rounding of a value just below lo
-                    v = lo_a
-            wq[i] = v
-            kq[i] = min(max(int((v - org) * inv_c), 0), top)
-    for i in range(n):
-        c = (kk[i] * n1 + kk[n + i]) * n2 + kk[2 * n + i]
-        cell[i] = c
-        start[c + 1] += 1
+def _wrap(v, per, lo_a, hi_a, la, inv_l):  # pragma: no cover - compiled
+    """``v`` wrapped into ``[lo_a, hi_a)`` on a periodic axis (``hi_a = lo_a + la``)."""
+    if per and (v < lo_a or v >= hi_a):
+        v = v - np.floor((v - lo_a) * inv_l) * la
+        if v >= hi_a:  # rounding of a value just below lo
+            v = lo_a
+    return v
 
 
 @njit(cache=True, nogil=True)
-def _gather(cell, kk, start, w, radius, half_margin, order, sc, c0a, c1a, c2a, fill,
-            all_axes):  # pragma: no cover - compiled
+def _axes(lo, length, periodic, perm):  # pragma: no cover - compiled
+    """Per grid axis ``q`` (axis ``perm[q]``): ``(lo, lo + L, L, 1 / L or 0)`` and periodicity."""
+    g = np.empty((3, 4))
+    per = np.empty(3, dtype=np.bool_)
+    for q in range(3):
+        a = perm[q]
+        per[q] = periodic[a]
+        g[q, 0] = lo[a]
+        g[q, 1] = lo[a] + length[a]
+        g[q, 2] = length[a]
+        g[q, 3] = 1.0 / length[a] if periodic[a] else 0.0
+    return g, per
+
+
+@njit(cache=True, nogil=True)
+def _bin(pos, g, per, origin, csize, ncell, perm, cell, kk, start,
+         all_axes):  # pragma: no cover - compiled
+    """Bin the particles (positions wrapped into the box on periodic axes).
+
+    ``g`` and ``per`` come from :func:`_axes`.  ``cell`` gets the flat cell
+    index and ``start[c + 1]`` (zeroed by the caller) the particle count of
+    cell ``c``; ``kk`` (3N, axis-major in the grid order) the cell index along
+    each grid axis, the first two only when ``all_axes`` (so that no integer
+    division is needed later).
+    """
+    n = pos.shape[0]
+    a0 = perm[0]
+    a1 = perm[1]
+    a2 = perm[2]
+    n1 = ncell[a1]
+    n2 = ncell[a2]
+    t0 = ncell[a0] - 1
+    t1 = n1 - 1
+    t2 = n2 - 1
+    o0 = origin[a0]
+    o1 = origin[a1]
+    o2 = origin[a2]
+    i0 = 1.0 / csize[a0]
+    i1 = 1.0 / csize[a1]
+    i2 = 1.0 / csize[a2]
+    for i in range(n):
+        v0 = _wrap(pos[i, a0], per[0], g[0, 0], g[0, 1], g[0, 2], g[0, 3])
+        v1 = _wrap(pos[i, a1], per[1], g[1, 0], g[1, 1], g[1, 2], g[1, 3])
+        v2 = _wrap(pos[i, a2], per[2], g[2, 0], g[2, 1], g[2, 2], g[2, 3])
+        k0 = min(max(int((v0 - o0) * i0), 0), t0)
+        k1 = min(max(int((v1 - o1) * i1), 0), t1)
+        k2 = min(max(int((v2 - o2) * i2), 0), t2)
+        c = (k0 * n1 + k1) * n2 + k2
+        cell[i] = c
+        start[c + 1] += 1
+        kk[2 * n + i] = k2
+        if all_axes:
+            kk[i] = k0
+            kk[n + i] = k1
+
+
+@njit(cache=True, nogil=True)
+def _gather(pos, g, per, perm, cell, kk, start, radius, half_margin, order, sc, c0a, c1a, c2a,
+            fill, all_axes):  # pragma: no cover - compiled
     """Counting sort by cell (stable): ``order`` and the cell-sorted coordinates, search
     radii and cells, scattered in one pass over the particles.
 
-    ``start`` holds the cell offsets, ``w`` and ``kk`` come from :func:`_bin`.
+    ``start`` holds the cell offsets, ``cell`` and ``kk`` come from :func:`_bin`.
     ``sc`` (4N) gets, at ``4 t .. 4 t + 3`` for the particle at cell-sorted
-    position ``t``, its wrapped coordinates in grid-axis order and its search
-    radius (radius + margin / 2).  ``c0a`` and ``c1a`` are written only when
-    ``all_axes`` (:func:`_layer_search` reads ``c2a`` alone).
+    position ``t``, its wrapped coordinates in grid-axis order (wrapped again,
+    by the same operations as in :func:`_bin`, which is cheaper than a stored
+    copy) and its search radius (radius + margin / 2).  ``c0a`` and ``c1a`` are
+    written only when ``all_axes`` (:func:`_layer_search` reads ``c2a`` alone).
     """
     n = cell.shape[0]
+    a0 = perm[0]
+    a1 = perm[1]
+    a2 = perm[2]
     fill = fill[: start.shape[0] - 1]
     fill[:] = start[:-1]
     for i in range(n):
@@ -104,9 +136,9 @@ def _gather(cell, kk, start, w, radius, half_margin, order, sc, c0a, c1a, c2a, f
         t = fill[c]
         fill[c] = t + 1
         order[t] = i
-        sc[4 * t] = w[i]
-        sc[4 * t + 1] = w[n + i]
-        sc[4 * t + 2] = w[2 * n + i]
+        sc[4 * t] = _wrap(pos[i, a0], per[0], g[0, 0], g[0, 1], g[0, 2], g[0, 3])
+        sc[4 * t + 1] = _wrap(pos[i, a1], per[1], g[1, 0], g[1, 1], g[1, 2], g[1, 3])
+        sc[4 * t + 2] = _wrap(pos[i, a2], per[2], g[2, 0], g[2, 1], g[2, 2], g[2, 3])
         sc[4 * t + 3] = radius[i] + half_margin
         c2a[t] = kk[2 * n + i]
         if all_axes:
@@ -338,7 +370,7 @@ def _contacts_kernel(pos, radius, lo, hi, periodic, margin, rmax, ext, fws, iws,
     ``rmax`` (the largest radius, m, >= 0) and ``ext`` (2, 3: per-axis minimum
     and maximum of the positions, m) come from :func:`_scan`.
 
-    ``fws`` (>= 7N float64), ``iws`` (>= 13N + 131 int64), ``pws`` (pair
+    ``fws`` (>= 4N float64), ``iws`` (>= 13N + 131 int64), ``pws`` (pair
     buffer, 2 * capacity int64) and ``dws`` (2 * capacity float64) are caller-owned
     work arrays reused across frames (fresh allocations cost page faults);
     ``outi`` (2 * capacity int64) and ``outf`` (capacity float64) receive the
@@ -400,8 +432,7 @@ def _contacts_kernel(pos, radius, lo, hi, periodic, margin, rmax, ext, fws, iws,
         t = perm[0]
         perm[0] = perm[1]
         perm[1] = t
-    # Wrapped coordinates, cell of each particle, counting sort by cell.
-    w = fws[: 3 * n]
+    # Cell of each particle (positions wrapped on periodic axes), counting sort by cell.
     cell = iws[:n]
     b = 3 * n + 65  # iws: cell n, start <= 2n + 65, then the arrays below
     kk = iws[b + 7 * n + 66: b + 10 * n + 66]
@@ -414,10 +445,17 @@ def _contacts_kernel(pos, radius, lo, hi, periodic, margin, rmax, ext, fws, iws,
     w0 = wrap[perm[0]]
     w1 = wrap[perm[1]]
     w2 = wrap[perm[2]]
+    # 1/L on periodic axes with a single cell: minimum image per pair.
+    m0 = 1.0 / L0 if (periodic[perm[0]] and not w0) else 0.0
+    m1 = 1.0 / L1 if (periodic[perm[1]] and not w1) else 0.0
+    m2 = 1.0 / L2 if (periodic[perm[2]] and not w2) else 0.0
+    # one layer along the first axis (a quasi-2D system): two strips per particle
+    layer = n0 == 1 and not w2 and m0 == 0.0 and m1 == 0.0 and m2 == 0.0
     nc = n0 * n1 * n2
     start = iws[n: n + nc + 1]
     start[:] = 0
-    _bin(pos, lo, length, periodic, origin, csize, ncell, perm, w, cell, kk, start)
+    g, gper = _axes(lo, length, periodic, perm)
+    _bin(pos, g, gper, origin, csize, ncell, perm, cell, kk, start, not layer)
     for c in range(nc):
         start[c + 1] += start[c]
     order = iws[b: b + n]
@@ -426,14 +464,9 @@ def _contacts_kernel(pos, radius, lo, hi, periodic, margin, rmax, ext, fws, iws,
     c2a = iws[b + 3 * n: b + 4 * n]
     fill = iws[b + 4 * n: b + 6 * n + 65]  # nc <= 2n + 64 entries (also >= n for the sort)
     rs = iws[b + 6 * n + 65: b + 7 * n + 66]
-    sc = fws[3 * n: 7 * n]
-    # 1/L on periodic axes with a single cell: minimum image per pair.
-    m0 = 1.0 / L0 if (periodic[perm[0]] and not w0) else 0.0
-    m1 = 1.0 / L1 if (periodic[perm[1]] and not w1) else 0.0
-    m2 = 1.0 / L2 if (periodic[perm[2]] and not w2) else 0.0
-    # one layer along the first axis (a quasi-2D system): two strips per particle
-    layer = n0 == 1 and not w2 and m0 == 0.0 and m1 == 0.0 and m2 == 0.0
-    _gather(cell, kk, start, w, radius, 0.5 * margin, order, sc, c0a, c1a, c2a, fill, not layer)
+    sc = fws[: 4 * n]
+    _gather(pos, g, gper, perm, cell, kk, start, radius, 0.5 * margin, order, sc, c0a, c1a, c2a,
+            fill, not layer)
     cap = pws.shape[0] // 2
     pk = pws[:cap]
     pd = dws[:cap]
@@ -1008,8 +1041,8 @@ class ContactWorkspace:
 
     def buffers(self, n: int) -> tuple[np.ndarray, np.ndarray]:
         """Float and int work arrays for ``n`` particles (and a pair buffer of >= 4n pairs)."""
-        if self.fws.shape[0] < 7 * n:
-            self.fws = np.empty(int(7 * n * 1.25) + 16)
+        if self.fws.shape[0] < 4 * n:
+            self.fws = np.empty(int(4 * n * 1.25) + 16)
         if self.iws.shape[0] < 13 * n + 140:
             self.iws = np.empty(int((13 * n + 140) * 1.25), dtype=np.int64)
         if self.pairs.shape[0] < 2 * (4 * n + 16):
