@@ -321,27 +321,31 @@ def _layer_search(sc, order, start, c2a, n1, n2, L1, w1, pk, pd):  # pragma: no 
             nx0 = start[base_nx + lo_c] if has_next else 0
             nx1 = start[base_nx + hi_c] if has_next else 0
             if k + (own1 - ta - 1) + (nx1 - nx0) <= cap:
-                # every candidate is written at k, k moves on for a pair only
-                for tb in range(ta + 1, own1):
+                # every candidate is written at k, k moves on for a pair only.  The
+                # indices are unsigned in the loops: numba then emits no negative-index
+                # wrap-around per access (a third of the loop's instructions)
+                ku = np.uint64(k)
+                for tb in range(np.uint64(ta + 1), np.uint64(own1)):
                     dx = sc[4 * tb] - xa
                     dy = sc[4 * tb + 1] - ya
                     dz = sc[4 * tb + 2] - za
                     cut = ra + sc[4 * tb + 3]
                     d2 = dx * dx + dy * dy + dz * dz
                     ob = order[tb]
-                    pk[k] = (min(oa, ob) << 32) | max(oa, ob)
-                    pd[k] = d2
-                    k += d2 < cut * cut
-                for tb in range(nx0, nx1):
+                    pk[ku] = (min(oa, ob) << 32) | max(oa, ob)
+                    pd[ku] = d2
+                    ku += np.uint64(d2 < cut * cut)
+                for tb in range(np.uint64(nx0), np.uint64(nx1)):
                     dx = sc[4 * tb] - xa
                     dy = sc[4 * tb + 1] - ya_nx
                     dz = sc[4 * tb + 2] - za
                     cut = ra + sc[4 * tb + 3]
                     d2 = dx * dx + dy * dy + dz * dz
                     ob = order[tb]
-                    pk[k] = (min(oa, ob) << 32) | max(oa, ob)
-                    pd[k] = d2
-                    k += d2 < cut * cut
+                    pk[ku] = (min(oa, ob) << 32) | max(oa, ob)
+                    pd[ku] = d2
+                    ku += np.uint64(d2 < cut * cut)
+                k = np.int64(ku)
             else:  # near the end of the buffers: checked writes, then only counts
                 for part in range(2):
                     t0 = ta + 1 if part == 0 else nx0
@@ -537,8 +541,8 @@ def _pair_geometry(w, radius, ii, jj, lo, length, periodic, ov, cp, nv):  # prag
     iy = 1.0 / ly if py else 0.0
     iz = 1.0 / lz if pz else 0.0
     for p in range(ii.shape[0]):
-        i = ii[p]
-        j = jj[p]
+        i = np.uint64(ii[p])  # unsigned: no negative-index wrap-around code per access
+        j = np.uint64(jj[p])
         dx = w[j, 0] - w[i, 0]
         dy = w[j, 1] - w[i, 1]
         dz = w[j, 2] - w[i, 2]
@@ -1197,14 +1201,29 @@ def contact_geometry(
         As in :func:`find_contacts`, m.
     normal : ndarray, shape (M, 3), float64
         Unit vector from i to j (minimum image).
+
+    Raises
+    ------
+    ParameterError
+        On inconsistent shapes or a row index outside ``0 .. N - 1``.
     """
     pos = np.ascontiguousarray(positions, dtype=np.float64)
     rad = np.ascontiguousarray(radius, dtype=np.float64)
     b = np.asarray(box, dtype=np.float64)
-    per = np.ascontiguousarray(np.asarray(periodic, dtype=bool))
+    per = _as3(np.asarray(periodic, dtype=bool), "periodic", np.bool_)
+    ii = np.ascontiguousarray(i, dtype=np.int64)
+    jj = np.ascontiguousarray(j, dtype=np.int64)
+    n = pos.shape[0]
+    if pos.ndim != 2 or pos.shape[1] != 3 or rad.shape != (n,) or b.shape != (3, 2):
+        raise ParameterError(f"positions (N, 3), radius (N,) and box (3, 2) expected, got "
+                             f"{pos.shape}, {rad.shape} and {b.shape}")
+    if ii.ndim != 1 or ii.shape != jj.shape:
+        raise ParameterError(f"i and j must be 1-D of one length, got {ii.shape} and {jj.shape}")
+    if ii.size and (min(ii.min(), jj.min()) < 0 or max(ii.max(), jj.max()) >= n):
+        # the kernel reads rows unchecked
+        raise ParameterError(f"row indices must lie in 0..{n - 1}")
     return _geometry(pos, rad, np.ascontiguousarray(b[:, 0]), np.ascontiguousarray(b[:, 1]),
-                     per, np.ascontiguousarray(i, dtype=np.int64),
-                     np.ascontiguousarray(j, dtype=np.int64))
+                     per, ii, jj)
 
 
 def match_sorted(prev: np.ndarray, cur: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -240,6 +240,21 @@ def test_geometry_off_and_subset_geometry():
     np.testing.assert_allclose(nvs, want[4][sub], atol=1e-12)
 
 
+def test_contact_geometry_rejects_rows_out_of_range():
+    from collisio.events.kernels import contact_geometry
+
+    pos = np.zeros((4, 3))
+    pos[:, 0] = [0.0, 0.0009, 0.0018, 0.0027]
+    r = np.full(4, 0.0005)
+    box = np.array([[0.0, 0.01]] * 3)
+    cp, nv = contact_geometry(pos, r, box, (False, False, False), [0, 2], [1, 3])
+    assert cp[:, 0].tolist() == pytest.approx([0.00045, 0.00225], abs=1e-18)
+    assert nv.tolist() == [[1.0, 0.0, 0.0], [1.0, 0.0, 0.0]]
+    for i, j in (([0], [4]), ([-1], [1]), ([0, 1], [2])):
+        with pytest.raises(ParameterError, match="row indices|one length"):
+            contact_geometry(pos, r, box, (False, False, False), i, j)
+
+
 def test_workspace_reuse_and_pair_buffer_growth():
     from collisio.events.kernels import ContactWorkspace
 
