@@ -105,7 +105,7 @@ def _bin(pos, g, per, origin, csize, ncell, perm, cell, kk, start,
         k2 = min(max(int((v2 - o2) * i2), 0), t2)
         c = (k0 * n1 + k1) * n2 + k2
         cell[i] = c
-        start[c + 1] += 1
+        start[np.uint64(c + 1)] += 1
         kk[2 * n + i] = k2
         if all_axes:
             kk[i] = k0
@@ -132,9 +132,9 @@ def _gather(pos, g, per, perm, cell, kk, start, radius, half_margin, order, sc, 
     fill = fill[: start.shape[0] - 1]
     fill[:] = start[:-1]
     for i in range(n):
-        c = cell[i]
-        t = fill[c]
-        fill[c] = t + 1
+        c = np.uint64(cell[i])  # unsigned: no negative-index wrap-around code
+        t = np.uint64(fill[c])
+        fill[c] = np.int64(t) + 1
         order[t] = i
         sc[4 * t] = _wrap(pos[i, a0], per[0], g[0, 0], g[0, 1], g[0, 2], g[0, 3])
         sc[4 * t + 1] = _wrap(pos[i, a1], per[1], g[1, 0], g[1, 1], g[1, 2], g[1, 3])
