@@ -238,19 +238,22 @@ def _strip_search(sc, order, start, c0a, c1a, c2a, n0, n1, n2, L0, L1, L2, w0, w
                     zs = za - L2
                 if k + (tb1 - tb0) <= cap and not mimg:
                     # every candidate is written at k, k moves on for a pair only
-                    # (no unpredictable branch)
-                    for tb in range(tb0, tb1):
+                    # (no unpredictable branch); unsigned indices: no wrap-around code
+                    ku = np.uint64(k)
+                    for tb in range(np.uint64(tb0), np.uint64(tb1)):
                         dx = sc[4 * tb] - xs
                         dy = sc[4 * tb + 1] - ys
                         dz = sc[4 * tb + 2] - zs
                         cut = ra + sc[4 * tb + 3]
                         d2 = dx * dx + dy * dy + dz * dz
                         ob = order[tb]
-                        pk[k] = (min(oa, ob) << 32) | max(oa, ob)
-                        pd[k] = d2
-                        k += d2 < cut * cut
+                        pk[ku] = (min(oa, ob) << 32) | max(oa, ob)
+                        pd[ku] = d2
+                        ku += np.uint64(d2 < cut * cut)
+                    k = np.int64(ku)
                 elif k + (tb1 - tb0) <= cap:  # minimum image per pair
-                    for tb in range(tb0, tb1):
+                    ku = np.uint64(k)
+                    for tb in range(np.uint64(tb0), np.uint64(tb1)):
                         dx = sc[4 * tb] - xs
                         dy = sc[4 * tb + 1] - ys
                         dz = sc[4 * tb + 2] - zs
@@ -260,9 +263,10 @@ def _strip_search(sc, order, start, c0a, c1a, c2a, n0, n1, n2, L0, L1, L2, w0, w
                         cut = ra + sc[4 * tb + 3]
                         d2 = dx * dx + dy * dy + dz * dz
                         ob = order[tb]
-                        pk[k] = (min(oa, ob) << 32) | max(oa, ob)
-                        pd[k] = d2
-                        k += d2 < cut * cut
+                        pk[ku] = (min(oa, ob) << 32) | max(oa, ob)
+                        pd[ku] = d2
+                        ku += np.uint64(d2 < cut * cut)
+                    k = np.int64(ku)
                 else:  # near the end of the buffers: checked writes, then only counts
                     for tb in range(tb0, tb1):
                         dx = sc[4 * tb] - xs
