@@ -1031,6 +1031,7 @@ class ContactWorkspace:
         self.upd = np.empty(0, dtype=np.int64)
         self.take_i8 = np.empty(0, dtype=np.int64)
         self.take_f8 = np.empty(0)
+        self.geo = np.empty(0)
 
     def update_buffers(self, m: int, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``sel`` (m), ``begins`` (m) and ``ends`` (n) buffers of :func:`update_contacts`."""
@@ -1056,6 +1057,13 @@ class ContactWorkspace:
         if self.pairs.shape[0] < 2 * (4 * n + 16):
             self.grow_pairs(4 * n + 16)
         return self.fws, self.iws
+
+    def geometry_buffers(self, m: int) -> tuple[np.ndarray, np.ndarray]:
+        """Contact-point and normal buffers of :func:`find_contacts`, (m, 3) each."""
+        if self.geo.shape[0] < 6 * m:
+            self.geo = np.empty(6 * (int(m * 1.25) + 16))
+        cap = self.geo.shape[0] // 2
+        return (self.geo[: 3 * m].reshape((m, 3)), self.geo[cap: cap + 3 * m].reshape((m, 3)))
 
     def grow_pairs(self, k: int) -> None:
         """Make room for ``k`` pairs."""
@@ -1099,8 +1107,9 @@ def find_contacts(
         Work arrays reused across calls (one per stream of frames); saves the
         page faults of fresh allocations, about a quarter of the time at 10^4
         particles.  Not thread-safe: one workspace per thread.  With
-        ``ContactWorkspace(views=True)`` ``i``, ``j`` and ``overlap`` are views
-        into it, valid until its next use.
+        ``ContactWorkspace(views=True)`` ``i``, ``j``, ``overlap`` and (with
+        ``geometry``) ``contact_point`` and ``normal`` are views into it, valid
+        until its next use.
 
     Returns
     -------
@@ -1161,14 +1170,20 @@ def find_contacts(
         i, j, ov = i.copy(), j.copy(), ov.copy()
     if not geometry:
         return i, j, ov, None, None
-    cp, nv = _geometry(pos, rad, lo, hi, per, i, j)
+    out = ws.geometry_buffers(k) if ws.views else None
+    cp, nv = _geometry(pos, rad, lo, hi, per, i, j, out)
     return i, j, ov, cp, nv
 
 
-def _geometry(pos, rad, lo, hi, per, i, j):
+def _geometry(pos, rad, lo, hi, per, i, j, out=None):
+    """Contact points and normals of the pairs (i, j), into ``out`` (two (M, 3) arrays)
+    or fresh arrays."""
     m = i.shape[0]
-    cp = np.empty((m, 3))
-    nv = np.empty((m, 3))
+    if out is None:
+        cp = np.empty((m, 3))
+        nv = np.empty((m, 3))
+    else:
+        cp, nv = out
     ov = np.empty(0)  # the overlaps are known: not written again
     # minimum images and the wrap of the contact point into the box are done per pair,
     # so unwrapped positions need no copy

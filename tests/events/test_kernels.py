@@ -346,6 +346,19 @@ def test_workspace_views_equal_fresh_arrays():
         np.testing.assert_allclose(a, w, rtol=0, atol=1e-15)
     assert np.shares_memory(view[0], view_ws.out_i8) and np.shares_memory(view[2], view_ws.out_f8)
     assert not np.shares_memory(fresh[0], fresh_ws.out_i8)
+    # with geometry: the contact points and normals are workspace views too, bit for bit
+    # the fresh ones, and they survive a larger frame (the buffer grows)
+    for n in (400, 900):
+        pos = rng.random((n, 3)) * 0.01
+        r = np.full(n, 0.0005)
+        fresh = find_contacts(pos, r, box, per, workspace=fresh_ws)
+        view = find_contacts(pos, r, box, per, workspace=view_ws)
+        for a, b in zip(fresh, view, strict=True):
+            assert a.shape == b.shape and a.tobytes() == b.tobytes()
+        assert np.shares_memory(view[3], view_ws.geo) and np.shares_memory(view[4], view_ws.geo)
+        assert not np.shares_memory(view[3], view[4])
+        assert view[3].flags.c_contiguous and view[4].flags.c_contiguous
+        assert not np.shares_memory(fresh[3], fresh_ws.geo)
 
 
 def test_begin_columns_equal_the_numpy_twin():
