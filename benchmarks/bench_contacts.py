@@ -11,11 +11,12 @@ Methods (particle-frames/s = particles x frames / s):
   core; the slab is thinner than two cut-offs, so the grid has one layer along
   y and the quasi-2D search runs, a work-array ``ContactWorkspace`` reused across frames as the
   extractor does) -> sorted (i, j) + overlap + contact point + normal, then the
-  int64 pair keys (:func:`collisio.events.kernels.row_pair_keys`); and the
-  same with ``geometry=False`` (sorted pairs + overlaps + keys, what the
-  extractor computes for every contact; it gets the contact point and normal
-  of the new contacts only); and that again with ``ContactWorkspace(views=True)``
-  (pairs returned as views into the workspace, as the extractor runs it).
+  int64 pair keys (:func:`collisio.events.kernels.row_pair_keys`), as fresh
+  arrays and as views into a ``ContactWorkspace(views=True)`` (no fresh
+  arrays, no page faults); and the same with ``geometry=False`` (sorted pairs
+  + overlaps + keys, what the extractor computes for every contact; it gets
+  the contact point and normal of the new contacts only), fresh and as views
+  (as the extractor runs it).
 * ``cKDTree``: ``scipy.spatial.cKDTree(pos, boxsize=...)`` build +
   ``query_pairs(2R, output_type="ndarray")`` -> unsorted pairs, nothing else.
 * ``OVITO``: ``CutoffNeighborFinder(2R, data)`` build + ``find_all()`` ->
@@ -99,12 +100,18 @@ def main(argv: list[str] | None = None) -> None:
 
     wsv = ContactWorkspace(views=True)  # the extractor's path: results live in the workspace
 
+    def run_collisio_full_views():
+        for ids, pos, rad, box, per in data:
+            i, j, *_ = find_contacts(pos, rad, box, per, workspace=wsv)
+            row_pair_keys(ids, i, j)
+
     def run_collisio_views():
         for ids, pos, rad, box, per in data:
             i, j, *_ = find_contacts(pos, rad, box, per, geometry=False, workspace=wsv)
             row_pair_keys(ids, i, j)
 
     methods = {"collisio find_contacts": run_collisio,
+               "collisio find_contacts, views": run_collisio_full_views,
                "collisio, pairs + overlap only": run_collisio_pairs,
                "collisio, pairs only, views": run_collisio_views}
     counts = [len(find_contacts(p, r, b, q)[0]) for _, p, r, b, q in data]
@@ -180,9 +187,11 @@ def main(argv: list[str] | None = None) -> None:
     print(f"contacts: {args.natoms} particles x {args.frames} frames, "
           f"{np.mean(counts):.0f} contacts/frame")
     lean = results["collisio, pairs + overlap only"]
-    print(f"  {'method':32s} {'particle-frames/s':>17s}   full / this   pairs-only / this")
+    print(f"  {'method':32s} {'particle-frames/s':>17s} {'us/frame':>9s}   full / this"
+          "   pairs-only / this")
     for name, rate in results.items():
-        print(f"  {name:32s} {rate:17.3e}   {ours / rate:11.2f}   {lean / rate:17.2f}")
+        print(f"  {name:32s} {rate:17.3e} {args.natoms / rate * 1e6:9.1f}   {ours / rate:11.2f}"
+              f"   {lean / rate:17.2f}")
     print(f"diffs: {len(pairs)} frame pairs, {np.mean([len(k) for k in keys]):.0f} keys, "
           f"{np.mean(changed):.0f} begins+ends per pair")
     print(f"  collisio match_sorted  {t_merge / len(pairs) * 1e6:8.1f} us/diff")
