@@ -18,6 +18,20 @@ gets a 2D grid, searched by :func:`_layer_search` (a half stencil of two strips
 per particle: the forward part of its own, and three cells of the next row);
 other grids use the 3D half stencil of :func:`_strip_search`.  Both give the
 same pairs, in the same order, as the brute-force twin in the tests.
+
+Per frame, :func:`_contacts_kernel` runs: one scan (finiteness, extent,
+largest radius); the binning (which counts the cells as it goes); a stable
+counting sort into cell order that scatters each particle's wrapped
+coordinates and search radius into one interleaved array; the half-stencil
+search, which writes every candidate branch-free as a packed int64 row pair
+and its squared distance; and a counting sort by the first row that
+insertion-sorts each pair into its row's bucket as it places it and forms the
+overlap.  The hot loops index with unsigned integers, for which numba emits
+no negative-index wrap-around code (about a tenth of the search).  Measured
+here and slower (so not used): a full-stencil search in row order that emits
+the pairs in ``(i, j)`` order with no sort (twice the candidates, 1.4x the
+time), fixed-count masked candidate slots, and one loop over both strips of a
+particle.
 """
 
 from __future__ import annotations
