@@ -77,7 +77,8 @@ def discharge_avalanches(
     ------
     ParameterError
         Clog steps outside the discharge or not increasing, or a counter that
-        does not cover it.
+        does not cover the opening and every clog (past its last sample, the
+        censored end uses that sample).
     """
     c = np.asarray(clog_steps, dtype=np.int64).reshape(-1)
     if c.size and (c.min() <= open_step or c.max() > end_step or np.any(np.diff(c) <= 0)):
@@ -94,9 +95,10 @@ def discharge_avalanches(
     if has_counter:
         ts = np.asarray(counter_steps, dtype=np.int64)
         ne = np.asarray(n_exited, dtype=np.int64)
-        if ts.size == 0 or ts[0] > open_step or ts[-1] < end_step or np.any(np.diff(ts) <= 0):
+        need = int(c.max()) if c.size else open_step
+        if ts.size == 0 or ts[0] > open_step or ts[-1] < need or np.any(np.diff(ts) <= 0):
             raise ParameterError("the exit counter must have increasing steps covering the "
-                                 f"discharge {open_step}..{end_step}")
+                                 f"discharge from {open_step} to the last clog at {need}")
 
         def count(steps: np.ndarray) -> np.ndarray:
             # the latest sample at or before each step: exact at a detection (no grain falls)

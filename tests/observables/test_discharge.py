@@ -46,6 +46,12 @@ def test_without_a_counter_sizes_are_nan_and_durations_stay() -> None:
     assert np.isnan(av["n_exited_total"]) and not av["has_counter"]
 
 
+def test_a_counter_ending_before_the_run_serves_the_censored_end_with_its_last_sample() -> None:
+    steps, n = np.array([0, 100, 200, 300]), np.array([0, 2, 4, 6])
+    av = discharge_avalanches(0, 350, 1e-5, [100, 250], None, steps, n)
+    assert av["size"].tolist() == [2.0] and av["n_exited_total"] == 6.0
+
+
 def test_no_clog_leaves_only_the_censored_discharge() -> None:
     steps, n = _counter(0, 1000, [10, 20, 30])
     av = discharge_avalanches(0, 1000, 1e-5, [], None, steps, n)
@@ -58,6 +64,7 @@ def test_no_clog_leaves_only_the_censored_discharge() -> None:
     ([0, 50], None, "within"),
     ([60, 50], None, "increase"),
     ([50], (np.array([100, 200]), np.array([0, 1])), "covering"),
+    ([500], (np.array([0, 100, 200]), np.array([0, 1, 2])), "last clog at 500"),
 ])
 def test_inconsistent_inputs_are_refused(clogs, counter, what) -> None:
     steps, n = counter if counter else (None, None)
