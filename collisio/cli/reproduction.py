@@ -87,9 +87,13 @@ def _avalanche_section(cases: list[tuple[dict[str, Any], Any]]) -> list[str]:
              "grains included; `collisio.observables.discharge`). Sizes are exact, from the "
              "deck's exit counter, where the case has one (an arch removal after which only "
              "the arch grains leave did not restart the flow: a *failed removal*, not an "
-             "avalanche); older cases have only durations, "
-             "and their size is estimated as the record's flow rate times the mean duration "
-             "(*est.*). Means are over complete avalanches; ± is one standard error.", "",
+             "avalanche). Cases run before the counter existed get exact sizes from a case "
+             "with the counter that repeats their trajectory (serial LIGGGHTS runs of the same "
+             "deck and seed are identical step for step, and the counter does not perturb "
+             "them: an avalanche case's first 3 s are its paper case) — marked †. Otherwise "
+             "only durations are known, and the size is estimated as the record's flow rate "
+             "times the mean duration (*est.*). Means are over complete avalanches; ± is one "
+             "standard error.", "",
              "| case | discharge (s) | clogs | complete | failed removals | ⟨T⟩ (s) "
              "| ⟨s⟩ exact | ⟨s⟩ est. | exact / est. |",
              "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
@@ -103,7 +107,8 @@ def _avalanche_section(cases: list[tuple[dict[str, Any], Any]]) -> list[str]:
         lines.append(f"| {r.case} | {r.discharge_time:.3g} | {r.n_clogs} | {r.n_complete} "
                      f"| {r.n_failed_removals if r.has_exact else '—'} "
                      f"| {_fmt(r.mean_duration, r.mean_duration_stderr)} "
-                     f"| {_fmt(r.mean_size, r.mean_size_stderr)} "
+                     f"| {_fmt(r.mean_size, r.mean_size_stderr)}"
+                     f"{' †' if r.exact_source.startswith('same') else ''} "
                      f"| {_fmt(r.estimated_size, r.estimated_size_stderr)} "
                      f"| {_fmt(ratio)} |")
     no_clog = sorted({(r.friction, r.outlet_width_d) for r in rows if not r.n_clogs})
@@ -117,9 +122,12 @@ def _avalanche_section(cases: list[tuple[dict[str, Any], Any]]) -> list[str]:
     if ratios:
         lines += ["", f"Estimator check on the {len(ratios)} case(s) with an exact size and "
                   f"≥ 2 avalanches: exact / estimated = {min(ratios):.2f}–{max(ratios):.2f} "
-                  f"(mean {np.mean(ratios):.2f})."]
+                  f"(mean {np.mean(ratios):.2f}). The estimate counts as flow the time the "
+                  "arrested packing (and the last re-introduced grains, falling onto the pile) "
+                  "takes to fall below the Ek threshold, so only exact sizes enter the fits."]
     lines += ["", "Growth of ⟨s⟩ with D (points: the longest discharge at each D with ≥ 2 "
-              "complete avalanches). Fitted in log space: critical ⟨s⟩ = A (D_c − D)^−γ "
+              "complete avalanches of exact size). Fitted in log space: critical "
+              "⟨s⟩ = A (D_c − D)^−γ "
               "(Janda et al. 2008) against A e^{D/ℓ} and A e^{cD²} (no divergence; the "
               "second is the inverse of the clogging-configuration fraction of Thomas & "
               "Durian 2015). Rule: a divergence is claimed only if the critical law is best "
@@ -128,7 +136,7 @@ def _avalanche_section(cases: list[tuple[dict[str, Any], Any]]) -> list[str]:
     for mu in sorted({r.friction for r in rows}):
         pts = growth_points(rows, mu)
         cmp_ = fit_growth(pts)
-        used = ", ".join(f"{p[0].outlet_width_d:g}{'' if p[3] else ' (est.)'}" for p in pts)
+        used = ", ".join(f"{p[0].outlet_width_d:g}" for p in pts)
         if isinstance(cmp_, str):
             lines.append(f"- μ = {mu:g}: no fit ({cmp_}; D = {used or 'none'})")
             continue

@@ -7,11 +7,12 @@ avalanche size with the outlet width, by friction
 (:func:`collisio.fits.fit_avalanche_growth`: a critical divergence
 ``A (D_c - D)^-gamma`` against growth without one).
 
-Sizes are exact (the deck's exit counter) when the case has it.  Cases from
-decks older than the counter have only durations; for them the size is
-*estimated* as ``Q <T>``, the record's flow rate times the mean duration, and
-the rows say so.  Where both exist, :func:`avalanche_rows` gives both, so the
-estimator is checked on the same runs.
+Sizes are exact (the deck's exit counter) when the case has it, or when a case
+with the counter repeats its trajectory.  Cases from decks older than the
+counter otherwise have only durations; for them the size is *estimated* as
+``Q <T>``, the record's flow rate times the mean duration, and the rows say
+so.  Where both exist, :func:`avalanche_rows` gives both, so the estimator is
+checked on the same runs; only exact sizes enter the growth fits.
 """
 
 from __future__ import annotations
@@ -48,6 +49,9 @@ class AvalancheRow:
         Exact mean size (grains, arch grains included); NaN without a counter.
     estimated_size, estimated_size_stderr : float
         ``Q <T>`` with the record's flow rate Q (grains/s), grains.
+    exact_source : str
+        Where the exact sizes come from: ``"counter"`` (the case's own),
+        ``"same trajectory in <case>"`` (see :func:`avalanche_rows`), or ``""``.
     """
 
     case: str
@@ -64,6 +68,7 @@ class AvalancheRow:
     mean_size_stderr: float
     estimated_size: float
     estimated_size_stderr: float
+    exact_source: str = ""
 
     @property
     def has_exact(self) -> bool:
@@ -92,18 +97,28 @@ def avalanche_rows(cases: Iterable[tuple[dict[str, Any], Any]]) -> list[Avalanch
     list of AvalancheRow
         Sorted by (friction, D, kind).
     """
-    rows = []
+    raw = []
     for meta, ds in cases:
         if "discharge_avalanche_duration" not in ds:
             continue
-        dur = np.asarray(ds["discharge_avalanche_duration"].values, dtype=float)
         size = np.asarray(ds["discharge_avalanche_size"].values, dtype=float)
-        arch = (np.asarray(ds["discharge_avalanche_arch_size"].values, dtype=float)
-                if "discharge_avalanche_arch_size" in ds else np.zeros_like(size))
+        raw.append((meta, ds, {
+            "dur": np.asarray(ds["discharge_avalanche_duration"].values, dtype=float),
+            "size": size,
+            "arch": (np.asarray(ds["discharge_avalanche_arch_size"].values, dtype=float)
+                     if "discharge_avalanche_arch_size" in ds else np.zeros_like(size)),
+            "start": (np.asarray(ds["discharge_avalanche_start_step"].values, dtype=np.int64)
+                      if "discharge_avalanche_start_step" in ds
+                      else np.full(size.shape, -1, dtype=np.int64))}))
+    rows = []
+    for meta, ds, a in raw:
+        size, source = a["size"], "counter" if np.isfinite(a["size"]).all() else ""
+        if size.size and not source:
+            size, source = _twin_sizes(meta, a, raw)
         # A removal that did not restart the flow lets out its arch grains only: not an
-        # avalanche (known only with the exit counter; NaN sizes are kept).
-        failed = np.isfinite(size) & (size <= arch)
-        dur, size = dur[~failed], size[~failed]
+        # avalanche (known only with exact sizes; NaN sizes are kept).
+        failed = np.isfinite(size) & (size <= a["arch"])
+        dur, size = a["dur"][~failed], size[~failed]
         t, t_se = _mean_se(dur)
         s, s_se = _mean_se(size)
         q = float(ds["flow_rate_per_s"]) if "flow_rate_per_s" in ds else math.nan
@@ -118,8 +133,32 @@ def avalanche_rows(cases: Iterable[tuple[dict[str, Any], Any]]) -> list[Avalanch
             n_complete=int(dur.size), n_failed_removals=int(failed.sum()),
             mean_duration=t, mean_duration_stderr=t_se,
             mean_size=s, mean_size_stderr=s_se, estimated_size=est,
-            estimated_size_stderr=est_se))
+            estimated_size_stderr=est_se, exact_source=source))
     return sorted(rows, key=lambda r: (r.friction, r.outlet_width_d, r.kind))
+
+
+def _twin_sizes(meta: dict[str, Any], a: dict[str, np.ndarray],
+                raw: list[tuple[dict[str, Any], Any, dict[str, np.ndarray]]]
+                ) -> tuple[np.ndarray, str]:
+    """Exact sizes of a counter-less case from a case with a counter on the same trajectory.
+
+    Serial LIGGGHTS runs of the same deck, seed and parameters repeat bit for bit,
+    and the exit counter does not perturb them, so an avalanche case shares its
+    first 3 s with the paper case at the same D and mu: the avalanches that start
+    at the same steps are the same avalanches.  Used only when every avalanche
+    of the case is found, with the same duration, in the other.
+    """
+    for other, _, b in raw:
+        if (other["name"] == meta["name"] or other["friction"] != meta["friction"]
+                or other["outlet_width_d"] != meta["outlet_width_d"]
+                or not np.isfinite(b["size"]).all() or (a["start"] < 0).any()):
+            continue
+        k = np.searchsorted(b["start"], a["start"])
+        k = np.minimum(k, max(b["start"].size - 1, 0))
+        if (b["start"].size and np.array_equal(b["start"][k], a["start"])
+                and np.allclose(b["dur"][k], a["dur"], rtol=0, atol=1e-9)):
+            return b["size"][k].astype(float), f"same trajectory in {other['name']}"
+    return a["size"], ""
 
 
 def growth_points(rows: list[AvalancheRow], friction: float, *, min_avalanches: int = 2
@@ -128,7 +167,9 @@ def growth_points(rows: list[AvalancheRow], friction: float, *, min_avalanches: 
 
     The best case is the one with the longest discharge (an avalanche case over
     the paper case at the same D: their first 3 s are the same run, so they are
-    never pooled).  Its exact mean is used when it has one, else the estimate.
+    never pooled).  Only exact means are used: the estimate ``Q <T>`` counts the
+    time the arrested packing takes to fall below the Ek threshold as flow, and
+    is biased high (the page measures by how much).
 
     Parameters
     ----------
@@ -155,8 +196,6 @@ def growth_points(rows: list[AvalancheRow], friction: float, *, min_avalanches: 
             continue
         if r.has_exact:
             out.append((r, r.mean_size, r.mean_size_stderr, True))
-        elif np.isfinite(r.estimated_size):
-            out.append((r, r.estimated_size, r.estimated_size_stderr, False))
     return out
 
 
@@ -166,7 +205,8 @@ def fit_growth(points: list[tuple[AvalancheRow, float, float, bool]]) -> Any:
     from collisio.fits.avalanche import fit_avalanche_growth
 
     if len(points) < 4:
-        return f"{len(points)} outlet width(s) with at least 2 complete avalanches; 4 needed"
+        return (f"{len(points)} outlet width(s) with at least 2 complete avalanches of exact "
+                "size; 4 needed")
     d = np.array([p[0].outlet_width_d for p in points])
     s = np.array([p[1] for p in points])
     e = np.array([p[2] for p in points])

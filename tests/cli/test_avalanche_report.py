@@ -45,7 +45,7 @@ def test_a_removal_that_lets_out_only_its_arch_is_not_an_avalanche() -> None:
     assert r.mean_size == pytest.approx(30.0) and r.mean_duration == pytest.approx(0.35)
 
 
-def test_old_cases_have_only_the_estimate_and_long_discharges_win() -> None:
+def test_old_cases_have_only_the_estimate_and_fits_take_exact_sizes_only() -> None:
     rows = avalanche_rows([
         (_meta(3), _ds([0.1, 0.3], [np.nan, np.nan], q=50.0)),
         (_meta(3, kind="avalanche"), _ds([0.2, 0.2, 0.5], [15, 25, 50], time=10.0)),
@@ -56,11 +56,28 @@ def test_old_cases_have_only_the_estimate_and_long_discharges_win() -> None:
     by = {r.case: r for r in rows}
     old = by["D3_mu0.5_paper"]
     assert not old.has_exact and old.estimated_size == pytest.approx(10.0)  # 50 /s x 0.2 s
+    assert old.exact_source == ""  # no start steps: no twin can be matched
     pts = growth_points(rows, 0.5)
     assert [(p[0].case, p[1], p[3]) for p in pts] == [
-        ("D3_mu0.5_avalanche", pytest.approx(30.0), True),
-        ("D4_mu0.5_paper", pytest.approx(120.0), False)]
-    assert fit_growth(pts).startswith("2 outlet width(s)")
+        ("D3_mu0.5_avalanche", pytest.approx(30.0), True)]  # D4 has only an estimate
+    assert fit_growth(pts).startswith("1 outlet width(s)")
+
+
+def test_a_case_without_counter_takes_exact_sizes_from_its_twin_trajectory() -> None:
+    def with_starts(ds, starts):
+        return ds.assign(discharge_avalanche_start_step=("discharge_avalanche",
+                                                         np.asarray(starts)))
+    paper = with_starts(_ds([0.2, 0.3], [np.nan, np.nan], q=50.0), [1000, 21000])
+    twin = with_starts(_ds([0.2, 0.3, 0.4], [12, 18, 40], time=10.0), [1000, 21000, 51000])
+    other = with_starts(_ds([0.2, 0.3], [np.nan, np.nan]), [1000, 22000])  # not the same run
+    rows = avalanche_rows([(_meta(3), paper), (_meta(3, kind="avalanche"), twin),
+                           (_meta(3, mu=0.75), other)])
+    by = {r.case: r for r in rows}
+    r = by["D3_mu0.5_paper"]
+    assert r.has_exact and r.mean_size == pytest.approx(15.0)
+    assert r.exact_source == "same trajectory in D3_mu0.5_avalanche"
+    assert r.estimated_size == pytest.approx(12.5)  # the estimate stays beside it
+    assert not by["D3_mu0.75_paper"].has_exact  # other friction: never a twin
 
 
 def test_exponential_growth_gets_no_critical_verdict() -> None:
