@@ -359,8 +359,8 @@ def _sparse_phi(side: dict[str, Any], run_dir: Path) -> dict[str, Any]:
     """phi in the D x D window averaged over the sparse frames of the discharge.
 
     This is the paper's averaging protocol (frames 10,000 steps apart, Sec.
-    II.C), with the frames the run has (about 27 over 3 s, against the paper's
-    1000 over 10 s), beside the every-step record's phi.  The window and the
+    II.C), with the frames the run has (about 27 over 2.7 s, against the paper's
+    1000 over 100 s), beside the every-step record's phi.  The window and the
     area rule are the analysis defaults: the exact area of each disk inside
     the window.  Frames during clogs are included, as the paper says nothing of
     leaving them out.

@@ -308,16 +308,19 @@ def write_reproduction(root: str | os.PathLike[str], doc: str | os.PathLike[str]
     lines += ["", "## Differences from the paper", "",
               "- **Run length.** Each case records 20,000 consecutive steps (0.2 s) after "
               "300,000 steps of discharge, as the paper does for the collision counts; the "
-              "paper's averages use about 1000 frames 10,000 steps apart (10 s of flow), which "
+              "paper's averages use about 1000 frames 10,000 steps apart (100 s of flow), which "
               "would cost about 2 h of LIGGGHTS per case here. collisio's averages (φ, V_c, T) "
-              "come from the same 0.2 s, so their errors are larger than the paper's.",
+              "come from the same 0.2 s, so their errors are larger than the paper's; φ is "
+              "also averaged the paper's way over the sparse frames of the whole discharge "
+              "(about 27 frames 10,000 steps apart), and Table I gives both fits.",
               "- **Clog criterion.** The deck uses the translational kinetic energy "
               "(< 1e-10 J): rattlers spinning against the front and back walls keep about "
               "4e-10 J of rotational energy for seconds, so the total never falls below the "
               "threshold. The paper does not say which it used.",
               "- **Arch removal.** The grains over the outlet within 1 d of the lowest one are "
-              "mirrored below the base; at D = 3 d this restarts the flow in about 10 of 11 "
-              "removals, and a failed removal is followed by another.",
+              "mirrored below the base; a removal that does not restart the flow is followed "
+              "by another (the avalanche table counts them as failed removals where sizes are "
+              "exact).",
               "- **Tall silos.** H = 200 d from D = 10 d (the paper does not say where its "
               "200 d starts) and 220 d at D = 15 d.",
               "- **Avalanches.** The paper does not measure avalanches; it answers the "
