@@ -122,9 +122,11 @@ def _avalanche_section(cases: list[tuple[dict[str, Any], Any]]) -> list[str]:
     if ratios:
         lines += ["", f"Estimator check on the {len(ratios)} case(s) with an exact size and "
                   f"≥ 2 avalanches: exact / estimated = {min(ratios):.2f}–{max(ratios):.2f} "
-                  f"(mean {np.mean(ratios):.2f}). The estimate counts as flow the time the "
-                  "arrested packing (and the last re-introduced grains, falling onto the pile) "
-                  "takes to fall below the Ek threshold, so only exact sizes enter the fits."]
+                  f"(mean {np.mean(ratios):.2f}). The estimate is not reliable: the record's "
+                  "0.2 s flow rate is not the avalanches' mean rate, and the durations count as "
+                  "flow the time the arrested packing (and the last re-introduced grains, "
+                  "falling onto the pile) takes to fall below the Ek threshold. Only exact sizes "
+                  "enter the fits."]
     lines += ["", "Growth of ⟨s⟩ with D (points: the longest discharge at each D with ≥ 2 "
               "complete avalanches of exact size). Fitted in log space: critical "
               "⟨s⟩ = A (D_c − D)^−γ "
