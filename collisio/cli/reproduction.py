@@ -263,7 +263,9 @@ def write_reproduction(root: str | os.PathLike[str], doc: str | os.PathLike[str]
               "Eq. 12 fits, φ(D) = a(1 + b e^{−D/c}) and the same form for Γ*(D) and Γ*(V_c), "
               "and V_c = √(γ g D), at dt = 1e-5 s, D in mm; ± is one standard error of the fit. "
               "A row without a value had too few finished outlet widths for that μ; a fit "
-              "whose standard error exceeds its value is shown as ill-determined.", "",
+              "whose standard error exceeds its value is shown as ill-determined. χ²/dof is "
+              "given for fits weighted by the runs' standard errors; — marks an unweighted fit "
+              "(some run of that μ has no standard error for the quantity).", "",
               "| quantity | μ | collisio | paper | runs | χ²/dof |",
               "| --- | --- | --- | --- | --- | --- |"]
     labels = {r.key: r.label + (f" ({r.units})" if r.units != "1" else "") for r in TABLE_I}

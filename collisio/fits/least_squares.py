@@ -147,6 +147,6 @@ def fit_curve(
         r2=r2,
         aic=float(aic),
         space=space,
-        extra={"warnings": notes} if notes else {},
+        extra={"weighted": sigma is not None, **({"warnings": notes} if notes else {})},
         function=function,
     )

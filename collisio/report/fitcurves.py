@@ -92,9 +92,11 @@ def table1_rows(ds: Any) -> list[dict[str, Any]]:
             if isinstance(fit, str) or fit is None:
                 rec["reason"] = fit or "not fitted"
             else:
+                # chi2/dof tests a fit only when it is weighted by the runs' standard errors
+                weighted = fit.extra.get("weighted", True)
                 rec.update(value=float(fit.params[row.parameter]),
                            stderr=float(fit.stderr[row.parameter]), n=int(fit.n),
-                           chi2_dof=float(fit.chi2_dof))
+                           chi2_dof=float(fit.chi2_dof) if weighted else None)
             rows.append(rec)
     return rows
 
