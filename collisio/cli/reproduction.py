@@ -223,7 +223,9 @@ def write_reproduction(root: str | os.PathLike[str], doc: str | os.PathLike[str]
     figs = save_figures(combined, figures, formats=("png",), dpi=110, fits=plot_fits(combined))
     cross = crossover_fits(combined)
     cases = _case_rows(paths)  # sorted by (mu, dt, D)
-    tails = _tail_exponents([root / "results" / f"{c['name']}.nc" for c in cases])
+    paper_kind = {m["name"] for m in metas if m["kind"] == "paper"}
+    tails = _tail_exponents([root / "results" / f"{c['name']}.nc" for c in cases
+                             if c["name"] in paper_kind])  # avalanche cases record 0.02 s
 
     rel = os.path.relpath(figures, doc.parent)
     lines = [
