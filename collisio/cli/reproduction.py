@@ -41,7 +41,8 @@ def _case_rows(paths: list[Path]) -> list[dict[str, Any]]:
         rows.append({"name": p.stem, "D": case.get("outlet_width_d"),
                      "mu": case.get("friction"), "dt": case.get("dt"),
                      "n_particles": meta.get("n_particles"),
-                     "cpu_s": (meta.get("simulation") or {}).get("cpu_seconds"), **s})
+                     "cpu_s": (meta.get("simulation") or {}).get("cpu_seconds"), **s,
+                     "kind": case.get("kind", "paper")})
     return sorted(rows, key=lambda r: (r["mu"] or 0, -(r["dt"] or 0), r["D"] or 0))
 
 
@@ -59,22 +60,21 @@ def _sparse_phi_rows(combined: Any, labels: dict[str, str]) -> list[str]:
            "about 27 frames), against the every-step record above:", "",
            "| quantity | μ | collisio, sparse frames | paper | runs | χ²/dof |",
            "| --- | --- | --- | --- | --- | --- |"]
-    for r in rows:
-        ours = (f"— ({r['reason']})" if r["value"] is None else _fmt(r["value"], r["stderr"]))
-        paper = "—" if r["paper"] is None else f"{r['paper']:g}"
-        chi2 = "—" if r["chi2_dof"] is None else f"{r['chi2_dof']:.3g}"
-        out.append(f"| {labels[r['key']]} | {r['friction']:g} | {ours} | {paper} "
-                   f"| {r['n'] or '—'} | {chi2} |")
-    return out
+    return out + [_table1_line(r, labels) for r in rows]
 
 
-def _case_meta(path: Path) -> dict[str, Any]:
-    """Name, kind, friction and D/d of a finished case (from its JSON record)."""
-    meta_path = path.with_suffix(".json")
-    meta = json.loads(meta_path.read_text()) if meta_path.is_file() else {}
-    case = meta.get("case", {})
-    return {"name": path.stem, "kind": case.get("kind", "paper"),
-            "friction": case.get("friction"), "outlet_width_d": case.get("outlet_width_d")}
+def _table1_line(r: dict[str, Any], labels: dict[str, str]) -> str:
+    """One Markdown row of a Table I fit (a row of :func:`table1_rows`)."""
+    if r["value"] is None:
+        ours = f"— ({r['reason']})"
+    elif r["stderr"] is None or not abs(r["stderr"]) < abs(r["value"]):
+        ours = f"ill-determined ({r['value']:.3g} ± {r['stderr']:.2g})"
+    else:
+        ours = _fmt(r["value"], r["stderr"])
+    paper = "—" if r["paper"] is None else f"{r['paper']:g}"
+    chi2 = "—" if r["chi2_dof"] is None else f"{r['chi2_dof']:.3g}"
+    return (f"| {labels[r['key']]} | {r['friction']:g} | {ours} | {paper} "
+            f"| {r['n'] or '—'} | {chi2} |")
 
 
 def _avalanche_section(cases: list[tuple[dict[str, Any], Any]]) -> list[str]:
@@ -206,7 +206,11 @@ def write_reproduction(root: str | os.PathLike[str], doc: str | os.PathLike[str]
 
         raise ParameterError(f"{root / 'results'}: no finished case yet; run the campaign first")
     loaded = [xr.load_dataset(p) for p in paths]
-    metas = [_case_meta(p) for p in paths]
+    cases = _case_rows(paths)  # sorted by (mu, dt, D)
+    by_name = {c["name"]: c for c in cases}
+    metas = [{"name": p.stem, "kind": by_name[p.stem]["kind"],
+              "friction": by_name[p.stem]["mu"], "outlet_width_d": by_name[p.stem]["D"]}
+             for p in paths]
     # Table I and the figures use the paper's protocol only; the long avalanche
     # discharges repeat a paper case's D and mu and would count it twice.
     datasets = [ds for ds, m in zip(loaded, metas, strict=True) if m["kind"] == "paper"]
@@ -222,10 +226,8 @@ def write_reproduction(root: str | os.PathLike[str], doc: str | os.PathLike[str]
     (root / "table1.json").write_text(json.dumps({"rows": rows}, indent=2) + "\n")
     figs = save_figures(combined, figures, formats=("png",), dpi=110, fits=plot_fits(combined))
     cross = crossover_fits(combined)
-    cases = _case_rows(paths)  # sorted by (mu, dt, D)
-    paper_kind = {m["name"] for m in metas if m["kind"] == "paper"}
     tails = _tail_exponents([root / "results" / f"{c['name']}.nc" for c in cases
-                             if c["name"] in paper_kind])  # avalanche cases record 0.02 s
+                             if c["kind"] == "paper"])  # avalanche cases record 0.02 s
 
     rel = os.path.relpath(figures, doc.parent)
     lines = [
@@ -271,17 +273,7 @@ def write_reproduction(root: str | os.PathLike[str], doc: str | os.PathLike[str]
               "| quantity | μ | collisio | paper | runs | χ²/dof |",
               "| --- | --- | --- | --- | --- | --- |"]
     labels = {r.key: r.label + (f" ({r.units})" if r.units != "1" else "") for r in TABLE_I}
-    for r in rows:
-        if r["value"] is None:
-            ours = f"— ({r['reason']})"
-        elif r["stderr"] is None or not abs(r["stderr"]) < abs(r["value"]):
-            ours = f"ill-determined ({r['value']:.3g} ± {r['stderr']:.2g})"
-        else:
-            ours = _fmt(r["value"], r["stderr"])
-        paper = "—" if r["paper"] is None else f"{r['paper']:g}"
-        chi2 = "—" if r["chi2_dof"] is None else f"{r['chi2_dof']:.3g}"
-        lines.append(f"| {labels[r['key']]} | {r['friction']:g} | {ours} | {paper} "
-                     f"| {r['n'] or '—'} | {chi2} |")
+    lines += [_table1_line(r, labels) for r in rows]
     lines += _sparse_phi_rows(combined, labels)
     lines.append("")
     lines += ["## Γ ∝ D^α", ""]
