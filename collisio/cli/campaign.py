@@ -365,6 +365,7 @@ def _sparse_phi(side: dict[str, Any], run_dir: Path) -> dict[str, Any]:
     the window.  Frames during clogs are included, as the paper says nothing of
     leaving them out.
     """
+    from collisio.observables import Window, resolve_geometry
     from collisio.observables.area import disk_rectangle_area
     from collisio.readers import open_dump
 
@@ -373,17 +374,16 @@ def _sparse_phi(side: dict[str, Any], run_dir: Path) -> dict[str, Any]:
     nan = ((), np.nan, {"units": "1", "long_name": "no sparse dump in the run"})
     if not files or not all(f.is_file() for f in files):
         return {"discharge_phi": nan, "discharge_phi_stderr": nan}
-    g = side["geometry"]
-    width, xc, z0 = float(g["outlet_width"]), float(g["outlet_center_x"]), float(g["base_z"])
+    box = Window().resolve(resolve_geometry(side))  # the analysis's default D x D window
     first = int(side["stages"]["open_step"]) + round(SPARSE_SKIP_S / float(side["dt"]))
     phis = []
     for f in open_dump([str(p) for p in files]):
         if f.step < first:
             continue
         pos = f.positions
-        area = disk_rectangle_area(pos[:, 0], pos[:, 2], f.radius, xc - width / 2,
-                                   xc + width / 2, z0, z0 + width)
-        phis.append(float(area.sum()) / width**2)
+        area = disk_rectangle_area(pos[:, 0], pos[:, 2], f.radius, box.xlo, box.xhi,
+                                   box.zlo, box.zhi)
+        phis.append(float(area.sum()) / box.area)
     v = np.asarray(phis)
     mean = float(v.mean()) if v.size else np.nan
     err = float(v.std(ddof=1) / np.sqrt(v.size)) if v.size > 1 else np.nan
