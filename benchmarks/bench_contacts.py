@@ -86,34 +86,21 @@ def main(argv: list[str] | None = None) -> None:
     ids, pos, rad, box, per = data[0]
     find_contacts(pos, rad, box, per)
 
-    ws = ContactWorkspace()  # reused across frames, as the extractor does
+    def collisio_run(geometry: bool, views: bool):
+        """find_contacts + pair keys over every frame, with one workspace reused (as the
+        extractor does); ``views=True`` leaves the results in the workspace (its path)."""
+        ws = ContactWorkspace(views=views)
 
-    def run_collisio():
-        for ids, pos, rad, box, per in data:
-            i, j, *_ = find_contacts(pos, rad, box, per, workspace=ws)
-            row_pair_keys(ids, i, j)
+        def run():
+            for ids, pos, rad, box, per in data:
+                i, j, *_ = find_contacts(pos, rad, box, per, geometry=geometry, workspace=ws)
+                row_pair_keys(ids, i, j)
+        return run
 
-    def run_collisio_pairs():
-        for ids, pos, rad, box, per in data:
-            i, j, *_ = find_contacts(pos, rad, box, per, geometry=False, workspace=ws)
-            row_pair_keys(ids, i, j)
-
-    wsv = ContactWorkspace(views=True)  # the extractor's path: results live in the workspace
-
-    def run_collisio_full_views():
-        for ids, pos, rad, box, per in data:
-            i, j, *_ = find_contacts(pos, rad, box, per, workspace=wsv)
-            row_pair_keys(ids, i, j)
-
-    def run_collisio_views():
-        for ids, pos, rad, box, per in data:
-            i, j, *_ = find_contacts(pos, rad, box, per, geometry=False, workspace=wsv)
-            row_pair_keys(ids, i, j)
-
-    methods = {"collisio find_contacts": run_collisio,
-               "collisio find_contacts, views": run_collisio_full_views,
-               "collisio, pairs + overlap only": run_collisio_pairs,
-               "collisio, pairs only, views": run_collisio_views}
+    methods = {"collisio find_contacts": collisio_run(True, False),
+               "collisio find_contacts, views": collisio_run(True, True),
+               "collisio, pairs + overlap only": collisio_run(False, False),
+               "collisio, pairs only, views": collisio_run(False, True)}
     counts = [len(find_contacts(p, r, b, q)[0]) for _, p, r, b, q in data]
 
     from scipy.spatial import cKDTree
