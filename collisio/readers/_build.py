@@ -92,7 +92,9 @@ def build_frame(header: FrameHeader, parsed: ParsedTable, source: str) -> Frame:
     """
     names = header.columns
     plan = _plan(names)
-    table, has_dup, dup = K.sort_columns_by_id(parsed.rows, parsed.nrows, parsed.ncols, plan.id_col)
+    table, has_dup, dup = K.sort_columns_by_id(
+        parsed.values, parsed.nrows, parsed.ncols, plan.id_col
+    )
     if has_dup:
         raise BodyError(
             header.body,

@@ -213,10 +213,11 @@ def parse_table(buf, start, row0, nrows, ncols, out, maxmant, fb_start, fb_end, 
         calls on earlier buffers: a frame can be fed in pieces).
     nrows, ncols : int
         Lines (in total) and numbers per line expected.
-    out : ndarray, shape (nrows * ncols,), float64
-        Output, row-major: ``out[r * ncols + c]`` is the number in column ``c``
-        of line ``r``.  Entries listed in ``fb_flat`` are left at 0 and must be
-        filled by the caller.
+    out : ndarray, shape (ncols * nrows,), float64
+        Output, column-major: ``out[c * nrows + r]`` is the number in column
+        ``c`` of line ``r`` (so ``out.reshape(ncols, nrows)[c]`` is column
+        ``c``, contiguous, with no transpose after parsing).  Entries listed in
+        ``fb_flat`` are left at 0 and must be filled by the caller.
     maxmant : ndarray, shape (ncols,), uint64
         On return, the largest decimal significand (the printed digits as an
         integer, e.g. 554255 for ``0.000554255``) of each column among the
@@ -254,11 +255,11 @@ def parse_table(buf, start, row0, nrows, ncols, out, maxmant, fb_start, fb_end, 
     n = buf.shape[0]
     p = start
     nfb = nfb0
-    k = row0 * ncols
     two53 = np.uint64(9007199254740992)
     for r in range(row0, nrows):
         if p >= n:
             return ERR_EOF, r, p, nfb
+        k = r  # column-major: column c of line r is out[c * nrows + r]
         for c in range(ncols):
             ch = buf[p]
             while ch == 32 or ch == 9 or ch == 13:
@@ -341,7 +342,7 @@ def parse_table(buf, start, row0, nrows, ncols, out, maxmant, fb_start, fb_end, 
                 nfb += 1
                 v = 0.0
             out[k] = -v if neg else v
-            k += 1
+            k += nrows
         ch = buf[p]
         while ch == 32 or ch == 9 or ch == 13:
             p += 1
@@ -353,13 +354,13 @@ def parse_table(buf, start, row0, nrows, ncols, out, maxmant, fb_start, fb_end, 
 
 
 @njit(cache=True, nogil=True)
-def sort_columns_by_id(rows, nrows, ncols, id_col):
-    """Transpose a row-major table to column-major, rows ordered by increasing id.
+def sort_columns_by_id(values, nrows, ncols, id_col):
+    """Order the lines of a column-major table by increasing id.
 
     Parameters
     ----------
-    rows : ndarray, shape (nrows * ncols,), float64
-        Output of :func:`parse_table`.
+    values : ndarray, shape (ncols * nrows,), float64
+        Output of :func:`parse_table` (column-major).
     nrows, ncols : int
         Its shape.
     id_col : int
@@ -368,7 +369,8 @@ def sort_columns_by_id(rows, nrows, ncols, id_col):
     Returns
     -------
     table : ndarray, shape (ncols, nrows), float64
-        ``table[c]`` is column ``c``, ordered by id.
+        ``table[c]`` is column ``c``, ordered by id: a view of `values` when
+        the ids are already increasing, else a new array.
     has_duplicate : bool
         True when an id appears twice (`table` is then incomplete).
     duplicate : float
@@ -378,28 +380,24 @@ def sort_columns_by_id(rows, nrows, ncols, id_col):
     -----
     Ids of a dump are dense integers, so when their span is at most 8 times
     their count they are ordered by direct addressing in O(N); otherwise by a
-    stable argsort.
+    stable argsort.  Each column is then gathered through the permutation.
     """
-    table = np.empty((ncols, nrows), dtype=np.float64)
+    table = values[: ncols * nrows].reshape((ncols, nrows))
     if nrows == 0:
         return table, False, 0.0
-    lo = rows[id_col]
-    hi = rows[id_col]
+    ids = table[id_col]
+    lo = ids[0]
+    hi = ids[0]
     ordered = True
-    prev = rows[id_col]
     for i in range(1, nrows):
-        v = rows[i * ncols + id_col]
-        if v <= prev:
+        v = ids[i]
+        if v <= ids[i - 1]:
             ordered = False
-        prev = v
         if v < lo:
             lo = v
         if v > hi:
             hi = v
     if ordered:
-        for i in range(nrows):
-            for c in range(ncols):
-                table[c, i] = rows[i * ncols + c]
         return table, False, 0.0
     span = hi - lo
     perm = np.empty(nrows, dtype=np.int64)
@@ -407,9 +405,9 @@ def sort_columns_by_id(rows, nrows, ncols, id_col):
         m = int(span) + 1
         slot = np.full(m, -1, dtype=np.int64)
         for i in range(nrows):
-            s = int(rows[i * ncols + id_col] - lo)
+            s = int(ids[i] - lo)
             if slot[s] >= 0:
-                return table, True, rows[i * ncols + id_col]
+                return table, True, ids[i]
             slot[s] = i
         j = 0
         for s in range(m):
@@ -417,15 +415,14 @@ def sort_columns_by_id(rows, nrows, ncols, id_col):
                 perm[j] = slot[s]
                 j += 1
     else:
-        ids = np.empty(nrows, dtype=np.float64)
-        for i in range(nrows):
-            ids[i] = rows[i * ncols + id_col]
         perm[:] = np.argsort(ids, kind="mergesort")
         for i in range(1, nrows):
             if ids[perm[i]] == ids[perm[i - 1]]:
                 return table, True, ids[perm[i]]
-    for i in range(nrows):
-        base = perm[i] * ncols
-        for c in range(ncols):
-            table[c, i] = rows[base + c]
-    return table, False, 0.0
+    out = np.empty((ncols, nrows), dtype=np.float64)
+    for c in range(ncols):
+        src = table[c]
+        dst = out[c]
+        for i in range(nrows):
+            dst[i] = src[perm[i]]
+    return out, False, 0.0

@@ -39,8 +39,9 @@ class ParsedTable:
 
     Attributes
     ----------
-    rows : ndarray, shape (nrows * ncols,), float64
-        Row-major: ``rows[r * ncols + c]`` is column ``c`` of data line ``r``.
+    values : ndarray, shape (ncols * nrows,), float64
+        Column-major: ``values[c * nrows + r]`` is column ``c`` of data line
+        ``r`` (``values.reshape(ncols, nrows)`` is the table, by column).
     nrows, ncols : int
         Its shape.
     digits : ndarray, shape (ncols,), int64
@@ -50,7 +51,7 @@ class ParsedTable:
         Tokens converted by the general (slow) path.
     """
 
-    rows: np.ndarray
+    values: np.ndarray
     nrows: int
     ncols: int
     digits: np.ndarray
@@ -108,7 +109,7 @@ def parse_body(data: bytes | memoryview, header: FrameHeader) -> ParsedTable:
             f"(line starts {rest.lstrip()[:40]!r})",
         )
     digits = digits_of(maxmant)
-    resolve_fallbacks(data, 0, out, digits, ncols, fb_start[:nfb], fb_end[:nfb], fb_flat[:nfb])
+    resolve_fallbacks(data, 0, out, digits, nrows, fb_start[:nfb], fb_end[:nfb], fb_flat[:nfb])
     return ParsedTable(out, nrows, ncols, digits, int(nfb))
 
 
@@ -128,15 +129,15 @@ def resolve_fallbacks(
     base: int,
     out: np.ndarray,
     digits: np.ndarray,
-    ncols: int,
+    nrows: int,
     fb_start: np.ndarray,
     fb_end: np.ndarray,
     fb_flat: np.ndarray,
 ) -> None:
     """Convert the tokens the kernel left over with Python's correctly rounded ``float``.
 
-    Updates `out` (flat) and `digits` in place.  `base` is added to byte
-    offsets reported in errors.
+    Updates `out` (flat, column-major with `nrows` lines) and `digits` in
+    place.  `base` is added to byte offsets reported in errors.
     """
     for s, e, k in zip(fb_start.tolist(), fb_end.tolist(), fb_flat.tolist(), strict=True):
         tok = bytes(data[s:e])
@@ -148,7 +149,7 @@ def resolve_fallbacks(
                 "dump is damaged",
             )
         out[k] = v
-        c = k % ncols
+        c = k // nrows
         digits[c] = max(digits[c], _significant(tok))
 
 

@@ -165,7 +165,7 @@ def stream_parsed(f: BinaryIO, *, chunk: int = CHUNK) -> Iterator[Parsed]:
                 if nfb2 > nfb:
                     try:
                         resolve_fallbacks(
-                            data, base, out, digits, ncols,
+                            data, base, out, digits, nrows,
                             fb_start[nfb:nfb2], fb_end[nfb:nfb2], fb_flat[nfb:nfb2],
                         )  # fmt: skip
                     except BodyError as e:

@@ -99,7 +99,7 @@ class LocalDumpTrajectory(DumpTrajectory):
             )
 
     def _make(self, header: FrameHeader, parsed: ParsedTable, path: str) -> LocalFrame:  # type: ignore[override]
-        table = parsed.rows.reshape(parsed.nrows, parsed.ncols).T
+        table = parsed.values.reshape(parsed.ncols, parsed.nrows)
         cols: dict[str, np.ndarray] = {}
         for name, row in zip(local_names(header.columns, self.names), table, strict=True):
             if name in _INT_LOCAL:

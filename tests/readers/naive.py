@@ -10,8 +10,8 @@ def naive_parse_table(text: bytes, ncols: int) -> tuple[np.ndarray, np.ndarray]:
 
     Returns
     -------
-    rows : ndarray, shape (nrows * ncols,), float64
-        Row-major values.
+    values : ndarray, shape (ncols * nrows,), float64
+        Column-major values: column ``c`` of line ``r`` at ``c * nrows + r``.
     digits : ndarray, shape (ncols,), int64
         Largest count of significant digits per column.
     """
@@ -26,10 +26,12 @@ def naive_parse_table(text: bytes, ncols: int) -> tuple[np.ndarray, np.ndarray]:
             values.append(float(t))
             mant = t.lstrip("+-").lower().split("e")[0].replace(".", "").lstrip("0")
             digits[c] = max(digits[c], len(mant))
-    return np.array(values, dtype=np.float64), digits
+    table = np.array(values, dtype=np.float64).reshape(-1, ncols)
+    return np.ascontiguousarray(table.T).ravel(), digits
 
 
-def naive_sort_columns(rows: np.ndarray, nrows: int, ncols: int, id_col: int) -> np.ndarray:
-    """Column-major table ordered by the id column, via ``np.argsort``."""
-    table = rows.reshape(nrows, ncols)
-    return np.ascontiguousarray(table[np.argsort(table[:, id_col], kind="stable")].T)
+def naive_sort_columns(values: np.ndarray, nrows: int, ncols: int, id_col: int) -> np.ndarray:
+    """Table of shape (ncols, nrows) of column-major `values`, lines ordered by the
+    id column, via ``np.argsort``."""
+    table = values.reshape(ncols, nrows)
+    return table[:, np.argsort(table[id_col], kind="stable")]

@@ -18,7 +18,7 @@ def kernel_parse(text: bytes, nrows: int, ncols: int):
     out, maxmant, fs, fe, ff = new_buffers(nrows, ncols)
     status, rows, pos, nfb = K.parse_table(buf, 0, 0, nrows, ncols, out, maxmant, fs, fe, ff, 0)
     digits = digits_of(maxmant)
-    resolve_fallbacks(text, 0, out, digits, ncols, fs[:nfb], fe[:nfb], ff[:nfb])
+    resolve_fallbacks(text, 0, out, digits, nrows, fs[:nfb], fe[:nfb], ff[:nfb])
     return status, rows, pos, nfb, out, digits
 
 
@@ -160,17 +160,18 @@ def test_sort_matches_argsort_twin(kind):
     }[kind].astype(np.float64)
     table = rng.normal(size=(n, ncols))
     table[:, 1] = ids
-    rows = table.ravel().copy()
-    got, dup, _ = K.sort_columns_by_id(rows, n, ncols, 1)
+    values = np.ascontiguousarray(table.T).ravel()  # column-major, as parse_table writes
+    got, dup, _ = K.sort_columns_by_id(values, n, ncols, 1)
     assert not dup
-    np.testing.assert_array_equal(got, naive_sort_columns(rows, n, ncols, 1))
+    np.testing.assert_array_equal(got, naive_sort_columns(values, n, ncols, 1))
+    np.testing.assert_array_equal(got.T, table[np.argsort(ids)])
 
 
 @pytest.mark.parametrize("sparse", [False, True])
 def test_sort_reports_a_repeated_id(sparse):
     ids = np.array([5.0, 3.0, 9.0, 3.0]) * (10**8 if sparse else 1)
-    rows = np.column_stack([ids, np.arange(4.0)]).ravel()
-    _, dup, value = K.sort_columns_by_id(rows, 4, 2, 0)
+    values = np.concatenate([ids, np.arange(4.0)])  # column-major: ids, then column 1
+    _, dup, value = K.sort_columns_by_id(values, 4, 2, 0)
     assert dup and value == 3.0 * (10**8 if sparse else 1)
 
 
