@@ -216,6 +216,50 @@ def two_processes(path: str) -> tuple[float, int]:
     return max(float(o[1]) for o in outs) - t_start, int(outs[0][0])
 
 
+# Decompression and parsing at the same time, one process each, both looping over
+# their file until a common deadline: their speeds while the other core is busy,
+# which is what the two workers of a threads=2 gz read get.
+_BUSY = """
+import os, sys, time
+from collisio.readers import open_dump
+from isal import igzip
+what, path, t_start, t_end = sys.argv[1], sys.argv[2], float(sys.argv[3]), float(sys.argv[4])
+for f in open_dump(path)[:1]:
+    pass
+while time.time() < t_start:
+    time.sleep(0.001)
+n = 0
+while time.time() < t_end:
+    if what == "decompress":
+        with igzip.open(path, "rb") as g:
+            while b := g.read(1 << 22):
+                n += len(b)
+    else:
+        for f in open_dump(path).iter_frames(threads=1):
+            pass
+        n += os.path.getsize(path)
+print(n, time.time() - t_start)
+"""
+
+
+def both_busy(gz: str, text: str, seconds: float = 4.0) -> tuple[float, float]:
+    """MB/s of isal decompressing `gz` and of collisio parsing `text` while they
+    run at once in two processes."""
+    t_start = time.time() + 4.0
+    procs = [
+        subprocess.Popen(
+            [sys.executable, "-c", _BUSY, what, path, repr(t_start), repr(t_start + seconds)],
+            stdout=subprocess.PIPE,
+            text=True,
+        )
+        for what, path in (("decompress", gz), ("parse", text))
+    ]
+    outs = [p.communicate()[0].split() for p in procs]
+    if any(p.returncode for p in procs):
+        raise RuntimeError("a benchmark subprocess failed")
+    return tuple(int(o[0]) / 1e6 / float(o[1]) for o in outs)  # type: ignore[return-value]
+
+
 def subset(src: str, frames: int, dst: str) -> str:
     """Copy the first `frames` frames of `src` to `dst` (byte-exact)."""
     from collisio.readers import open_dump
@@ -371,6 +415,14 @@ def gz_section(gz: str, repeat: int) -> None:
         f"   bound with two perfectly free cores: max(D, (D + P) / 2) / D = "
         f"{max(d, (d + p) / 2) / d:.2f}x  (D = {d * 1e3:.2f} ms/MB decompress, "
         f"P = {p * 1e3:.2f} ms/MB parse, CPU time)"
+    )
+    dz, pz = both_busy(gz, text)
+    d2, p2 = 1.0 / dz, 1.0 / pz
+    print(
+        f"   bound with both cores busy, as threads=2 keeps them: (D' + P') / 2 / D = "
+        f"{(d2 + p2) / 2 / d:.2f}x  (D' = {d2 * 1e3:.2f} ms/MB decompress and "
+        f"P' = {p2 * 1e3:.2f} ms/MB parse, measured at once in two processes: "
+        f"{d2 / d:.2f}x and {p2 / p:.2f}x their times alone)"
     )
 
 
