@@ -213,6 +213,9 @@ def run_case(case: Case, root: str | os.PathLike[str], *, work: str | os.PathLik
     reanalyze : bool
         Analyze a kept simulation again and replace its result (after a change
         of the analysis); a case without a kept simulation is left as it is.
+        Its kept event store is reused: the events are extracted again only if
+        the dumps or the extraction options changed, and the observables are
+        projected again from them.
 
     Returns
     -------
@@ -277,8 +280,10 @@ def _run_case_locked(case: Case, root: Path, result: Path, case_dir: Path, *, si
     dumps = [str(run_dir / f) for f in side["dumps"]["trajectory"]["files"]]
     rp = resolve_run_parameters(dumps, sidecar=run_dir / "run.json")
     analysis = case_dir / "analysis"
-    if analysis.exists():
-        shutil.rmtree(analysis)  # always from scratch: a result must not mix code versions
+    if analysis.exists() and not reanalyze:
+        shutil.rmtree(analysis)  # a first analysis (or a retried one) starts from scratch
+    # On --reanalyze a kept event store is reused: analyze_run re-extracts it only if
+    # the dumps or the extraction options changed, and re-projects the observables.
     res = analyze_run(dumps, analysis, rp)
     ds = res.dataset.merge(discharge_dataset(side, run_dir))
     ds.attrs["campaign_case"] = case.name

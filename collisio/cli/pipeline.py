@@ -22,6 +22,8 @@ stored events with the new window or binning.
 from __future__ import annotations
 
 import dataclasses
+import functools
+import hashlib
 import json
 import logging
 import os
@@ -160,9 +162,25 @@ def input_fingerprint(dump_paths: list[str]) -> list[dict[str, Any]]:
     return out
 
 
+@functools.lru_cache(maxsize=1)
+def projection_fingerprint() -> str:
+    """Hash of the source of :mod:`collisio.observables`, the projections.
+
+    Results record it, so that observables written by another version of the
+    projections are recomputed (from the event store, without re-extracting)
+    instead of being taken as up to date.
+    """
+    import collisio.observables as obs
+
+    h = hashlib.sha256()
+    for f in sorted(Path(obs.__file__).parent.glob("*.py")):
+        h.update(f.name.encode() + b"\0" + f.read_bytes() + b"\0")
+    return h.hexdigest()[:16]
+
+
 def _record(dump_paths: list[str], params: RunParameters, settings: AnalysisSettings) -> dict:
     return {"inputs": input_fingerprint(dump_paths), "parameters": params.overrides(),
-            "settings": settings.to_dict()}
+            "settings": settings.to_dict(), "projections": projection_fingerprint()}
 
 
 def _store_record(dump_paths: list[str], params: RunParameters,
@@ -319,8 +337,8 @@ def analyze_run(
             and previous.get("record") == json.loads(json.dumps(
                 _record(dump_paths, params, settings)))
             and previous.get("walls") == walls):
-        # Same inputs (and wall dumps), parameters, extraction and settings as the
-        # outputs on disk: they are up to date, so nothing is recomputed nor rewritten.
+        # Same inputs (and wall dumps), parameters, extraction, settings and projection
+        # code as the outputs on disk: they are up to date, nothing is recomputed.
         summ = previous["summary"]
         n_stored = int(previous["store"].get("n_frames", 0))
         return AnalysisResult(out, None, summ, 0.0, time.perf_counter() - t0,

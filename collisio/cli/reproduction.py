@@ -46,21 +46,45 @@ def _case_rows(paths: list[Path]) -> list[dict[str, Any]]:
     return sorted(rows, key=lambda r: (r["mu"] or 0, -(r["dt"] or 0), r["D"] or 0))
 
 
-def _sparse_phi_rows(combined: Any, labels: dict[str, str]) -> list[str]:
-    """Eq. 12 for phi averaged the paper's way: sparse frames over the whole discharge."""
+def _alternative_rows(combined: Any, labels: dict[str, str], swap: dict[str, str],
+                      fits: tuple[str, ...], column: str, intro: str) -> list[str]:
+    """Table I rows of `fits` refitted with another definition of some variables.
+
+    `swap` maps a variable of the fits (e.g. ``"phi"``) to the one that replaces
+    it (e.g. ``"discharge_phi"``); their ``_stderr`` follow.  Nothing when the
+    replacement is absent or all NaN (results of older versions).
+    """
     from collisio.report.fitcurves import table1_rows
 
-    if "discharge_phi" not in combined or not np.isfinite(combined["discharge_phi"]).any():
+    if not all(v in combined and np.isfinite(combined[v]).any() for v in swap.values()):
         return []
-    alt = combined.assign(phi=combined["discharge_phi"],
-                          phi_stderr=combined["discharge_phi_stderr"])
-    rows = [r for r in table1_rows(alt) if r["key"].startswith("phi")]
-    out = ["", "φ averaged as the paper does, over frames 10,000 steps apart through the "
-           "whole discharge (`discharge_phi`: the sparse dump from 0.5 s after the opening, "
-           "about 27 frames), against the every-step record above:", "",
-           "| quantity | μ | collisio, sparse frames | paper | runs | χ²/dof |",
+    alt = combined.assign(**{k: combined[v] for k, v in swap.items()},
+                          **{f"{k}_stderr": combined[f"{v}_stderr"] for k, v in swap.items()})
+    rows = [r for r in table1_rows(alt) if r["key"].split(".")[0] in fits]
+    out = ["", intro, "", f"| quantity | μ | collisio, {column} | paper | runs | χ²/dof |",
            "| --- | --- | --- | --- | --- | --- |"]
     return out + [_table1_line(r, labels) for r in rows]
+
+
+def _sparse_phi_rows(combined: Any, labels: dict[str, str]) -> list[str]:
+    """Eq. 12 for phi averaged the paper's way: sparse frames over the whole discharge."""
+    return _alternative_rows(
+        combined, labels, {"phi": "discharge_phi"}, ("phi_D",), "sparse frames",
+        "φ averaged as the paper does, over frames 10,000 steps apart through the whole "
+        "discharge (`discharge_phi`: the sparse dump from 0.5 s after the opening, about 27 "
+        "frames), against the every-step record above:")
+
+
+def _cell_vc_rows(combined: Any, labels: dict[str, str]) -> list[str]:
+    """The V_c fits with the volume-weighted V_c (sampled particles at the outlet centre)."""
+    return _alternative_rows(
+        combined, labels, {"v_c_m_per_s": "v_c_cell_m_per_s"}, ("gamma_star_vc", "vc_D"),
+        "volume-weighted V_c",
+        "The paper does not say how it measures V_c at the outlet centre. Above, V_c is the "
+        "mean downward speed of the *exits* within d/2 of the centre (flux-weighted: a "
+        "faster grain crosses the base more often). Below, it is the mean downward speed of "
+        "the particles *sampled* in the d × d cell on the base at the centre "
+        "(`v_c_cell_m_per_s`, volume-weighted, about 0.9 of the other), refitted:")
 
 
 def _table1_line(r: dict[str, Any], labels: dict[str, str]) -> str:
@@ -275,6 +299,7 @@ def write_reproduction(root: str | os.PathLike[str], doc: str | os.PathLike[str]
     labels = {r.key: r.label + (f" ({r.units})" if r.units != "1" else "") for r in TABLE_I}
     lines += [_table1_line(r, labels) for r in rows]
     lines += _sparse_phi_rows(combined, labels)
+    lines += _cell_vc_rows(combined, labels)
     lines.append("")
     lines += ["## Γ ∝ D^α", ""]
     for (_, mu), fit in sorted(cross.items()):

@@ -32,7 +32,12 @@ from collisio.observables.collisions import (
 )
 from collisio.observables.flow import FlowIntervals, clog_intervals
 from collisio.observables.janssen import janssen_profile
-from collisio.observables.kinematics import exit_speed_profile, sample_series, velocity_pdfs
+from collisio.observables.kinematics import (
+    exit_speed_profile,
+    outlet_cell_speeds,
+    sample_series,
+    velocity_pdfs,
+)
 from collisio.observables.plain import PlainDataset
 from collisio.observables.window import Window, resolve_geometry
 
@@ -319,7 +324,8 @@ def analyze_tables_plain(
     sample_steps = np.empty(0, dtype=np.int64)
     phi_series = n_in_window = vz_mean = temp_series = np.empty(0)
     sample_flowing = np.empty(0, dtype=bool)
-    phi = phi_err = temp = temp_err = np.nan
+    phi = phi_err = temp = temp_err = v_cell = v_cell_err = np.nan
+    n_cell = 0
     temps = nan3
     pdfs = None
     if samples is not None and len(samples):
@@ -334,6 +340,14 @@ def analyze_tables_plain(
             phi, phi_err = res.mean, res.stderr
         temps, temp, temp_err, temp_series = _temperature(ss, sample_flowing)
         pdfs = velocity_pdfs(ss, sample_flowing, u_edges)
+        cell_steps, cell_speed = outlet_cell_speeds(
+            samples, geo.outlet_center_x, geo.base_z, band
+        )
+        cell_speed = cell_speed[intervals.is_flowing(cell_steps)]
+        n_cell = int(cell_speed.size)
+        if n_cell:
+            res = block_average(cell_speed)
+            v_cell, v_cell_err = res.mean, res.stderr
     elif samples is not None:
         warnings.append("table 'samples' is empty: phi, temperature and PDFs are NaN")
 
@@ -384,6 +398,12 @@ def analyze_tables_plain(
                             band_m=band),
         "v_c_m_per_s_stderr": _var(v_c_err, (), "m s-1", "standard error of v_c_m_per_s"),
         "n_exits_vc": _var(n_vc, (), "1", "exits used for V_c"),
+        "v_c_cell_m_per_s": _var(v_cell, (), "m s-1", "mean downward speed of the sampled "
+                                 "particles in the cell at the outlet centre (volume-weighted "
+                                 "V_c)", band_m=band),
+        "v_c_cell_m_per_s_stderr": _var(v_cell_err, (), "m s-1",
+                                        "standard error of v_c_cell_m_per_s"),
+        "n_samples_vc_cell": _var(n_cell, (), "1", "particle samples used for v_c_cell_m_per_s"),
         "granular_temperature": _var(temp, (), "m2 s-2",
                                      "granular temperature (T_x + T_z) / 2 in the window"),
         "granular_temperature_stderr": _var(temp_err, (), "m2 s-2",

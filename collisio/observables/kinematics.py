@@ -21,6 +21,7 @@ __all__ = [
     "velocity_pdfs",
     "VelocityPDF",
     "exit_speed_profile",
+    "outlet_cell_speeds",
 ]
 
 
@@ -233,3 +234,43 @@ def exit_speed_profile(
         err = np.sqrt(np.maximum(var, 0.0) / np.maximum(counts - 1, 1))
     err = np.where(counts > 1, err, np.nan)
     return mean, err, counts
+
+
+def outlet_cell_speeds(
+    samples: pd.DataFrame, x_center: float, base_z: float, band: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Downward speeds of the sampled particles in the cell at the outlet centre.
+
+    The cell is ``|x - x_center| < band / 2`` and ``base_z <= z < base_z + band``
+    (particle centres): the particles about to leave through the middle of the
+    outlet, each sampled frame counting every particle it holds there.  Their
+    mean is a *volume-weighted* outlet velocity, while the mean over exit events
+    is *flux-weighted* (a faster particle crosses the base more often), so the
+    two definitions of the paper's V_c differ by the spread of the speeds.
+
+    Parameters
+    ----------
+    samples : DataFrame
+        ``samples`` with ``step``, ``x``, ``z`` and ``vz`` (m, m/s).
+    x_center, base_z : float
+        Outlet centre and base height (m).
+    band : float
+        Cell side (m), the V_c band.
+
+    Returns
+    -------
+    steps : ndarray, shape (n,), int64
+        Sampled step of each particle in the cell, in step order.
+    speed : ndarray, shape (n,), float64
+        Its ``-vz`` (m/s, positive downward).
+    """
+    missing = [c for c in ("step", "x", "z", "vz") if c not in samples.columns]
+    if missing:
+        raise ParameterError(f"table 'samples' lacks column(s) {missing}")
+    x = samples["x"].to_numpy(np.float64)
+    z = samples["z"].to_numpy(np.float64)
+    cell = (np.abs(x - x_center) < band / 2) & (z >= base_z) & (z < base_z + band)
+    steps = samples["step"].to_numpy(np.int64)[cell]
+    speed = -samples["vz"].to_numpy(np.float64)[cell]
+    order = np.argsort(steps, kind="stable")
+    return steps[order], speed[order]

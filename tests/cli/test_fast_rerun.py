@@ -259,6 +259,33 @@ def test_unchanged_rerun_rewrites_nothing(analyzed, tmp_path):
     assert [os.stat(f).st_mtime_ns for f in files] == before
 
 
+def test_results_of_other_projection_code_are_projected_again_from_the_store(
+        analyzed, tmp_path, monkeypatch):
+    import collisio.cli.pipeline as pipeline
+
+    dump, out, first = analyzed
+    work = tmp_path / "out"
+    shutil.copytree(out, work)
+    summ = json.loads((work / SUMMARY_NAME).read_text())
+    assert len(summ["record"]["projections"]) == 16
+    summ["record"]["projections"] = "written-by-old"  # as an older collisio would have it
+    (work / SUMMARY_NAME).write_text(json.dumps(summ))
+    nc = work / "observables.nc"
+    before = os.stat(nc).st_mtime_ns
+
+    def _no_extraction(*args, **kwargs):
+        raise AssertionError("the events were extracted again")
+
+    monkeypatch.setattr(pipeline, "_extract", _no_extraction)  # the events are replayed
+    res = CliRunner().invoke(cli, ["analyze", str(dump), "-o", str(work), *FLAGS, "--json"])
+    assert res.exit_code == 0, (res.output, res.exception)
+    assert os.stat(nc).st_mtime_ns != before  # but the observables are recomputed
+    assert json.loads(res.stdout) == first
+    again = json.loads((work / SUMMARY_NAME).read_text())
+    assert again["record"]["projections"] == json.loads((out / SUMMARY_NAME).read_text())[
+        "record"]["projections"]
+
+
 def test_dump_diameter_is_remembered_for_unchanged_dumps_only(analyzed, tmp_path):
     dump, out, _ = analyzed
     assert json.loads((out / SUMMARY_NAME).read_text())["store"]["dump_diameter"] == 1e-3

@@ -287,6 +287,26 @@ def test_vc_flow_rate_and_avalanches():
     assert ds.clog_end_time.values.tolist() == pytest.approx([0.03, 0.07])
 
 
+def test_vc_cell_is_the_mean_speed_of_the_sampled_particles_at_the_outlet_centre():
+    flow = flow_table([(2000, "clog_start", "trajectory"), (3000, "clog_end", "trajectory")])
+    rows = [
+        (100, 1, XC, 0.2e-3, 0.0, -0.30),           # in the cell
+        (100, 2, XC + 0.4e-3, 0.9e-3, 0.0, -0.10),  # in the cell (|dx| < d/2, z < d)
+        (100, 3, XC + 0.6e-3, 0.5e-3, 0.0, -0.90),  # |dx| > d/2: out
+        (100, 4, XC, 1.0e-3, 0.0, -0.90),           # z = base + d: out (half-open)
+        (100, 5, XC, -0.1e-3, 0.0, -0.90),          # below the base: out
+        (2500, 6, XC, 0.5e-3, 0.0, -0.90),          # in the cell, but during the clog
+        (4000, 7, XC - 0.1e-3, 0.5e-3, 0.0, -0.20), # in the cell
+    ]
+    tables = {"frames": frames_table(), "flow": flow, "samples": samples_table(rows)}
+    ds = analyze_tables(tables, make_attrs())
+    assert int(ds.n_samples_vc_cell) == 3
+    assert float(ds.v_c_cell_m_per_s) == pytest.approx((0.3 + 0.1 + 0.2) / 3, rel=1e-12)
+    assert ds.v_c_cell_m_per_s.attrs["band_m"] == d
+    ds2 = analyze_tables(tables, make_attrs(), vc_band=2e-3)  # the cell follows the band
+    assert int(ds2.n_samples_vc_cell) == 5
+
+
 def test_vc_band_is_settable():
     exits = exit_table([(100, 1, XC + 1e-3, -0.5), (200, 2, XC, -0.1)])
     tables = {"frames": frames_table(), "exit": exits}
