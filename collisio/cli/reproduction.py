@@ -77,6 +77,12 @@ def _sparse_phi_rows(combined: Any, labels: dict[str, str]) -> list[str]:
 
 def _cell_vc_rows(combined: Any, labels: dict[str, str]) -> list[str]:
     """The V_c fits with the volume-weighted V_c (sampled particles at the outlet centre)."""
+    if "v_c_cell_m_per_s" not in combined:
+        return []
+    ratio = np.asarray((combined["v_c_cell_m_per_s"] / combined["v_c_m_per_s"]).values)
+    ratio = ratio[np.isfinite(ratio)]
+    spread = (f"{np.median(ratio):.2f} of the other, {ratio.min():.2f}–{ratio.max():.2f} over "
+              f"{ratio.size} runs" if ratio.size else "")
     return _alternative_rows(
         combined, labels, {"v_c_m_per_s": "v_c_cell_m_per_s"}, ("gamma_star_vc", "vc_D"),
         "volume-weighted V_c",
@@ -84,7 +90,7 @@ def _cell_vc_rows(combined: Any, labels: dict[str, str]) -> list[str]:
         "mean downward speed of the *exits* within d/2 of the centre (flux-weighted: a "
         "faster grain crosses the base more often). Below, it is the mean downward speed of "
         "the particles *sampled* in the d × d cell on the base at the centre "
-        "(`v_c_cell_m_per_s`, volume-weighted, about 0.9 of the other), refitted:")
+        f"(`v_c_cell_m_per_s`, volume-weighted: {spread}), refitted:")
 
 
 def _table1_line(r: dict[str, Any], labels: dict[str, str]) -> str:
