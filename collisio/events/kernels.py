@@ -160,6 +160,76 @@ def _gather(pos, g, per, perm, cell, kk, start, radius, half_margin, order, sc, 
             c1a[t] = kk[n + i]
 
 
+@njit(cache=True, nogil=True, inline="always")
+def _candidates(sc, order, tb0, tb1, xs, ys, zs, ra, oa, pk, pd, k):  # pragma: no cover
+    """Test the particles ``tb0 .. tb1 - 1`` (cell order) against one at ``(xs, ys, zs)``
+    with search radius ``ra`` and input row ``oa``; return the new pair count.
+
+    Every candidate is written at ``k`` and ``k`` moves on for a pair only (no
+    unpredictable branch); the caller guarantees room for all of them.  The
+    indices are unsigned: numba then emits no negative-index wrap-around per
+    access (a third of the loop's instructions).
+    """
+    ku = np.uint64(k)
+    for tb in range(np.uint64(tb0), np.uint64(tb1)):
+        dx = sc[4 * tb] - xs
+        dy = sc[4 * tb + 1] - ys
+        dz = sc[4 * tb + 2] - zs
+        cut = ra + sc[4 * tb + 3]
+        d2 = dx * dx + dy * dy + dz * dz
+        ob = order[tb]
+        pk[ku] = (min(oa, ob) << 32) | max(oa, ob)
+        pd[ku] = d2
+        ku += np.uint64(d2 < cut * cut)
+    return np.int64(ku)
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _candidates_image(sc, order, tb0, tb1, xs, ys, zs, ra, oa, m0, m1, m2, L0, L1, L2, pk, pd,
+                      k):  # pragma: no cover - compiled
+    """:func:`_candidates` with the minimum image per pair (``m = 1/L`` on the
+    periodic axes that are shorter than two cells, else 0)."""
+    ku = np.uint64(k)
+    for tb in range(np.uint64(tb0), np.uint64(tb1)):
+        dx = sc[4 * tb] - xs
+        dy = sc[4 * tb + 1] - ys
+        dz = sc[4 * tb + 2] - zs
+        dx -= np.rint(dx * m0) * L0
+        dy -= np.rint(dy * m1) * L1
+        dz -= np.rint(dz * m2) * L2
+        cut = ra + sc[4 * tb + 3]
+        d2 = dx * dx + dy * dy + dz * dz
+        ob = order[tb]
+        pk[ku] = (min(oa, ob) << 32) | max(oa, ob)
+        pd[ku] = d2
+        ku += np.uint64(d2 < cut * cut)
+    return np.int64(ku)
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _candidates_checked(sc, order, tb0, tb1, xs, ys, zs, ra, oa, m0, m1, m2, L0, L1, L2, pk,
+                        pd, k):  # pragma: no cover - compiled
+    """:func:`_candidates_image` near the end of the buffers: the pairs are written
+    while they fit, then only counted (``m = 0`` leaves the distances exact)."""
+    cap = pk.shape[0]
+    for tb in range(tb0, tb1):
+        dx = sc[4 * tb] - xs
+        dy = sc[4 * tb + 1] - ys
+        dz = sc[4 * tb + 2] - zs
+        dx -= np.rint(dx * m0) * L0
+        dy -= np.rint(dy * m1) * L1
+        dz -= np.rint(dz * m2) * L2
+        cut = ra + sc[4 * tb + 3]
+        d2 = dx * dx + dy * dy + dz * dz
+        if d2 < cut * cut:
+            if k < cap:
+                ob = order[tb]
+                pk[k] = (min(oa, ob) << 32) | max(oa, ob)
+                pd[k] = d2
+            k += 1
+    return k
+
+
 @njit(cache=True, nogil=True)
 def _strip_search(sc, order, start, c0a, c1a, c2a, n0, n1, n2, L0, L1, L2, w0, w1, w2, m0, m1,
                   m2, pk, pd):  # pragma: no cover - compiled
@@ -251,52 +321,13 @@ def _strip_search(sc, order, start, c0a, c1a, c2a, n0, n1, n2, L0, L1, L2, w0, w
                     tb1 = start[base + 1]
                     zs = za - L2
                 if k + (tb1 - tb0) <= cap and not mimg:
-                    # every candidate is written at k, k moves on for a pair only
-                    # (no unpredictable branch); unsigned indices: no wrap-around code
-                    ku = np.uint64(k)
-                    for tb in range(np.uint64(tb0), np.uint64(tb1)):
-                        dx = sc[4 * tb] - xs
-                        dy = sc[4 * tb + 1] - ys
-                        dz = sc[4 * tb + 2] - zs
-                        cut = ra + sc[4 * tb + 3]
-                        d2 = dx * dx + dy * dy + dz * dz
-                        ob = order[tb]
-                        pk[ku] = (min(oa, ob) << 32) | max(oa, ob)
-                        pd[ku] = d2
-                        ku += np.uint64(d2 < cut * cut)
-                    k = np.int64(ku)
+                    k = _candidates(sc, order, tb0, tb1, xs, ys, zs, ra, oa, pk, pd, k)
                 elif k + (tb1 - tb0) <= cap:  # minimum image per pair
-                    ku = np.uint64(k)
-                    for tb in range(np.uint64(tb0), np.uint64(tb1)):
-                        dx = sc[4 * tb] - xs
-                        dy = sc[4 * tb + 1] - ys
-                        dz = sc[4 * tb + 2] - zs
-                        dx -= np.rint(dx * m0) * L0
-                        dy -= np.rint(dy * m1) * L1
-                        dz -= np.rint(dz * m2) * L2
-                        cut = ra + sc[4 * tb + 3]
-                        d2 = dx * dx + dy * dy + dz * dz
-                        ob = order[tb]
-                        pk[ku] = (min(oa, ob) << 32) | max(oa, ob)
-                        pd[ku] = d2
-                        ku += np.uint64(d2 < cut * cut)
-                    k = np.int64(ku)
+                    k = _candidates_image(sc, order, tb0, tb1, xs, ys, zs, ra, oa, m0, m1, m2,
+                                          L0, L1, L2, pk, pd, k)
                 else:  # near the end of the buffers: checked writes, then only counts
-                    for tb in range(tb0, tb1):
-                        dx = sc[4 * tb] - xs
-                        dy = sc[4 * tb + 1] - ys
-                        dz = sc[4 * tb + 2] - zs
-                        dx -= np.rint(dx * m0) * L0
-                        dy -= np.rint(dy * m1) * L1
-                        dz -= np.rint(dz * m2) * L2
-                        cut = ra + sc[4 * tb + 3]
-                        d2 = dx * dx + dy * dy + dz * dz
-                        if d2 < cut * cut:
-                            if k < cap:
-                                ob = order[tb]
-                                pk[k] = (min(oa, ob) << 32) | max(oa, ob)
-                                pd[k] = d2
-                            k += 1
+                    k = _candidates_checked(sc, order, tb0, tb1, xs, ys, zs, ra, oa, m0, m1,
+                                            m2, L0, L1, L2, pk, pd, k)
     return k
 
 
@@ -339,48 +370,13 @@ def _layer_search(sc, order, start, c2a, n1, n2, L1, w1, pk, pd):  # pragma: no 
             nx0 = start[base_nx + lo_c] if has_next else 0
             nx1 = start[base_nx + hi_c] if has_next else 0
             if k + (own1 - ta - 1) + (nx1 - nx0) <= cap:
-                # every candidate is written at k, k moves on for a pair only.  The
-                # indices are unsigned in the loops: numba then emits no negative-index
-                # wrap-around per access (a third of the loop's instructions)
-                ku = np.uint64(k)
-                for tb in range(np.uint64(ta + 1), np.uint64(own1)):
-                    dx = sc[4 * tb] - xa
-                    dy = sc[4 * tb + 1] - ya
-                    dz = sc[4 * tb + 2] - za
-                    cut = ra + sc[4 * tb + 3]
-                    d2 = dx * dx + dy * dy + dz * dz
-                    ob = order[tb]
-                    pk[ku] = (min(oa, ob) << 32) | max(oa, ob)
-                    pd[ku] = d2
-                    ku += np.uint64(d2 < cut * cut)
-                for tb in range(np.uint64(nx0), np.uint64(nx1)):
-                    dx = sc[4 * tb] - xa
-                    dy = sc[4 * tb + 1] - ya_nx
-                    dz = sc[4 * tb + 2] - za
-                    cut = ra + sc[4 * tb + 3]
-                    d2 = dx * dx + dy * dy + dz * dz
-                    ob = order[tb]
-                    pk[ku] = (min(oa, ob) << 32) | max(oa, ob)
-                    pd[ku] = d2
-                    ku += np.uint64(d2 < cut * cut)
-                k = np.int64(ku)
+                k = _candidates(sc, order, ta + 1, own1, xa, ya, za, ra, oa, pk, pd, k)
+                k = _candidates(sc, order, nx0, nx1, xa, ya_nx, za, ra, oa, pk, pd, k)
             else:  # near the end of the buffers: checked writes, then only counts
-                for part in range(2):
-                    t0 = ta + 1 if part == 0 else nx0
-                    t1 = own1 if part == 0 else nx1
-                    yb = ya if part == 0 else ya_nx
-                    for tb in range(t0, t1):
-                        dx = sc[4 * tb] - xa
-                        dy = sc[4 * tb + 1] - yb
-                        dz = sc[4 * tb + 2] - za
-                        cut = ra + sc[4 * tb + 3]
-                        d2 = dx * dx + dy * dy + dz * dz
-                        if d2 < cut * cut:
-                            if k < cap:
-                                ob = order[tb]
-                                pk[k] = (min(oa, ob) << 32) | max(oa, ob)
-                                pd[k] = d2
-                            k += 1
+                k = _candidates_checked(sc, order, ta + 1, own1, xa, ya, za, ra, oa, 0.0, 0.0,
+                                        0.0, 0.0, 0.0, 0.0, pk, pd, k)
+                k = _candidates_checked(sc, order, nx0, nx1, xa, ya_nx, za, ra, oa, 0.0, 0.0,
+                                        0.0, 0.0, 0.0, 0.0, pk, pd, k)
     return k
 
 
