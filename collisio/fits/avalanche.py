@@ -191,4 +191,5 @@ def _to_linear(res: FitResult, function, names: tuple[str, ...]) -> FitResult:
     stderr = {"amp": amp_err, **e}
     return dataclasses.replace(res, params={k: params[k] for k in names},
                                stderr={k: stderr[k] for k in names}, function=function,
-                               extra={"log_amp": log_amp, "log_amp_stderr": log_amp_err})
+                               extra={**res.extra, "log_amp": log_amp,
+                                      "log_amp_stderr": log_amp_err})

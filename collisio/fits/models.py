@@ -186,7 +186,7 @@ def fit_exit_velocity(
         return exit_velocity(xx, gamma, g)
 
     res = fit_curve(model, x, y, (g0,), ("gamma",), sigma=sigma, model="sqrt(gamma*g*D)")
-    return dataclasses.replace(res, extra={"g": g})
+    return dataclasses.replace(res, extra={**res.extra, "g": g})
 
 
 def beverloo_2d(x: np.ndarray, c: float, k: float, rho: float, d: float,
@@ -239,4 +239,5 @@ def fit_beverloo_2d(
                               ** 1.5)))
     res = fit_curve(model, x, y, (c0, k0), ("C", "k"), sigma=sigma,
                     bounds=([0.0, -np.inf], [np.inf, k_max]), model="C*rho*sqrt(g)*(D-k*d)^1.5")
-    return dataclasses.replace(res, extra={"density": density, "diameter": diameter, "g": g})
+    return dataclasses.replace(res, extra={**res.extra, "density": density, "diameter": diameter,
+                                           "g": g})

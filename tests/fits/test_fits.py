@@ -75,6 +75,9 @@ def test_exit_velocity_gamma():
     res = fit_exit_velocity(d, v, 0.02 * exit_velocity(d, 0.993))
     assert within(res.params["gamma"], 0.993, res.stderr["gamma"])
     assert res.stderr["gamma"] < 0.02
+    assert res.extra == {"weighted": True, "g": 9.81}
+    # Without standard errors the fit says so: its chi2/dof is not a test of the model.
+    assert fit_exit_velocity(d, v).extra["weighted"] is False
 
 
 def test_beverloo_2d():
@@ -87,6 +90,7 @@ def test_beverloo_2d():
                           sigma=sigma)
     assert within(res.params["C"], 0.6, res.stderr["C"])
     assert within(res.params["k"], 1.5, res.stderr["k"])
+    assert res.extra["weighted"] is True and res.extra["density"] == 2500.0 * 1.1e-3
 
 
 def test_powerlaw_tail_with_clauset_xmin():
