@@ -350,6 +350,10 @@ def write_reproduction(root: str | os.PathLike[str], doc: str | os.PathLike[str]
               "mirrored below the base; a removal that does not restart the flow is followed "
               "by another (the avalanche table counts them as failed removals where sizes are "
               "exact).",
+              "- **V_c.** The paper does not say how V_c is measured at the outlet centre. "
+              "collisio gives the mean over exit events (flux-weighted) and over the particles "
+              "sampled at the centre (volume-weighted); γ ∝ V_c², so the choice alone moves γ "
+              "by twice their ratio's distance from 1. Table I gives γ both ways.",
               "- **Tall silos.** H = 200 d from D = 10 d (the paper does not say where its "
               "200 d starts) and 220 d at D = 15 d.",
               "- **Avalanches.** The paper does not measure avalanches; it answers the "
