@@ -176,6 +176,40 @@ def _avalanche_section(cases: list[tuple[dict[str, Any], Any]]) -> list[str]:
         d_max = max(p[0].outlet_width_d for p in pts)
         lines.append(f"- μ = {mu:g} (D = {used} d): best {cmp_.best}; ΔAIC {aic}. "
                      f"Verdict: {verdict(cmp_, d_max)}.")
+    lines += _censored_growth_lines(rows)
+    return lines
+
+
+def _censored_growth_lines(rows: list[Any]) -> list[str]:
+    """The growth laws fitted to every avalanche, the running ones included."""
+    from collisio.report.avalanches import fit_growth_censored, likelihood_data, verdict
+
+    mus = sorted({r.friction for r in rows})
+    data = {mu: likelihood_data(rows, mu) for mu in mus}
+    cv = [(r, np.std(r.sizes, ddof=1) / np.mean(r.sizes)) for mu in mus for r in data[mu][3]
+          if len(r.sizes) >= 8]
+    check = (" An exponential has a coefficient of variation of 1; the cases with at least 8 "
+             "avalanches give " + ", ".join(f"{v:.2f} (μ = {r.friction:g}, D = "
+                                            f"{r.outlet_width_d:g} d)" for r, v in cv) + "."
+             if cv else "")
+    lines = ["", "The discharges that did not clog hold information the means cannot use: "
+             "an avalanche still running when the run ends is larger than the grains that "
+             "left. Fitted by maximum likelihood to every avalanche of exact size, complete or "
+             "still running (`collisio.fits.fit_avalanche_growth_censored`: sizes "
+             "exponentially distributed about ⟨s⟩(D), the law of Janda et al. 2008; at each D "
+             f"the longest discharge with the exit counter).{check} Same laws and rule:", ""]
+    for mu in mus:
+        x, _, complete, used = data[mu]
+        cmp_ = fit_growth_censored(data[mu])
+        where = ", ".join(f"{r.outlet_width_d:g}" for r in used) or "none"
+        if isinstance(cmp_, str):
+            lines.append(f"- μ = {mu:g}: no fit ({cmp_}; D = {where})")
+            continue
+        aic = ", ".join(f"{k} {v:.2g}" for k, v in sorted(cmp_.delta_aic.items()))
+        lines.append(f"- μ = {mu:g} ({int(complete.sum())} complete and "
+                     f"{int((~complete).sum())} running avalanches, D = {where} d): best "
+                     f"{cmp_.best}; ΔAIC {aic}. Verdict: "
+                     f"{verdict(cmp_, float(x[complete].max()))}.")
     return lines
 
 

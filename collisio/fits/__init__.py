@@ -5,6 +5,7 @@ returns a :class:`FitResult`.
 """
 
 from collisio.fits.avalanche import AvalancheComparison, fit_avalanche_growth
+from collisio.fits.avalanche_mle import fit_avalanche_growth_censored
 from collisio.fits.least_squares import fit_curve
 from collisio.fits.models import (
     beverloo_2d,
@@ -29,6 +30,7 @@ __all__ = [
     "eq12",
     "exit_velocity",
     "fit_avalanche_growth",
+    "fit_avalanche_growth_censored",
     "fit_beverloo_2d",
     "fit_curve",
     "fit_eq12",

@@ -24,7 +24,8 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["AvalancheRow", "avalanche_rows", "growth_points", "fit_growth", "verdict"]
+__all__ = ["AvalancheRow", "avalanche_rows", "growth_points", "fit_growth", "verdict",
+           "likelihood_data", "fit_growth_censored"]
 
 
 @dataclass(frozen=True)
@@ -52,6 +53,12 @@ class AvalancheRow:
     exact_source : str
         Where the exact sizes come from: ``"counter"`` (the case's own),
         ``"same trajectory in <case>"`` (see :func:`avalanche_rows`), or ``""``.
+    sizes : tuple of float
+        The exact sizes of the complete avalanches (grains; empty without).
+    running_size : float
+        Grains that left after the last clog (or, without a clog, after the
+        opening) until the end of the run: an avalanche still running, a lower
+        bound of its size.  NaN without the case's own counter.
     """
 
     case: str
@@ -69,6 +76,8 @@ class AvalancheRow:
     estimated_size: float
     estimated_size_stderr: float
     exact_source: str = ""
+    sizes: tuple[float, ...] = ()
+    running_size: float = math.nan
 
     @property
     def has_exact(self) -> bool:
@@ -123,6 +132,13 @@ def avalanche_rows(cases: Iterable[tuple[dict[str, Any], Any]]) -> list[Avalanch
         s, s_se = _mean_se(size)
         q = float(ds["flow_rate_per_s"]) if "flow_rate_per_s" in ds else math.nan
         q_se = float(ds["flow_rate_per_s_stderr"]) if "flow_rate_per_s_stderr" in ds else 0.0
+        running = math.nan
+        if source == "counter" and "discharge_n_exited" in ds:
+            total = float(ds["discharge_n_exited"])
+            first = float(ds["discharge_initial_size"])
+            # after the last detection; without any, the whole discharge (= first)
+            running = (total - first - float(a["size"].sum())
+                       if int(ds["discharge_n_clogs"]) else total)
         est = q * t
         est_se = (abs(est) * math.hypot(t_se / t if t else math.nan, q_se / q if q else 0.0)
                   if np.isfinite(est) else math.nan)
@@ -133,7 +149,9 @@ def avalanche_rows(cases: Iterable[tuple[dict[str, Any], Any]]) -> list[Avalanch
             n_complete=int(dur.size), n_failed_removals=int(failed.sum()),
             mean_duration=t, mean_duration_stderr=t_se,
             mean_size=s, mean_size_stderr=s_se, estimated_size=est,
-            estimated_size_stderr=est_se, exact_source=source))
+            estimated_size_stderr=est_se, exact_source=source,
+            sizes=tuple(float(v) for v in size) if np.isfinite(size).all() else (),
+            running_size=running))
     return sorted(rows, key=lambda r: (r.friction, r.outlet_width_d, r.kind))
 
 
@@ -235,7 +253,70 @@ def verdict(comparison: Any, d_max: float) -> str:
     where = f"D_c = {xc:.3g} ± {xc_se:.2g} d"
     if wins and near:
         return f"the data favour a divergence at {where}"
-    why = ("another law fits as well or better by AIC" if not wins
-           else f"its {where} is not pinned down near the data")
+    if wins:
+        why = f"its {where} is not pinned down near the data"
+    elif comparison.best == "critical":
+        rival = min(others)
+        name = next(k for k, v in comparison.delta_aic.items() if k != "critical" and v == rival)
+        why = f"it fits best, but the {name} law is within ΔAIC = {rival:.2g} (< 2) of it"
+    else:
+        why = "another law fits as well or better by AIC"
     return (f"no evidence of a critical outlet size: {why} (critical fit: {where}, "
             f"ΔAIC = {comparison.delta_aic['critical']:.2g})")
+
+
+def likelihood_data(rows: list[AvalancheRow], friction: float
+                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[AvalancheRow]]:
+    """Every exactly known avalanche of one friction, complete or still running.
+
+    At each D the case with the longest discharge among those with exact sizes
+    is used (cases at one D are never pooled: an avalanche case repeats the
+    paper case's trajectory).  A case contributes its complete avalanches and
+    the one still running at the end of the run (:attr:`AvalancheRow.running_size`,
+    when > 0); a case without a clog contributes its whole discharge as a running
+    avalanche.  The stretch from the opening to the first clog is left out, as in
+    the means (it starts from a settled packing).
+
+    Returns
+    -------
+    outlet_width_d, size, complete : ndarray, shape (n,)
+        D/d, grains, and True for a complete avalanche.
+    used : list of AvalancheRow
+        The cases used, by D.
+    """
+    best: dict[float, AvalancheRow] = {}
+    for r in rows:
+        exact = r.exact_source == "counter" and np.isfinite(r.running_size)
+        if r.friction != friction or not exact:
+            continue
+        cur = best.get(r.outlet_width_d)
+        if cur is None or r.discharge_time > cur.discharge_time:
+            best[r.outlet_width_d] = r
+    x: list[float] = []
+    size: list[float] = []
+    complete: list[bool] = []
+    used = [best[d] for d in sorted(best)]
+    for r in used:
+        x += [r.outlet_width_d] * len(r.sizes)
+        size += list(r.sizes)
+        complete += [True] * len(r.sizes)
+        if r.running_size > 0:
+            x.append(r.outlet_width_d)
+            size.append(r.running_size)
+            complete.append(False)
+    return (np.array(x, dtype=np.float64), np.array(size, dtype=np.float64),
+            np.array(complete, dtype=bool), used)
+
+
+def fit_growth_censored(data: tuple[np.ndarray, np.ndarray, np.ndarray, list[AvalancheRow]]
+                        ) -> Any:
+    """:func:`collisio.fits.fit_avalanche_growth_censored` of :func:`likelihood_data`,
+    or a reason string."""
+    from collisio.errors import CollisioError
+    from collisio.fits import fit_avalanche_growth_censored
+
+    x, size, complete, _ = data
+    try:
+        return fit_avalanche_growth_censored(x, size, complete)
+    except CollisioError as exc:
+        return str(exc)

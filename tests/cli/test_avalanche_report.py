@@ -6,7 +6,14 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from collisio.report.avalanches import avalanche_rows, fit_growth, growth_points, verdict
+from collisio.report.avalanches import (
+    avalanche_rows,
+    fit_growth,
+    fit_growth_censored,
+    growth_points,
+    likelihood_data,
+    verdict,
+)
 
 
 def _ds(durations, sizes, *, q=100.0, q_se=0.0, time=3.2, clogs=None):
@@ -98,3 +105,52 @@ def test_a_divergence_close_to_the_data_is_recognized() -> None:
     assert cmp_.best == "critical"
     assert cmp_.fits["critical"].params["x_c"] == pytest.approx(6.0, rel=0.02)
     assert verdict(cmp_, 5.5).startswith("the data favour a divergence at D_c = 6")
+
+
+def _counted(ds, total, first):
+    return ds.assign(discharge_n_exited=((), float(total)),
+                     discharge_initial_size=((), float(first)))
+
+
+def test_running_avalanches_enter_the_likelihood_data() -> None:
+    rows = avalanche_rows([
+        # 3 clogs: 5 grains before the first, 10 and 30 between, 100 after the last
+        (_meta(3), _counted(_ds([0.1, 0.3], [10, 30]), 145, 5)),
+        # the same D, shorter: not pooled
+        (_meta(3, kind="short"), _counted(_ds([0.1], [12], time=1.0), 40, 3)),
+        # no clog: the whole discharge is one running avalanche
+        (_meta(6), _counted(_ds([], [], clogs=0), 2400, 2400)),
+        # one clog: nothing complete, the rest is running
+        (_meta(5), _counted(_ds([], [], clogs=1), 1500, 10)),
+        # no counter: not exact, left out
+        (_meta(4), _ds([0.5, 0.7], [np.nan, np.nan])),
+    ])
+    by = {r.case: r for r in rows}
+    assert by["D3_mu0.5_paper"].sizes == (10.0, 30.0)
+    assert by["D3_mu0.5_paper"].running_size == 100.0
+    assert by["D6_mu0.5_paper"].running_size == 2400.0
+    assert by["D5_mu0.5_paper"].running_size == 1490.0
+    assert np.isnan(by["D4_mu0.5_paper"].running_size)
+    x, size, complete, used = likelihood_data(rows, 0.5)
+    assert [r.case for r in used] == ["D3_mu0.5_paper", "D5_mu0.5_paper", "D6_mu0.5_paper"]
+    assert x.tolist() == [3, 3, 3, 5, 6]
+    assert size.tolist() == [10, 30, 100, 1490, 2400]
+    assert complete.tolist() == [True, True, False, False, False]
+    assert fit_growth_censored((x, size, complete, used)).startswith(
+        "avalanche-size likelihood: 1 outlet width(s)")
+
+
+def test_a_best_critical_law_within_two_of_another_is_no_divergence() -> None:
+    from collisio.fits import AvalancheComparison, FitResult
+
+    crit = FitResult(model="critical", params={"amp": 200.0, "gamma": 2.5, "x_c": 5.1},
+                     stderr={"amp": 100.0, "gamma": 0.8, "x_c": 0.3}, cov=np.eye(3), n=60,
+                     dof=57, chi2=np.nan, chi2_dof=np.nan, r2=np.nan, aic=10.0)
+    delta = {"critical": 0.0, "exponential": 4.5, "gaussian": 1.5}
+    cmp_ = AvalancheComparison({"critical": crit}, {k: 10 + v for k, v in delta.items()},
+                               "critical", delta, {})
+    assert verdict(cmp_, 4.5) == (
+        "no evidence of a critical outlet size: it fits best, but the gaussian law is within "
+        "ΔAIC = 1.5 (< 2) of it (critical fit: D_c = 5.1 ± 0.3 d, ΔAIC = 0)")
+    cmp_.delta_aic["gaussian"] = 2.5  # now best by more than 2 over each, D_c pinned near
+    assert verdict(cmp_, 4.5) == "the data favour a divergence at D_c = 5.1 ± 0.3 d"
