@@ -101,13 +101,15 @@ AVALANCHE_FLOW_STEPS = 1_000_000
 
 
 def avalanche_grid() -> list[Case]:
-    """Long discharges at mu = 0.5 for D = 3-5 d: the avalanches between clogs.
+    """Long discharges for D = 3-5 d at each friction: the avalanches between clogs.
 
     The paper's protocol discharges for 3 s, which holds a dozen clogs at
     D = 3 d and none at 5 d; these cases discharge for 10 s with the same deck
-    and seed (so their first 3 s are the paper case's, step for step).
+    and seed (so their first 3 s are the paper case's, step for step).  Ordered
+    mu = 0.5 (the reference friction), then 0.25, whose paper cases predate the
+    exit counter, then 0.75.
     """
-    return [Case(d, 0.5, 1e-5, "avalanche") for d in AVALANCHE_D]
+    return [Case(d, mu, 1e-5, "avalanche") for mu in (0.5, 0.25, 0.75) for d in AVALANCHE_D]
 
 
 def quick_grid() -> list[Case]:
@@ -480,7 +482,7 @@ def run_campaign(cases: Iterable[Case], root: str | os.PathLike[str], *, size: s
 @click.option("--grid", type=click.Choice(["paper", "avalanche", "quick"]), default="paper",
               show_default=True,
               help="paper: 11 D x 3 mu at 1e-5 s + dt = 5e-6 s checks; avalanche: 10 s "
-              "discharges at mu 0.5, D 3-5 d; quick: 3 D at mu 0.5.")
+              "discharges at D 3-5 d, each mu; quick: 3 D at mu 0.5.")
 @click.option("--size", type=click.Choice(["paper", "small"]), default="paper",
               show_default=True, help="Silo size and run lengths (small: machinery trials).")
 @click.option("--only", multiple=True, metavar="CASE",

@@ -40,7 +40,8 @@ def test_case_params_paper_size() -> None:
 
 def test_avalanche_grid_discharges_ten_seconds_with_the_paper_deck() -> None:
     grid = cp.avalanche_grid()
-    assert [c.name for c in grid] == [f"D{d}_mu0.5_dt1e-05_avalanche"
+    assert [c.name for c in grid] == [f"D{d}_mu{mu}_dt1e-05_avalanche"
+                                      for mu in ("0.5", "0.25", "0.75")
                                       for d in ("3", "3.5", "4", "4.5", "5")]
     a, p = cp.case_params(grid[2]), cp.case_params(cp.Case(4, 0.5, 1e-5))
     assert a.flow_steps * a.dt == pytest.approx(10.0) and a.record_steps == 2000
