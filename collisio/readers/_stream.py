@@ -70,16 +70,20 @@ def _fill(f: BinaryIO, data: bytes | bytearray, keep: int, chunk: int) -> bytes 
         return data[keep:] + more if keep < len(data) else more
     tail = len(data) - keep
     out = bytearray(tail + chunk)
-    view = memoryview(out)
-    if tail:
-        view[:tail] = memoryview(data)[keep:]
     filled = tail
-    while filled < len(out):
-        n = readinto(view[filled:])
-        if not n:
-            break
-        filled += n
-    view.release()
+    # Every view of `out` is released explicitly, not left to reference counting: a
+    # frame that outlives its call (a sampling profiler such as dask's holds frames)
+    # would keep its views alive, and the in-place shrink below would then fail.
+    with memoryview(out) as view:
+        if tail:
+            with memoryview(data) as old:
+                view[:tail] = old[keep:]
+        while filled < len(out):
+            with view[filled:] as part:
+                n = readinto(part)
+            if not n:
+                break
+            filled += n
     if filled < len(out):
         del out[filled:]  # the end of the stream: shrink in place
     return out

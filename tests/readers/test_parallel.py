@@ -122,3 +122,31 @@ def test_decompression_error_comes_after_the_good_frames(tmp_path, monkeypatch):
             steps.append(frame.step)
     assert steps == [0]  # the first frame, then the error
     assert threading.active_count() == before  # no worker left behind
+
+
+def test_a_reader_that_keeps_its_buffers_does_not_break_the_last_read(tmp_path) -> None:
+    """A frame kept alive after its call (dask's sampling profiler holds frames of worker
+    threads) keeps the views it was given: the end-of-stream shrink must still work."""
+    import io
+
+    from collisio.readers._stream import _fill, stream_parsed
+
+    kept = []
+
+    class Keeper(io.RawIOBase):
+        def __init__(self, data: bytes) -> None:
+            self._b = io.BytesIO(data)
+
+        def readable(self) -> bool:
+            return True
+
+        def readinto(self, buf) -> int:
+            kept.append(buf)  # as a surviving frame's local would
+            return self._b.readinto(buf)
+
+    assert bytes(_fill(Keeper(b"x" * 100), b"", 0, 1000)) == b"x" * 100
+    assert bytes(_fill(Keeper(b"yz"), b"abc", 1, 10)) == b"bcyz"
+    path = tmp_path / "d.liggghts"
+    write_dump(path, reference_frames()[:3])
+    got = list(stream_parsed(Keeper(path.read_bytes()), chunk=1 << 12))
+    assert len(got) == 3 and all(p.table is not None for p in got)
