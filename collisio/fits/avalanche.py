@@ -15,6 +15,7 @@ evaluation budget).  That is the paper's point that both forms fit.
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -65,6 +66,16 @@ class AvalancheComparison:
     best: str
     delta_aic: dict[str, float]
     weights: dict[str, float]
+
+    @classmethod
+    def rank(cls, fits: dict[str, FitResult]) -> AvalancheComparison:
+        """Rank fits of the same data by their AIC."""
+        aic = {k: f.aic for k, f in fits.items()}
+        best = min(aic, key=aic.get)
+        delta = {k: a - aic[best] for k, a in aic.items()}
+        w = {k: float(np.exp(-d / 2)) for k, d in delta.items()}
+        total = sum(w.values())
+        return cls(fits, aic, best, delta, {k: v / total for k, v in w.items()})
 
 
 def fit_avalanche_growth(
@@ -132,12 +143,7 @@ def fit_avalanche_growth(
         fits["critical"] = _to_linear(best_crit, critical_growth, ("amp", "gamma", "x_c"))
     if not fits:
         raise ParameterError("avalanche-size fit: no model converged")
-    aic = {k: f.aic for k, f in fits.items()}
-    best = min(aic, key=aic.get)
-    delta = {k: a - aic[best] for k, a in aic.items()}
-    w = {k: float(np.exp(-d / 2)) for k, d in delta.items()}
-    total = sum(w.values())
-    return AvalancheComparison(fits, aic, best, delta, {k: v / total for k, v in w.items()})
+    return AvalancheComparison.rank(fits)
 
 
 def _critical_start(x: np.ndarray, ly: np.ndarray, w: np.ndarray | None, lo: float,
@@ -150,8 +156,6 @@ def _critical_start(x: np.ndarray, ly: np.ndarray, w: np.ndarray | None, lo: flo
     few evaluations instead of thousands (log_amp and gamma are nearly
     degenerate when the data grow exponentially).
     """
-    from scipy.optimize import minimize_scalar
-
     wt = np.ones_like(x) if w is None else w
 
     def solve(xc: float) -> tuple[np.ndarray, float]:
@@ -162,21 +166,43 @@ def _critical_start(x: np.ndarray, ly: np.ndarray, w: np.ndarray | None, lo: flo
         r = (ly - a @ coef) * wt
         return coef, float(r @ r)
 
-    xmax = lo
-    grid = xmax + (hi - xmax) * np.geomspace(1e-6, 1.0, 121)
-    chi = np.array([solve(g)[1] for g in grid])
-    if not np.all(np.isfinite(chi)):
+    found = profile_minimum(lambda v: solve(v)[1], lo, hi)
+    if found is None:
         return None
-    k = int(np.argmin(chi))
+    xc = found[0]
+    coef, _ = solve(xc)
+    return float(coef[0]), float(min(max(coef[1], 1e-6), 1e3)), xc
+
+
+def profile_minimum(objective: Callable[[float], float], lo: float, hi: float
+                    ) -> tuple[float, np.ndarray, np.ndarray] | None:
+    """Minimum over ``x_c`` in ``(lo, hi]`` of a profiled objective.
+
+    A geometric grid of ``x_c - lo`` (121 points from ``1e-6 (hi - lo)`` to
+    ``hi - lo``: the objective changes fastest next to the data) and a bounded
+    1-D refinement between the grid's neighbours of its best point.
+
+    Returns
+    -------
+    (x_c, grid, values) or None
+        The minimizer, and the grid with the objective on it (for intervals);
+        None when the objective is not finite on the whole grid.
+    """
+    from scipy.optimize import minimize_scalar
+
+    grid = lo + (hi - lo) * np.geomspace(1e-6, 1.0, 121)
+    values = np.array([objective(float(g)) for g in grid])
+    if not np.all(np.isfinite(values)):
+        return None
+    k = int(np.argmin(values))
     a, b = grid[max(k - 1, 0)], grid[min(k + 1, grid.size - 1)]
     xc = float(grid[k])
     if b > a:
-        res = minimize_scalar(lambda v: solve(v)[1], bounds=(a, b), method="bounded",
+        res = minimize_scalar(objective, bounds=(a, b), method="bounded",
                               options={"xatol": 1e-10 * (hi - lo)})
-        if res.success and res.fun <= chi[k]:
+        if res.success and res.fun <= values[k]:
             xc = float(res.x)
-    coef, _ = solve(xc)
-    return float(coef[0]), float(min(max(coef[1], 1e-6), 1e3)), xc
+    return xc, grid, values
 
 
 def _to_linear(res: FitResult, function, names: tuple[str, ...]) -> FitResult:

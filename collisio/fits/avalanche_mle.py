@@ -34,6 +34,7 @@ from collisio.fits.avalanche import (
     critical_growth,
     exponential_growth,
     gaussian_growth,
+    profile_minimum,
 )
 from collisio.fits.result import FitResult
 
@@ -224,19 +225,12 @@ def fit_avalanche_growth_censored(
                     critical_growth)
         r.extra["x_c_interval"] = interval
         fits["critical"] = r
-    aic = {k: f.aic for k, f in fits.items()}
-    best = min(aic, key=aic.get)
-    delta = {k: a - aic[best] for k, a in aic.items()}
-    w = {k: float(np.exp(-d / 2)) for k, d in delta.items()}
-    total = sum(w.values())
-    return AvalancheComparison(fits, aic, best, delta, {k: v / total for k, v in w.items()})
+    return AvalancheComparison.rank(fits)
 
 
 def _fit_critical(x: np.ndarray, s: np.ndarray, c: np.ndarray, eta0: float):
     """(params, stderr, cov, nll, x_c interval) of the critical law, profiled over x_c,
     or None."""
-    from scipy.optimize import minimize_scalar
-
     xmax = float(x[c].max())
     span = float(np.ptp(x[c])) or 1.0
     lo, hi = xmax * (1 + 1e-9) + 1e-12, xmax + 50 * span
@@ -246,18 +240,10 @@ def _fit_critical(x: np.ndarray, s: np.ndarray, c: np.ndarray, eta0: float):
         th, nll, _ = _fit(_critical_log_mean(xc), np.array([eta0, 1.0]), x, s, c, bounds)
         return nll, th
 
-    grid = xmax + (hi - xmax) * np.geomspace(1e-6, 1.0, 121)
-    prof = np.array([profile(g)[0] for g in grid])
-    if not np.any(np.isfinite(prof)):
+    found = profile_minimum(lambda v: profile(v)[0], lo, hi)
+    if found is None:
         return None
-    k = int(np.nanargmin(prof))
-    xc = float(grid[k])
-    a, b = grid[max(k - 1, 0)], grid[min(k + 1, grid.size - 1)]
-    if b > a:
-        res = minimize_scalar(lambda v: profile(v)[0], bounds=(a, b), method="bounded",
-                              options={"xatol": 1e-10 * (hi - lo)})
-        if res.success and res.fun <= prof[k]:
-            xc = float(res.x)
+    xc, grid, prof = found
     nll, th = profile(xc)
     full = np.array([th[0], th[1], xc])
     eta, jac, h2 = _critical_log_mean()(full, x)
