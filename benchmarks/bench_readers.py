@@ -196,24 +196,31 @@ for f in open_dump(path)[:1]:
 while time.time() < t_start:
     time.sleep(0.001)
 n = sum(f.natoms for f in open_dump(path).iter_frames(threads=1))
-print(n, time.time())
+print(n, time.time(), t_start)
 """
+
+
+def at_once(script: str, argvs: list[list[str]]) -> list[list[str]]:
+    """Run `script` in one process per argument list, all at once; each gets, after
+    its own arguments, a start time 4 s ahead (for its imports and numba cache load)
+    and waits for it.  Returns each process's printed words."""
+    t_start = time.time() + 4.0
+    procs = [
+        subprocess.Popen([sys.executable, "-c", script, *argv, repr(t_start)],
+                         stdout=subprocess.PIPE, text=True)
+        for argv in argvs
+    ]
+    outs = [p.communicate()[0].split() for p in procs]
+    if any(p.returncode for p in procs):
+        raise RuntimeError("a benchmark subprocess failed")
+    return outs
 
 
 def two_processes(path: str) -> tuple[float, int]:
     """Wall seconds for two ``threads=1`` processes to read `path` at once, and
     the particle-frames each read."""
-    t_start = time.time() + 4.0
-    procs = [
-        subprocess.Popen(
-            [sys.executable, "-c", _PAIR, path, repr(t_start)], stdout=subprocess.PIPE, text=True
-        )
-        for _ in range(2)
-    ]
-    outs = [p.communicate()[0].split() for p in procs]
-    if any(p.returncode for p in procs):
-        raise RuntimeError("a benchmark subprocess failed")
-    return max(float(o[1]) for o in outs) - t_start, int(outs[0][0])
+    outs = at_once(_PAIR, [[path], [path]])
+    return max(float(o[1]) - float(o[2]) for o in outs), int(outs[0][0])
 
 
 # Decompression and parsing at the same time, one process each, both looping over
@@ -223,7 +230,8 @@ _BUSY = """
 import os, sys, time
 from collisio.readers import open_dump
 from isal import igzip
-what, path, t_start, t_end = sys.argv[1], sys.argv[2], float(sys.argv[3]), float(sys.argv[4])
+what, path, seconds, t_start = sys.argv[1], sys.argv[2], float(sys.argv[3]), float(sys.argv[4])
+t_end = t_start + seconds
 for f in open_dump(path)[:1]:
     pass
 while time.time() < t_start:
@@ -245,18 +253,7 @@ print(n, time.time() - t_start)
 def both_busy(gz: str, text: str, seconds: float = 4.0) -> tuple[float, float]:
     """MB/s of isal decompressing `gz` and of collisio parsing `text` while they
     run at once in two processes."""
-    t_start = time.time() + 4.0
-    procs = [
-        subprocess.Popen(
-            [sys.executable, "-c", _BUSY, what, path, repr(t_start), repr(t_start + seconds)],
-            stdout=subprocess.PIPE,
-            text=True,
-        )
-        for what, path in (("decompress", gz), ("parse", text))
-    ]
-    outs = [p.communicate()[0].split() for p in procs]
-    if any(p.returncode for p in procs):
-        raise RuntimeError("a benchmark subprocess failed")
+    outs = at_once(_BUSY, [["decompress", gz, repr(seconds)], ["parse", text, repr(seconds)]])
     return tuple(int(o[0]) / 1e6 / float(o[1]) for o in outs)  # type: ignore[return-value]
 
 

@@ -71,6 +71,18 @@ def avalanche_nll(eta: np.ndarray, size: np.ndarray, complete: np.ndarray
     return nll, complete.astype(np.float64) - w, w
 
 
+def _hessian(log_mean: LogMean, theta: np.ndarray, x: np.ndarray, size: np.ndarray,
+             complete: np.ndarray) -> np.ndarray:
+    """Hessian of ``-ln L`` in theta (the observed information).
+
+    Avalanches with an infinite mean (the critical law beyond ``x_c``) add
+    nothing: their rows of d eta / d theta are zero and so are their weights.
+    """
+    eta, jac, h2 = log_mean(theta, x)
+    _, d1, d2 = avalanche_nll(eta, size, complete)
+    return (jac * d2[:, None]).T @ jac + np.einsum("i,ijk->jk", d1, h2)
+
+
 def _fit(log_mean: LogMean, theta0: np.ndarray, x: np.ndarray, size: np.ndarray,
          complete: np.ndarray, bounds: list[tuple[float, float]] | None = None
          ) -> tuple[np.ndarray, float, np.ndarray]:
@@ -83,9 +95,7 @@ def _fit(log_mean: LogMean, theta0: np.ndarray, x: np.ndarray, size: np.ndarray,
         return nll, jac.T @ d1
 
     def hess(theta: np.ndarray) -> np.ndarray:
-        eta, jac, h2 = log_mean(theta, x)
-        _, d1, d2 = avalanche_nll(eta, size, complete)
-        return (jac * d2[:, None]).T @ jac + np.einsum("i,ijk->jk", d1, h2)
+        return _hessian(log_mean, theta, x, size, complete)
 
     if bounds is None:
         res = minimize(fun, theta0, jac=True, hess=hess, method="trust-exact",
@@ -246,11 +256,7 @@ def _fit_critical(x: np.ndarray, s: np.ndarray, c: np.ndarray, eta0: float):
     xc, grid, prof = found
     nll, th = profile(xc)
     full = np.array([th[0], th[1], xc])
-    eta, jac, h2 = _critical_log_mean()(full, x)
-    _, d1, d2 = avalanche_nll(eta, s, c)
-    fin = np.isfinite(eta)
-    h = (jac[fin] * d2[fin, None]).T @ jac[fin] + np.einsum("i,ijk->jk", d1[fin], h2[fin])
-    cov = _covariance(h)
+    cov = _covariance(_hessian(_critical_log_mean(), full, x, s, c))
     se = np.sqrt(np.diag(cov))
     amp = float(np.exp(full[0]))
     # The profile in x_c is skewed (steep towards the largest clogging D, flat beyond):

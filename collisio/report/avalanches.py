@@ -18,7 +18,7 @@ checked on the same runs; only exact sizes enter the growth fits.
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from typing import Any
 
@@ -179,6 +179,20 @@ def _twin_sizes(meta: dict[str, Any], a: dict[str, np.ndarray],
     return a["size"], ""
 
 
+def _longest_per_width(rows: list[AvalancheRow], friction: float,
+                       keep: Callable[[AvalancheRow], bool]) -> dict[float, AvalancheRow]:
+    """At each D of one friction, the kept case with the longest discharge (the first
+    one listed on a tie): cases at one D are never pooled."""
+    best: dict[float, AvalancheRow] = {}
+    for r in rows:
+        if r.friction != friction or not keep(r):
+            continue
+        cur = best.get(r.outlet_width_d)
+        if cur is None or r.discharge_time > cur.discharge_time:
+            best[r.outlet_width_d] = r
+    return best
+
+
 def growth_points(rows: list[AvalancheRow], friction: float, *, min_avalanches: int = 2
                   ) -> list[tuple[AvalancheRow, float, float, bool]]:
     """The mean size at each D of one friction, from the best case there.
@@ -200,13 +214,7 @@ def growth_points(rows: list[AvalancheRow], friction: float, *, min_avalanches: 
     -------
     list of (row, mean size, stderr, exact)
     """
-    best: dict[float, AvalancheRow] = {}
-    for r in rows:
-        if r.friction != friction:
-            continue
-        cur = best.get(r.outlet_width_d)
-        if cur is None or r.discharge_time > cur.discharge_time:
-            best[r.outlet_width_d] = r
+    best = _longest_per_width(rows, friction, lambda r: True)
     out = []
     for d in sorted(best):
         r = best[d]
@@ -284,14 +292,8 @@ def likelihood_data(rows: list[AvalancheRow], friction: float
     used : list of AvalancheRow
         The cases used, by D.
     """
-    best: dict[float, AvalancheRow] = {}
-    for r in rows:
-        exact = r.exact_source == "counter" and np.isfinite(r.running_size)
-        if r.friction != friction or not exact:
-            continue
-        cur = best.get(r.outlet_width_d)
-        if cur is None or r.discharge_time > cur.discharge_time:
-            best[r.outlet_width_d] = r
+    best = _longest_per_width(
+        rows, friction, lambda r: r.exact_source == "counter" and np.isfinite(r.running_size))
     x: list[float] = []
     size: list[float] = []
     complete: list[bool] = []
