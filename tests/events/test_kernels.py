@@ -104,7 +104,7 @@ def test_contacts_bad_input():
 
 @pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf])
 def test_scan_equals_numpy_and_flags_every_non_finite_value(bad):
-    from collisio.events.kernels import _scan
+    from collisio.events.kernels.search import _scan
 
     rng = np.random.default_rng(2)
     pos = rng.normal(0.0, 0.01, (1001, 3))
@@ -212,11 +212,13 @@ def test_import_compiles_nothing():
     import subprocess
     import sys
 
-    code = ("import collisio.events.kernels as k\n"
-            "import collisio.events, collisio.store\n"
-            "names = [n for n in dir(k) if hasattr(getattr(k, n), 'signatures')]\n"
-            "assert names, 'no numba dispatchers found'\n"
-            "print(sum(len(getattr(k, n).signatures) for n in names))\n")
+    code = ("import collisio.events, collisio.store\n"
+            "from collisio.events.kernels import diff, keys, search, tolerances\n"
+            "mods = (diff, keys, search, tolerances)\n"
+            "ds = [getattr(m, n) for m in mods for n in dir(m)\n"
+            "      if hasattr(getattr(m, n), 'signatures')]\n"
+            "assert len(ds) > 10, 'no numba dispatchers found'\n"
+            "print(sum(len(d.signatures) for d in ds))\n")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          timeout=120)
     assert out.returncode == 0, out.stderr
