@@ -8,7 +8,7 @@ particles x 200 frames, 15 columns, ``%g`` by default).  Make it first::
 Timed in one run, on the same file, warm page cache (the file is read once
 before timing):
 
-* ``collisio extract``: ``collisio.events.extract(open_dump(path), store)``,
+* ``collisio extract``: ``collisio.workflows.extract(open_dump(path), store)``,
   everything from the text to committed netCDF4 segments (contacts with the
   %g hysteresis correction, begins/ends, exits, frames table, samples every
   100 frames);
@@ -39,9 +39,10 @@ DEFAULT = HERE / "data" / "silo_10000_g.liggghts"
 
 def run_collisio(path: Path, n_frames: int | None, threads: int,
                  prefetch: int = 0) -> tuple[float, dict]:
-    from collisio.events import DataQualityWarning, extract
+    from collisio.events import DataQualityWarning
     from collisio.readers import open_dump
     from collisio.store import EventStore
+    from collisio.workflows.extraction import extract
 
     traj = open_dump(str(path), threads=threads)
     frames = traj if n_frames is None else traj[:n_frames]

@@ -84,8 +84,8 @@ def _collisio(args: list[str]) -> tuple[float, dict]:
 
 
 def _in_process(dump: Path, flags: list[str], work: Path) -> None:
-    from collisio.cli.pipeline import AnalysisSettings, analyze_run
-    from collisio.cli.runparams import resolve_run_parameters
+    from collisio.workflows.parameters import resolve_run_parameters
+    from collisio.workflows.run import AnalysisSettings, analyze_run
 
     kw = {k.lstrip("-").replace("-", "_"): float(v) for k, v in zip(flags[::2], flags[1::2],
                                                                     strict=True)}

@@ -1,14 +1,63 @@
 """collisio: event-sourced collision statistics for granular (DEM) dump trajectories.
 
 Data flows one way: decks -> dumps -> readers -> frames -> events -> store ->
-observables -> fits -> cli/report.  See ``docs/ARCHITECTURE.md``.
+observables -> fits -> report, with one orchestration layer (``workflows``)
+that alone opens dumps, stores and clusters, and a thin ``cli`` over it.  See
+``docs/ARCHITECTURE.md``.
+
+The public API, imported on first use (``import collisio`` loads nothing heavy):
+
+========================  ==========================================================
+``open_dump``             read LIGGGHTS/LAMMPS dumps (:mod:`collisio.readers`)
+``extract``               frames -> event store, resumable (:mod:`collisio.workflows`)
+``EventStore``            the event store (:mod:`collisio.store`)
+``analyze``, ``summary``  events -> observables dataset, and its summary
+                          (:mod:`collisio.observables`)
+``analyze_run``           one run end to end: dumps -> store -> ``observables.nc``
+``resolve_run_parameters`` a run's dt, geometry and material (flags > sidecar > log > dump)
+``sweep``                 many runs on dask, combined and fitted to Table I
+``run_campaign``          the paper's grid, simulated with LIGGGHTS and analyzed
+``fit_curve``, ``table_one``, ``fit_powerlaw_tail``, ``fit_avalanche_growth``
+                          the fits (:mod:`collisio.fits`)
+========================  ==========================================================
 """
 
+from importlib import import_module
 from importlib.metadata import PackageNotFoundError, version
+from typing import Any
 
 try:
     __version__ = version("collisio")
 except PackageNotFoundError:  # pragma: no cover - running from a source tree
     __version__ = "0.0.0+unknown"
 
-__all__ = ["__version__"]
+#: Public name -> module; imported on first access (PEP 562).
+_EXPORTS = {
+    "EventStore": "collisio.store",
+    "analyze": "collisio.observables",
+    "analyze_run": "collisio.workflows.run",
+    "extract": "collisio.workflows.extraction",
+    "fit_avalanche_growth": "collisio.fits",
+    "fit_curve": "collisio.fits",
+    "fit_powerlaw_tail": "collisio.fits",
+    "open_dump": "collisio.readers",
+    "resolve_run_parameters": "collisio.workflows.parameters",
+    "run_campaign": "collisio.workflows.campaign",
+    "summary": "collisio.observables",
+    "sweep": "collisio.workflows.sweep",
+    "table_one": "collisio.fits",
+}
+
+__all__ = ["__version__", *sorted(_EXPORTS)]
+
+
+def __getattr__(name: str) -> Any:
+    if name not in _EXPORTS:
+        raise AttributeError(f"module 'collisio' has no attribute {name!r}")
+    value = getattr(import_module(_EXPORTS[name]), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted([*globals(), *_EXPORTS])

@@ -18,13 +18,13 @@ import sys
 import tempfile
 from pathlib import Path
 
-from collisio import events
 from collisio.observables import Window, analyze, combine, summary
 from collisio.readers import open_dump
 from collisio.report.fitcurves import format_table1, table1_rows
 from collisio.report.plots import save_figures
 from collisio.report.summary import format_summary_table
 from collisio.store import EventStore
+from collisio.workflows import extraction
 
 REPO = Path(__file__).resolve().parents[1]
 RUNS = {"D = 3 d (clogs)": REPO / "fixtures" / "silo_D3_clog",
@@ -52,7 +52,7 @@ print("columns:", " ".join(traj.columns))
 stores = {}
 for label, run in RUNS.items():
     store_dir = OUT / run.name / "events"
-    result = events.run([run / "traj.dump.gz"], store_dir)
+    result = extraction.run([run / "traj.dump.gz"], store_dir)
     stores[label] = store_dir
     print(f"{label}: {result['frames']} frames extracted, {result['skipped']} already stored")
 

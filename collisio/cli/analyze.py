@@ -22,9 +22,9 @@ from collisio.cli.options import (
     geometry_options,
     settings_from_kwargs,
 )
-from collisio.cli.pipeline import analyze_run, known_dump_diameter
 from collisio.cli.progress import ExtractionProgress, progress_enabled
-from collisio.cli.runparams import resolve_run_parameters
+from collisio.workflows.parameters import resolve_run_parameters
+from collisio.workflows.run import analyze_run, known_dump_diameter
 
 __all__ = ["command"]
 

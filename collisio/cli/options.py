@@ -7,7 +7,7 @@ from typing import Any
 
 import click
 
-from collisio.cli.pipeline import AnalysisSettings
+from collisio.workflows.run import AnalysisSettings
 
 __all__ = ["geometry_options", "analysis_options", "extraction_options", "settings_from_kwargs",
            "extraction_from_kwargs"]
@@ -74,7 +74,7 @@ extraction_options = _stack(
 
 
 def extraction_from_kwargs(kwargs: dict[str, Any]) -> dict[str, Any]:
-    """Pop the extraction options into keywords of :func:`collisio.events.run`."""
+    """Pop the extraction options into keywords of :func:`collisio.workflows.extraction.run`."""
     out: dict[str, Any] = {"correction": kwargs.pop("correction"),
                            "rebuild": kwargs.pop("rebuild")}
     every = kwargs.pop("sample_every")

@@ -1,26 +1,28 @@
-"""collisio.events: contact kernels, collision events and the extraction pipeline.
+"""collisio.events: contact kernels and collision events, frames in, event tables out.
 
 Layers (each module small, named for what it owns):
 
 * :mod:`~collisio.events.kernels` -- numba kernels, arrays in, arrays out,
-  ``@njit(cache=True, nogil=True)``, compiled on first call (never at import):
-  :func:`find_contacts` (cell list, periodic axes), :func:`match_sorted`
-  (sorted-merge diff of int64 pair keys), :func:`contact_geometry`.
+  ``@njit(cache=True, nogil=True)``, compiled on first call (never at import),
+  split by job: ``search`` (:func:`find_contacts`, cell list, periodic axes;
+  :func:`contact_geometry`), ``diff`` (:func:`match_sorted`, sorted merges of
+  int64 pair keys), ``tolerances`` (rounding bounds), ``keys`` (pair keys).
 * :mod:`~collisio.events.precision` -- printed-precision bound and the
   hysteresis correction of ``%g`` contact flips (measured figures in its docstring).
 * :mod:`~collisio.events.guards` -- Hertz contact time against the dump
   interval, :class:`DataQualityWarning`.
 * :mod:`~collisio.events.clogs` -- clog / arch-removal detection from the
   trajectory and from the sidecar's log.
-* :mod:`~collisio.events.schema` -- the table columns, units and flag bits.
 * :mod:`~collisio.events.extractor` -- :class:`EventExtractor`, one frame at a
   time, with a checkpoint state.
-* :mod:`~collisio.events.pipeline` -- :func:`extract`: frames -> store, resumable.
-* :mod:`~collisio.events.runner` -- :func:`run`: dump files + sidecar -> store
-  (what ``collisio analyze`` calls), with input fingerprints.
+
+The events layer never opens a file nor a store: streaming frames into a store
+(``extract``, ``run``) is :mod:`collisio.workflows.extraction`; the old names
+``collisio.events.extract`` and ``collisio.events.run`` still resolve there for
+one release, with a :class:`DeprecationWarning`.
 
 A collision is a pair in contact at frame t and not at frame t-1 (Arevalo
-2022).  Tables and flags are documented in :mod:`collisio.events.schema` and
+2022).  Tables and flags are documented in :mod:`collisio.schema` and
 ``docs/ARCHITECTURE.md``; the store in :mod:`collisio.store`.
 """
 
@@ -28,25 +30,30 @@ from importlib import import_module
 from typing import Any
 
 #: Public name -> module; imported on first access (PEP 562), so that importing a light
-#: submodule such as :mod:`collisio.events.schema` (the store does) loads no numba.
+#: submodule such as :mod:`collisio.schema` (the store does) loads no numba.
 _EXPORTS = {
     "DataQualityWarning": "collisio.events.guards",
     "EventExtractor": "collisio.events.extractor",
     "ExtractorConfig": "collisio.events.extractor",
     "contact_geometry": "collisio.events.kernels",
-    "extract": "collisio.events.pipeline",
     "find_contacts": "collisio.events.kernels",
     "hertz_contact_time": "collisio.physics",
     "match_sorted": "collisio.events.kernels",
     "pair_keys": "collisio.events.kernels",
-    "run": "collisio.events.runner",
     "split_keys": "collisio.events.kernels",
 }
+
+#: Moved names -> their new module (DeprecationWarning on access; removed next release).
+_MOVED = {"extract": "collisio.workflows.extraction", "run": "collisio.workflows.extraction"}
 
 __all__ = sorted(_EXPORTS)
 
 
 def __getattr__(name: str) -> Any:
+    if name in _MOVED:
+        from collisio._moved import moved_attribute
+
+        return moved_attribute(__name__, name, _MOVED[name])
     if name not in _EXPORTS:
         raise AttributeError(f"module 'collisio.events' has no attribute {name!r}")
     value = getattr(import_module(_EXPORTS[name]), name)

@@ -33,12 +33,13 @@ import math
 
 import numpy as np
 
+from collisio.schema import FLOW_ARCH_REMOVAL, FLOW_CLOG_END, FLOW_CLOG_START
+
 __all__ = ["CLOG_ENERGY", "ClogDetector", "sidecar_flow_events"]
 
 #: The paper's clog threshold, J.
 CLOG_ENERGY = 1e-10
 
-_START, _END, _ARCH = 0, 1, 2
 
 
 def sidecar_flow_events(clogs: list[dict] | None) -> np.ndarray:
@@ -48,16 +49,17 @@ def sidecar_flow_events(clogs: list[dict] | None) -> np.ndarray:
     -------
     ndarray, shape (K, 2), int64
         ``(step, kind)`` rows sorted by step then kind (kind codes as in
-        :data:`collisio.events.schema.FLOW_KINDS`).
+        :data:`collisio.schema.FLOW_KINDS`).
     """
     rows: list[tuple[int, int]] = []
     for c in clogs or []:
         if c.get("detected_step") is not None:
-            rows.append((int(c["detected_step"]), _START))
+            rows.append((int(c["detected_step"]), FLOW_CLOG_START))
         if c.get("removed_step") is not None:
-            rows.append((int(c["removed_step"]), _ARCH))
-            rows.append((int(c["removed_step"]), _END))
-    rows.sort(key=lambda r: (r[0], 0 if r[1] == _START else (1 if r[1] == _ARCH else 2)))
+            rows.append((int(c["removed_step"]), FLOW_ARCH_REMOVAL))
+            rows.append((int(c["removed_step"]), FLOW_CLOG_END))
+    order = {FLOW_CLOG_START: 0, FLOW_ARCH_REMOVAL: 1, FLOW_CLOG_END: 2}
+    rows.sort(key=lambda r: (r[0], order[r[1]]))
     return np.array(rows, dtype=np.int64).reshape(-1, 2)
 
 
@@ -104,12 +106,12 @@ class ClogDetector:
         if not self.clogged:
             if kinetic_energy < self.clog_energy * scale and n_exits == 0:
                 self.clogged = True
-                return [_START]
+                return [FLOW_CLOG_START]
             return []
         if n_exits > 0:
             self.clogged = False
-            return [_ARCH, _END]
+            return [FLOW_ARCH_REMOVAL, FLOW_CLOG_END]
         if kinetic_energy > self.resume_energy * scale:
             self.clogged = False
-            return [_END]
+            return [FLOW_CLOG_END]
         return []

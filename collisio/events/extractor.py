@@ -42,17 +42,18 @@ from collisio.events.kernels import (
     update_contacts,
 )
 from collisio.events.precision import DEFAULT_WIDTH, max_quantum
-from collisio.events.schema import (
+from collisio.schema import (
     FLAG_GAP,
     FLAG_MEMBERSHIP,
     FLAG_OPEN_AT_START,
+    SOURCE_SIDECAR,
+    SOURCE_TRAJECTORY,
     TABLES,
     empty_table,
 )
 
 __all__ = ["EventExtractor", "ExtractorConfig"]
 
-_SOURCE_TRAJ, _SOURCE_SIDECAR = 0, 1
 
 
 @dataclass(frozen=True)
@@ -380,7 +381,7 @@ class EventExtractor:
         kinds = self.clogs.update(ke, n_exits, ids.shape[0])
         if kinds:
             self._emit("flow", step=step, time=time, kind=np.array(kinds),
-                       source=_SOURCE_TRAJ)
+                       source=SOURCE_TRAJECTORY)
         sc = self._sidecar
         if first:  # clogs logged before the record are outside it
             while self.sidecar_next < sc.shape[0] and sc[self.sidecar_next, 0] < step:
@@ -391,7 +392,7 @@ class EventExtractor:
             k1 += 1
         if k1 > k0:
             self._emit("flow", step=sc[k0:k1, 0], time=sc[k0:k1, 0] * cfg.dt,
-                       kind=sc[k0:k1, 1], source=_SOURCE_SIDECAR)
+                       kind=sc[k0:k1, 1], source=SOURCE_SIDECAR)
             self.sidecar_next = k1
         # -- frames and samples
         self._frame_rows.append((step, time, ids.shape[0], keys.shape[0], ke, int(gap)))

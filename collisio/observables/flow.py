@@ -19,12 +19,12 @@ import numpy as np
 import pandas as pd
 
 from collisio.errors import ParameterError
+from collisio.schema import FLOW_KINDS
 
 __all__ = ["FlowIntervals", "clog_intervals"]
 
-_STARTS = {"clog_start"}
-_ENDS = {"clog_end", "arch_removal"}
-_CODES = ("clog_start", "clog_end", "arch_removal")
+_STARTS = {FLOW_KINDS[0]}
+_ENDS = set(FLOW_KINDS[1:])
 
 
 @dataclass(frozen=True)
@@ -116,10 +116,10 @@ def clog_intervals(flow: pd.DataFrame | None, first_step: int, last_step: int) -
     if flow is not None and len(flow):
         kind = flow["kind"]
         if pd.api.types.is_integer_dtype(kind):
-            # The store's int8 codes (collisio.events.schema.FLOW_KINDS order).
-            codes = np.asarray(_CODES, dtype=object)
-            if kind.min() < 0 or kind.max() >= len(_CODES):
-                raise ParameterError(f"flow table: kind codes must be 0..{len(_CODES) - 1}")
+            # The store's int8 codes (collisio.schema.FLOW_KINDS order).
+            codes = np.asarray(FLOW_KINDS, dtype=object)
+            if kind.min() < 0 or kind.max() >= len(FLOW_KINDS):
+                raise ParameterError(f"flow table: kind codes must be 0..{len(FLOW_KINDS) - 1}")
             kind = pd.Series(codes[kind.to_numpy(np.int64)], index=flow.index)
         kinds = set(kind.astype(str))
         bad = kinds - _STARTS - _ENDS

@@ -18,6 +18,7 @@ from collisio.errors import DumpFormatError
 
 __all__ = [
     "CHUNK",
+    "DumpWarning",
     "MARKER",
     "compression_of",
     "iter_raw_frames",
@@ -25,6 +26,11 @@ __all__ = [
     "open_bytes",
     "read_span",
 ]
+
+
+class DumpWarning(UserWarning):
+    """A dump was damaged but could be read (restart duplicates, truncated last frame)."""
+
 
 MARKER = b"ITEM: TIMESTEP"
 _NL_MARKER = b"\n" + MARKER
@@ -96,9 +102,6 @@ class _EndsEarlyIsEOF:
     def _salvage(self) -> None:
         """Re-decompress to the delivered position and keep what lies before the cut."""
         import warnings
-
-        from collisio.readers.dump import DumpWarning
-
         parts = []
         with self._opener() as g:
             g.seek(self._pos)

@@ -33,7 +33,7 @@ import numpy as np
 from collisio.errors import DumpFormatError
 from collisio.readers._build import build_frame, check_columns
 from collisio.readers._header import FrameHeader, HeaderError, parse_header
-from collisio.readers._io import iter_raw_frames, line_of, open_bytes, read_span
+from collisio.readers._io import DumpWarning, iter_raw_frames, line_of, open_bytes, read_span
 from collisio.readers._parallel import parallel_items
 from collisio.readers._parse import BodyError, ParsedTable, parse_body
 from collisio.readers._stream import HeaderAt, stream_parsed
@@ -42,10 +42,6 @@ from collisio.readers.paths import PathArg, expand_paths
 
 __all__ = ["DumpTrajectory", "DumpWarning", "expand_paths", "open_dump"]
 
-
-
-class DumpWarning(UserWarning):
-    """A dump was damaged but could be read (restart duplicates, truncated last frame)."""
 
 
 def _with_dump_errors(it: Iterator[Any], path: str) -> Iterator[Any]:

@@ -22,7 +22,7 @@ import xarray as xr
 from matplotlib.figure import Figure
 from matplotlib.ticker import NullFormatter, ScalarFormatter
 
-from collisio.report.stack import _diameter, _main_dt, as_stacked
+from collisio.report.stack import _main_dt, as_stacked, particle_diameter
 
 __all__ = ["as_stacked", "fig4", "fig5", "fig6", "fig7", "FIGURES", "make_figures",
            "save_figures", "figure_png"]
@@ -54,7 +54,7 @@ def _series(ds: xr.Dataset, var: str, mu: float, dt: float,
     """
     sel = ds.sel(friction=mu, dt=dt)
     if x_var is None:
-        x = np.asarray(sel["outlet_width"].values, dtype=float) / _diameter(ds)
+        x = np.asarray(sel["outlet_width"].values, dtype=float) / particle_diameter(ds)
     else:
         x = np.asarray(sel[x_var].values, dtype=float)
     y = np.asarray(sel[var].values, dtype=float)
@@ -73,7 +73,7 @@ def _errorbar(ax: Any, x: np.ndarray, y: np.ndarray, e: np.ndarray, **kw: Any) -
 
 def _d_ticks(ax: Any, ds: xr.Dataset) -> None:
     """Label a log D/d axis at the outlet widths that were run."""
-    widths = np.unique(np.asarray(ds["outlet_width"].values, dtype=float)) / _diameter(ds)
+    widths = np.unique(np.asarray(ds["outlet_width"].values, dtype=float)) / particle_diameter(ds)
     ax.set_xticks(widths)
     ax.xaxis.set_major_formatter(ScalarFormatter())
     ax.xaxis.set_minor_formatter(NullFormatter())
@@ -96,7 +96,7 @@ def _by_friction(ax: Any, ds: xr.Dataset, var: str, fits: Mapping[Any, Any] | No
         fit = (fits or {}).get((fit_key, mu)) if fit_key else None
         if fit is not None and x.size >= 2:
             xs = np.linspace(x.min(), x.max(), 200)
-            ax.plot(xs, fit.predict(xs * (_diameter(ds) if x_var is None else 1.0)),
+            ax.plot(xs, fit.predict(xs * (particle_diameter(ds) if x_var is None else 1.0)),
                     linewidth=1, color=color)
     for dt in np.asarray(ds["dt"].values, dtype=float):
         if dt == main_dt:
@@ -201,7 +201,7 @@ def _pick_friction(ds: xr.Dataset) -> float:
 def _curves(ax: Any, ds: xr.Dataset, var: str, xcoord: str, mu: float, dt: float,
             positive: bool = False, suffix: str = "", linestyle: str = "-") -> int:
     """One curve per outlet width; returns how many were drawn."""
-    d = _diameter(ds)
+    d = particle_diameter(ds)
     sel = ds.sel(friction=mu, dt=dt)
     x = np.asarray(sel[xcoord].values, dtype=float)
     drawn = 0

@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import xarray as xr
 
-__all__ = ["SWEEP_DIMS", "as_stacked"]
+from collisio.observables.sweep import SWEEP_DIMS
 
-SWEEP_DIMS: tuple[str, ...] = ("outlet_width", "friction", "dt")
+__all__ = ["SWEEP_DIMS", "as_stacked", "particle_diameter"]
 
 
 def as_stacked(ds: xr.Dataset) -> xr.Dataset:
@@ -36,7 +36,7 @@ def as_stacked(ds: xr.Dataset) -> xr.Dataset:
     return out
 
 
-def _diameter(ds: xr.Dataset) -> float:
+def particle_diameter(ds: xr.Dataset) -> float:
     """The particle diameter d (m) of the runs; D is plotted in units of it."""
     from collisio.errors import ParameterError
 

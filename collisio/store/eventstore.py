@@ -32,7 +32,7 @@ from typing import Any
 import numpy as np
 
 from collisio.errors import StoreError
-from collisio.events.schema import FLOW_KINDS, FLOW_SOURCES, TABLES
+from collisio.schema import FLOW_KINDS, FLOW_SOURCES, TABLES
 
 __all__ = ["MANIFEST", "STORE_VERSION", "EventStore"]
 
@@ -327,7 +327,7 @@ class EventStore:
         Parameters
         ----------
         *names : str
-            Table names (of :data:`collisio.events.schema.TABLES`).
+            Table names (of :data:`collisio.schema.TABLES`).
         cache : path-like, optional
             A consolidated copy of all the tables (``.npz``, outside the store
             folder, e.g. ``OUT/tables.npz``), keyed on :meth:`fingerprint`.  It

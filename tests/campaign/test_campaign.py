@@ -8,7 +8,7 @@ import math
 import pytest
 import xarray as xr
 
-from collisio.cli import campaign as cp
+from collisio.workflows import campaign as cp
 
 pytestmark = pytest.mark.liggghts
 
@@ -94,7 +94,7 @@ def test_run_case_then_skip_then_clean_restart(tmp_path, liggghts_bin) -> None:
     assert int(again["collisions_in_window"]) == n_first
     again.close()
     # the write-up combines the finished cases and says what is left
-    from collisio.cli.reproduction import write_reproduction
+    from collisio.report.reproduction import write_reproduction
 
     page = write_reproduction(root, tmp_path / "docs" / "repro.md", tmp_path / "docs" / "fig",
                               planned=[case.name, other.name, "D5_mu0.5_dt1e-05"])

@@ -198,7 +198,7 @@ def test_progress_bar_on_a_real_terminal(run_dir, tmp_path):
 
 def test_interrupted_extraction_never_takes_the_fast_path(run_dir, tmp_path, monkeypatch):
     """A failed (or killed) extraction leaves no summary.json that could vouch for the store."""
-    import collisio.cli.pipeline as pipeline
+    import collisio.workflows.run as pipeline
 
     dump = str(run_dir / "dump.liggghts")
     out = tmp_path / "out"

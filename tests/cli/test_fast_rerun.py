@@ -31,11 +31,11 @@ from scipy import stats
 from scipy.special import chdtri, ndtr
 
 from collisio.cli.main import cli
-from collisio.cli.pipeline import SUMMARY_NAME, known_dump_diameter
 from collisio.observables import PlainDataset, Window, analyze_plain
 from collisio.observables._special import CHI2_QUANTILE_99, chi2_upper_quantile, normal_cdf
 from collisio.observables.kinematics import _ks_normal, _moment_shape
 from collisio.store import EventStore
+from collisio.workflows.run import SUMMARY_NAME, known_dump_diameter
 
 DUMP = (Path(__file__).parents[1] / "readers" / "data" / "liggghts_small"
         / "multi_scaled_15g.liggghts")
@@ -223,7 +223,7 @@ def test_rerun_equals_a_fresh_run(analyzed, tmp_path):
 
 def test_rerun_reads_the_consolidated_tables_not_the_segments(analyzed, tmp_path,
                                                               monkeypatch):
-    from collisio.cli.pipeline import TABLES_CACHE_NAME
+    from collisio.workflows.run import TABLES_CACHE_NAME
 
     dump, out, _ = analyzed
     assert (out / TABLES_CACHE_NAME).is_file()  # written by the first run
@@ -261,7 +261,7 @@ def test_unchanged_rerun_rewrites_nothing(analyzed, tmp_path):
 
 def test_results_of_other_projection_code_are_projected_again_from_the_store(
         analyzed, tmp_path, monkeypatch):
-    import collisio.cli.pipeline as pipeline
+    import collisio.workflows.run as pipeline
 
     dump, out, first = analyzed
     work = tmp_path / "out"
@@ -309,8 +309,8 @@ def test_wall_forces_are_cached_while_the_wall_dumps_are_unchanged(tmp_path, mon
     from datafiles import D6_FLOW_TRAJ
 
     import collisio.observables as obs
-    from collisio.cli.pipeline import WALLS_NAME, _wall_forces
-    from collisio.cli.runparams import resolve_run_parameters
+    from collisio.workflows.parameters import resolve_run_parameters
+    from collisio.workflows.run import WALLS_NAME, _wall_forces
 
     sidecar = resolve_run_parameters([str(D6_FLOW_TRAJ)]).sidecar
     cache = tmp_path / WALLS_NAME

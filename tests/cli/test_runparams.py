@@ -7,9 +7,10 @@ import json
 import numpy as np
 import pytest
 
-from collisio.cli.runparams import find_log, resolve_run_parameters, timestep_from_log
 from collisio.errors import ParameterError
 from collisio.readers import Frame, write_dump
+from collisio.readers.log import find_log, timestep_from_log
+from collisio.workflows.parameters import resolve_run_parameters
 
 # The echo LIGGGHTS 3.8 writes for `variable dt equal 2.5e-6` + `timestep ${dt}`
 # (captured from /usr/bin/liggghts on this machine).
@@ -159,3 +160,38 @@ def test_sidecar_then_flag_override(tmp_path):
     assert (q.dt, q.base_z, q.sources["dt"], q.sources["outlet_width"]) == (
         5e-6, 0.001, "flag", "sidecar")
     assert q.geometry()["base_z"] == 0.001
+
+
+def test_provenance_names_the_source_and_file(tmp_path):
+    d = _dump(tmp_path)
+    (tmp_path / "log.liggghts").write_text(LIGGGHTS_LOG)
+    p = resolve_run_parameters([d], outlet_width=0.003, outlet_center=0.01, base_z=0.0,
+                               density=2500.0)
+    prov = p.provenance
+    assert prov["dt"] == {"value": 2.5e-6, "source": "log",
+                          "file": str((tmp_path / "log.liggghts").resolve())}
+    assert prov["outlet_width"] == {"value": 0.003, "source": "flag", "file": None}
+    assert prov["diameter"] == {"value": 1e-3, "source": "dump", "file": None}
+    _sidecar(tmp_path)
+    q = resolve_run_parameters([d], base_z=0.001)
+    assert q.provenance["dt"] == {"value": 1e-5, "source": "sidecar",
+                                  "file": str(tmp_path / "run.json")}
+    assert q.provenance["base_z"]["source"] == "flag"
+
+
+def test_moved_names_resolve_with_a_deprecation_warning():
+    import collisio.cli.runparams as old
+    from collisio.readers.log import find_log
+    from collisio.workflows.parameters import RunParameters
+
+    with pytest.warns(DeprecationWarning, match="collisio.workflows.parameters"):
+        assert old.RunParameters is RunParameters
+    with pytest.warns(DeprecationWarning, match="collisio.readers.log"):
+        assert old.find_log is find_log
+    with pytest.raises(AttributeError):
+        old.no_such_name  # noqa: B018
+    import collisio.events
+    from collisio.workflows import extraction
+
+    with pytest.warns(DeprecationWarning, match="collisio.workflows.extraction"):
+        assert collisio.events.run is extraction.run

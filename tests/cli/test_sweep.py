@@ -18,7 +18,7 @@ from click.testing import CliRunner
 from datafiles import D3_CLOG_RUN, D6_FLOW_RUN
 
 from collisio.cli.main import cli
-from collisio.cli.sweep import sweep
+from collisio.workflows.sweep import sweep
 
 pytestmark = pytest.mark.slow
 
@@ -73,7 +73,7 @@ def test_second_sweep_skips_without_a_cluster(swept, monkeypatch):
     def no_cluster(*args, **kwargs):
         raise AssertionError("a cluster was started although every run is done")
 
-    monkeypatch.setattr("collisio.cli.sweep._client", no_cluster)
+    monkeypatch.setattr("collisio.workflows.cluster.client", no_cluster)
     res = sweep([str(D3_CLOG_RUN), str(D6_FLOW_RUN)], out, workers=2)
     assert res.analyzed == [] and sorted(res.skipped) == ["silo_D3_clog", "silo_D6_flow"]
     assert res.combined_path == out / "combined.nc"
@@ -142,8 +142,8 @@ def test_plot_and_report_of_the_real_sweep(swept, tmp_path):
 def test_done_depends_on_extraction_options(swept):
     from datafiles import D6_FLOW_TRAJ
 
-    from collisio.cli.pipeline import AnalysisSettings, is_done
-    from collisio.cli.runparams import resolve_run_parameters
+    from collisio.workflows.parameters import resolve_run_parameters
+    from collisio.workflows.run import AnalysisSettings, is_done
 
     out, _ = swept
     run_out = out / "runs" / "silo_D6_flow"

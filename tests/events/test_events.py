@@ -8,10 +8,11 @@ import numpy as np
 import pytest
 
 from collisio.errors import DumpFormatError, ParameterError
-from collisio.events import DataQualityWarning, extract, hertz_contact_time
+from collisio.events import DataQualityWarning, hertz_contact_time
 from collisio.events.guards import check_dump_interval, missed_fraction
 from collisio.readers.frame import Frame
 from collisio.store import EventStore
+from collisio.workflows.extraction import extract
 
 R = 0.0005
 BOX = np.array([[0.0, 0.01], [0.0, 0.01], [-0.002, 0.01]])

@@ -12,9 +12,9 @@ import numpy as np
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from collisio.events import extract
 from collisio.readers.frame import Frame
 from collisio.store import EventStore
+from collisio.workflows.extraction import extract
 
 from . import naive
 from .gas import gas_frames

@@ -5,9 +5,9 @@ from __future__ import annotations
 import pytest
 from datafiles import D3_CLOG_SIDECAR, D3_CLOG_TRAJ
 
-from collisio.events import run
 from collisio.sidecar import load_sidecar
 from collisio.store import EventStore
+from collisio.workflows.extraction import run
 
 
 @pytest.mark.slow

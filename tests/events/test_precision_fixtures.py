@@ -15,8 +15,9 @@ import warnings
 import pytest
 from datafiles import D6_FLOW_SIDECAR, D6_FLOW_TRAJ
 
-from collisio.events import DataQualityWarning, extract
+from collisio.events import DataQualityWarning
 from collisio.store import EventStore
+from collisio.workflows.extraction import extract
 
 
 def _matched(full, other, frames: int = 3) -> int:

@@ -22,9 +22,9 @@ pytestmark = pytest.mark.slow
 
 
 def _analyze(traj, tmp):
-    from collisio.events.runner import run
     from collisio.observables import analyze
     from collisio.store import EventStore
+    from collisio.workflows.extraction import run
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")

@@ -13,7 +13,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # tests/
 
 from events.gas import gas_frames  # noqa: E402
 
-from collisio.events import extract  # noqa: E402
+from collisio.workflows.extraction import extract  # noqa: E402
 
 GAS = {"n": 1500, "seed": 7, "interval": 20}
 OPTS = {"dt": 1e-5, "geometry": {"base_z": 0.001}, "material": {"density": 2500.0},

@@ -1,4 +1,5 @@
-"""``collisio.events.run`` on a real fixture: resume on a grown dump, changed inputs refused."""
+"""``collisio.workflows.extraction.run`` on a real fixture: resume on a grown dump, changed
+inputs refused."""
 
 from __future__ import annotations
 
@@ -9,9 +10,10 @@ import pytest
 from datafiles import D6_FLOW_SIDECAR, D6_FLOW_TRAJ
 
 from collisio.errors import StoreError
-from collisio.events import DataQualityWarning, run
-from collisio.events.schema import TABLES
+from collisio.events import DataQualityWarning
+from collisio.schema import TABLES
 from collisio.store import EventStore
+from collisio.workflows.extraction import run
 
 N = 120  # frames used of the fixture
 

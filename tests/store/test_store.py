@@ -17,9 +17,9 @@ import pytest
 from events.gas import gas_frames
 
 from collisio.errors import StoreError
-from collisio.events import extract
-from collisio.events.schema import TABLES
+from collisio.schema import TABLES
 from collisio.store import EventStore
+from collisio.workflows.extraction import extract
 from store._writer import GAS, OPTS
 
 WRITER = Path(__file__).with_name("_writer.py")

@@ -1,0 +1,450 @@
+"""Frames -> event store, resumable: :func:`extract` (a frame stream) and :func:`run` (dump files).
+
+:func:`extract` streams frames through an
+:class:`~collisio.events.EventExtractor` and commits its tables segment by
+segment into an :class:`~collisio.store.EventStore`, resuming from the store's
+checkpoint.  :func:`run` opens the dump files and the sidecar, checks them
+against the store's recorded inputs (:func:`fingerprint`) and calls it.
+
+Inputs are checked against the store: the store remembers its input files
+(absolute path, size, and a SHA-256 of their first 64 KiB).  Running again is
+allowed when the same files grew (and optionally new files were appended to
+the series); anything else (another file, a shrunk or rewritten file, other
+parameters) raises :class:`~collisio.errors.StoreError` unless
+``rebuild=True``, which deletes the store's segments and starts from scratch.
+:func:`stat_fingerprint` is the cheap form (size and mtime) that
+:mod:`collisio.workflows.run` uses to see that nothing changed at all.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import itertools
+import os
+import queue
+import threading
+import warnings
+from collections.abc import Callable, Iterable, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from collisio import __version__
+from collisio.errors import ParameterError, StoreError
+from collisio.events.clogs import CLOG_ENERGY
+from collisio.events.guards import DataQualityWarning, check_dump_interval
+from collisio.events.precision import (
+    DEFAULT_WIDTH,
+    FULL_PRECISION_DIGITS,
+    coordinate_quantum,
+    resolve_correction,
+)
+
+__all__ = ["DEFAULT_SEGMENT_FRAMES", "HEAD_BYTES", "extract", "fingerprint", "run",
+           "stat_fingerprint"]
+
+#: Frames per committed segment (also the resume granularity after a crash).
+DEFAULT_SEGMENT_FRAMES = 500
+
+
+def extract(
+    frames: Iterable[Any],
+    store: Any,
+    *,
+    dt: float | None = None,
+    geometry: dict[str, Any] | None = None,
+    material: dict[str, Any] | None = None,
+    sidecar: dict[str, Any] | None = None,
+    correction: str = "auto",
+    precision: int | None = None,
+    width: float = DEFAULT_WIDTH,
+    sample_every: int = 100,
+    dump_interval: int | None = None,
+    radius: float | None = None,
+    clog_energy: float = CLOG_ENERGY,
+    segment_frames: int = DEFAULT_SEGMENT_FRAMES,
+    inputs: list[dict[str, Any]] | None = None,
+    progress: Callable[[int, int | None], None] | None = None,
+    prefetch: int | None = None,
+) -> dict[str, Any]:
+    """Extract the event tables of a frame stream into a store.
+
+    Parameters
+    ----------
+    frames : iterable of Frame
+        Frames in increasing step order (a
+        :class:`~collisio.readers.DumpTrajectory` or any iterable).  When the
+        store already holds frames, frames up to its last step are skipped
+        (by index when ``frames`` has ``.steps`` and slicing).
+    store : EventStore or path-like
+        A store opened with ``mode="a"``, or its folder (opened and closed here).
+    dt : float, optional
+        Time step, s (default: the sidecar's ``dt``).
+    geometry : dict, optional
+        Sidecar-style geometry (``base_z`` for exits, ``outlet_width`` ...);
+        default: the sidecar's.
+    material : dict, optional
+        Sidecar-style material (``diameter``, ``density``, ``youngs_modulus``,
+        ``poisson_ratio``); default: the sidecar's.
+    sidecar : dict, optional
+        A loaded ``run.json`` (:func:`collisio.sidecar.load_sidecar`).
+    correction : {"auto", "hysteresis", "none"}
+        Precision correction; ``"auto"`` applies the hysteresis when the
+        positions have fewer than 10 significant digits.
+    precision : int, optional
+        Significant digits of the positions (default: from the frames).
+    width : float
+        Hysteresis half-width in rounding bounds (>= 1).
+    sample_every : int
+        Store all particle states every this many frames (0: never).
+    dump_interval : int, optional
+        Steps between frames (default: sidecar, then ``frames.step_interval``,
+        then the first step difference).
+    radius : float, optional
+        Radius for dumps without radius/diameter, m (default: material diameter / 2).
+    clog_energy : float
+        Clog threshold on the kinetic energy of the dumped particles, J.
+    segment_frames : int
+        Frames per committed segment.
+    inputs : list of dict, optional
+        Input files (``path``, ``size``) recorded in the attrs.
+    progress : callable, optional
+        Called as ``progress(frames_done, frames_total_or_None)`` after each frame.
+    prefetch : int, optional
+        Frames read ahead in a worker thread (0: read in the calling thread).
+        The default (None) reads 4 frames ahead when this process may use more
+        than one core: on the 10k x 200 benchmark dump it cuts the whole
+        extraction from 1.15 s to 0.91 s on two free cores
+        (``benchmarks/bench_extract.py --prefetch 4``).  Results are identical
+        either way.
+
+    Returns
+    -------
+    dict
+        ``{"frames": processed now, "skipped": already in the store,
+        "attrs": store attrs}``.
+
+    Warns
+    -----
+    DataQualityWarning
+        Coarse frame spacing against t_c; positions printed with too few
+        digits ("precision").
+    """
+    from collisio.store import EventStore
+
+    if segment_frames < 1:
+        raise ParameterError(f"segment_frames must be >= 1, got {segment_frames}")
+    own = not isinstance(store, EventStore)
+    st = EventStore.open(store, "a") if own else store
+    try:
+        return _extract(frames, st, dt=dt, geometry=geometry, material=material,
+                        sidecar=sidecar, correction=correction, precision=precision,
+                        width=width, sample_every=sample_every, dump_interval=dump_interval,
+                        radius=radius, clog_energy=clog_energy, segment_frames=segment_frames,
+                        inputs=inputs, progress=progress, prefetch=prefetch)
+    finally:
+        if own:
+            st.close()
+
+
+def _extract(frames, st, *, dt, geometry, material, sidecar, correction, precision, width,
+             sample_every, dump_interval, radius, clog_energy, segment_frames, inputs,
+             progress, prefetch) -> dict[str, Any]:
+    from collisio.events.extractor import EventExtractor, ExtractorConfig  # numba: on use
+
+    sc = sidecar or {}
+    dt = dt if dt is not None else sc.get("dt")
+    if dt is None:
+        raise ParameterError("the time step is unknown: pass dt= (or --dt), or a sidecar")
+    geometry = dict(geometry if geometry is not None else sc.get("geometry") or {})
+    material = dict(material if material is not None else sc.get("material") or {})
+    for key, want in (("vertical_axis", "z"), ("horizontal_axis", "x")):
+        if geometry.get(key, want) != want:
+            raise ParameterError(
+                f"geometry.{key} is {geometry[key]!r}: the event engine assumes the bundled "
+                f"silo's axes (x across, y depth, z vertical, gravity along -z); rotate the "
+                "dump or the sidecar geometry to that frame")
+    if radius is None and material.get("diameter") is not None:
+        radius = float(material["diameter"]) / 2
+    state = st.checkpoint()
+    last_step = None if state is None else int(state["last_step"])
+
+    # Skip what the store already holds.
+    skipped = 0
+    if last_step is not None and hasattr(frames, "steps") and hasattr(frames, "__getitem__"):
+        steps = np.asarray(frames.steps)
+        skipped = int(np.searchsorted(steps, last_step, side="right"))
+        it: Iterable[Any] = frames[skipped:] if skipped else frames
+    else:
+        it = frames
+    it = iter(it)
+    if last_step is not None:
+        first_new = None
+        for f in it:
+            if int(f.step) > last_step:
+                first_new = f
+                break
+            skipped += 1
+        head = [first_new] if first_new is not None else []
+    else:
+        head = list(itertools.islice(it, 2))
+
+    if dump_interval is None:
+        dump_interval = (sc.get("dumps", {}).get("trajectory", {}) or {}).get("interval")
+    if dump_interval is None and state is None:
+        dump_interval = getattr(frames, "step_interval", None)
+        if dump_interval is None and len(head) == 2 and head[1].step > head[0].step:
+            dump_interval = int(head[1].step) - int(head[0].step)
+    if dump_interval is None and state is not None:
+        dump_interval = (st.attrs.get("config") or {}).get("dump_interval")
+    if dump_interval is None:
+        dump_interval = 1
+    dump_interval = int(dump_interval)
+
+    if precision is None:
+        precision = getattr(frames, "precision", None)
+    if precision is None and head:
+        precision = head[0].precision
+    if precision is None and state is not None:
+        precision = (st.attrs.get("config") or {}).get("precision")
+    method = resolve_correction(correction, precision)
+
+    config = ExtractorConfig(
+        dt=float(dt), dump_interval=dump_interval,
+        base_z=None if geometry.get("base_z") is None else float(geometry["base_z"]),
+        correction=method, precision=None if precision is None else int(precision),
+        width=float(width), sample_every=int(sample_every),
+        radius=None if radius is None else float(radius),
+        density=None if material.get("density") is None else float(material["density"]),
+        clog_energy=float(clog_energy),
+        n_particles=None if sc.get("n_particles") is None else int(sc["n_particles"]),
+        sidecar_clogs=list(sc.get("clogs") or []))
+
+    guard = check_dump_interval(dump_interval, float(dt), material)
+    if precision is not None and precision < FULL_PRECISION_DIGITS:
+        ref = float(coordinate_quantum(np.array([0.025]), precision)[0])
+        if method == "hysteresis":
+            what = (f"applying the hysteresis correction (width {width:g} rounding bounds; "
+                    "pass correction='none' to count raw flips)")
+        else:
+            what = "no correction applied: collision counts are inflated by flips"
+        warnings.warn(
+            f"positions are printed with {precision} significant digits (precision about "
+            f"{ref:.0e} m at 0.025 m, the size of a fresh contact's overlap): rounding flips "
+            f"near-touching pairs on and off; {what}. Dump with `dump_modify format` %.12g "
+            "for exact counts", DataQualityWarning, stacklevel=3)
+
+    attrs = {
+        "config": config.to_dict(),
+        "dt": float(dt), "dump_interval": dump_interval, "precision": config.precision,
+        "correction": method, "correction_width": float(width), "sample_every": int(sample_every),
+        "geometry": geometry, "material": material, "segment_frames": int(segment_frames),
+        "guards": guard, "collisio_version": __version__,
+        "inputs": list(inputs or []),
+    }
+    if state is not None and (st.attrs.get("segment_frames") != int(segment_frames)):
+        raise StoreError(f"{st.path}: store was built with segment_frames="
+                         f"{st.attrs.get('segment_frames')}; resume with the same value")
+    st.set_attrs(attrs)
+
+    ex = (EventExtractor(config) if state is None
+          else EventExtractor.from_state(config, state))
+    total = len(frames) - skipped if hasattr(frames, "__len__") else None
+    n_before = ex.n_frames
+    if prefetch is None:
+        prefetch = 4 if len(os.sched_getaffinity(0)) > 1 else 0
+    ahead = _prefetched(it, prefetch) if prefetch > 0 else it
+    try:
+        _loop(itertools.chain(head, ahead), ex, st, segment_frames, progress, total)
+    finally:
+        close = getattr(ahead, "close", None)
+        if close is not None:
+            close()
+    return {"frames": ex.n_frames - n_before, "skipped": skipped, "attrs": st.attrs}
+
+
+def _loop(stream, ex, st, segment_frames, progress, total) -> None:
+    done = 0
+    seg_first: int | None = None
+    for frame in stream:
+        if seg_first is None:
+            seg_first = int(frame.step)
+        ex.process(frame)
+        done += 1
+        if ex.n_frames % segment_frames == 0:
+            n = ex.buffered_frames
+            st.commit(ex.flush(), ex.state(), first_step=seg_first, last_step=ex.last_step,
+                      n_frames=n)
+            seg_first = None
+        if progress is not None:
+            progress(done, total)
+    if ex.buffered_frames:
+        n = ex.buffered_frames
+        st.commit(ex.flush(), ex.state(), first_step=seg_first, last_step=ex.last_step,
+                  n_frames=n)
+
+
+def _prefetched(iterable: Iterable[Any], depth: int):
+    """Iterate ``iterable`` in a worker thread, ``depth`` items ahead of the consumer.
+
+    The readers' parse kernel and the event kernels release the GIL, so parsing
+    frame t+1 overlaps the events of frame t.  Exceptions of the worker are
+    re-raised here; closing the generator stops and joins the worker.
+    """
+    q: queue.Queue = queue.Queue(maxsize=depth)
+    stop = threading.Event()
+    done = object()
+
+    def work() -> None:
+        try:
+            for item in iterable:
+                while not stop.is_set():
+                    try:
+                        q.put((True, item), timeout=0.1)
+                        break
+                    except queue.Full:
+                        continue
+                if stop.is_set():
+                    return
+            q.put((True, done))
+        except BaseException as exc:  # forwarded to the consumer
+            q.put((False, exc))
+
+    th = threading.Thread(target=work, name="collisio-prefetch", daemon=True)
+    th.start()
+    try:
+        while True:
+            ok, item = q.get()
+            if not ok:
+                raise item
+            if item is done:
+                return
+            yield item
+    finally:
+        stop.set()
+        while th.is_alive():
+            try:
+                q.get_nowait()
+            except queue.Empty:
+                th.join(timeout=0.05)
+
+
+#: Bytes hashed at the head of each input file.
+HEAD_BYTES = 65536
+
+
+def _head_hash(path: str | os.PathLike[str], nbytes: int) -> str:
+    with open(path, "rb") as fh:
+        return hashlib.sha256(fh.read(nbytes)).hexdigest()
+
+
+def fingerprint(paths: Sequence[str | os.PathLike[str]]) -> list[dict[str, Any]]:
+    """``[{"path", "size", "head_bytes", "head_sha256"}]`` of each input file.
+
+    ``head_sha256`` hashes the first ``head_bytes = min(size, HEAD_BYTES)`` bytes.
+    """
+    out = []
+    for p in paths:
+        ap = Path(p).resolve()
+        size = ap.stat().st_size
+        nb = min(size, HEAD_BYTES)
+        out.append({"path": str(ap), "size": size, "head_bytes": nb,
+                    "head_sha256": _head_hash(ap, nb)})
+    return out
+
+
+def _check_grown(store_path: Path, old: list[dict[str, Any]], new: list[dict[str, Any]]) -> None:
+    if len(new) < len(old):
+        raise StoreError(f"{store_path}: store was built from {len(old)} file(s), now given "
+                         f"{len(new)}; pass the same files (or rebuild=True / --rebuild)")
+    for o, n in zip(old, new, strict=False):
+        if o["path"] != n["path"]:
+            raise StoreError(f"{store_path}: store was built from {o['path']}, not "
+                             f"{n['path']}; analyze into a new store (or rebuild=True)")
+        if n["size"] < o["size"] or _head_hash(n["path"], o["head_bytes"]) != o["head_sha256"]:
+            raise StoreError(f"{store_path}: {n['path']} changed since the store was built "
+                             "(shrunk or rewritten, not appended to); rebuild=True / --rebuild")
+
+
+def run(dump_paths: Sequence[str | os.PathLike[str]], store_dir: str | os.PathLike[str], *,
+        sidecar: str | os.PathLike[str] | dict[str, Any] | None = None,
+        rebuild: bool = False,
+        progress: Callable[[int, int | None], None] | None = None,
+        **options: Any) -> dict[str, Any]:
+    """Open the dumps, load the sidecar, and extract (or resume) into ``store_dir``.
+
+    Parameters
+    ----------
+    dump_paths : sequence of path-like
+        Trajectory dump files (one series, in order).
+    store_dir : path-like
+        Event store folder (created when missing).
+    sidecar : path-like or dict, optional
+        ``run.json`` (or its loaded dict); default: found beside the first dump.
+    rebuild : bool
+        Delete an existing store built from other inputs or parameters and start over.
+    progress : callable, optional
+        ``progress(frames_done, frames_total_or_None)``.
+    **options
+        Passed to :func:`extract` (``dt``, ``geometry``,
+        ``material``, ``correction``, ``precision``, ``sample_every``, ...).
+
+    Returns
+    -------
+    dict
+        The summary of :func:`extract`.
+    """
+    from collisio.readers import open_dump
+    from collisio.sidecar import find_sidecar, load_sidecar
+    from collisio.store import EventStore
+
+    paths = [Path(p) for p in dump_paths]
+    if not paths:
+        raise StoreError("no dump files given")
+    if isinstance(sidecar, dict):
+        info = sidecar
+    else:
+        sp = sidecar if sidecar is not None else find_sidecar(paths)
+        info = load_sidecar(sp) if sp is not None else None
+    inputs = fingerprint(paths)
+    with EventStore.open(store_dir, "a") as st:
+        if not st.is_empty:
+            old = (st.attrs.get("inputs") or [])
+            try:
+                _check_grown(st.path, old, inputs)
+            except StoreError:
+                if not rebuild:
+                    raise
+                st.clear()
+        traj = open_dump([str(p) for p in paths])
+        try:
+            return _extract_rebuilding(extract, traj, st, info, inputs, rebuild, progress,
+                                       options)
+        finally:
+            close = getattr(traj, "close", None)
+            if close is not None:
+                close()
+
+
+def _extract_rebuilding(extract, traj, st, info, inputs, rebuild, progress, options):
+    try:
+        return extract(traj, st, sidecar=info, inputs=inputs, progress=progress, **options)
+    except StoreError:
+        if not rebuild or st.is_empty:
+            raise
+        st.clear()
+        return extract(traj, st, sidecar=info, inputs=inputs, progress=progress, **options)
+
+
+def stat_fingerprint(paths: Sequence[str | os.PathLike[str]]) -> list[dict[str, Any]]:
+    """The inputs as ``[{"path", "size", "mtime_ns"}]`` (absolute paths, sorted, unique).
+
+    The cheap fingerprint, reading no file: equal fingerprints mean nothing was
+    appended, rewritten nor touched since.
+    """
+    out = []
+    for p in sorted({str(Path(p).resolve()) for p in paths}):
+        st = os.stat(p)
+        out.append({"path": p, "size": st.st_size, "mtime_ns": st.st_mtime_ns})
+    return out
