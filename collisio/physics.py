@@ -14,10 +14,16 @@ from __future__ import annotations
 
 import math
 
-__all__ = ["REFERENCE_SPEED", "hertz_contact_time"]
+__all__ = ["CLOG_ENERGY", "REFERENCE_SPEED", "STANDARD_GRAVITY", "hertz_contact_time"]
 
 #: Impact speed used for t_c when none is given, m/s (typical near the outlet).
 REFERENCE_SPEED = 0.1
+
+#: Standard gravity, m/s^2 (the decks' g along -z; used where a run records none).
+STANDARD_GRAVITY = 9.81
+
+#: The paper's clog threshold on the kinetic energy of the dumped grains, J.
+CLOG_ENERGY = 1e-10
 
 
 def hertz_contact_time(diameter: float, density: float, youngs_modulus: float,

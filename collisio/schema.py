@@ -19,7 +19,7 @@ import numpy as np
 
 __all__ = ["FLAG_GAP", "FLAG_MEMBERSHIP", "FLAG_OPEN_AT_START", "FLOW_ARCH_REMOVAL",
            "FLOW_CLOG_END", "FLOW_CLOG_START", "FLOW_KINDS", "FLOW_SOURCES", "SOURCE_SIDECAR",
-           "SOURCE_TRAJECTORY", "TABLES", "empty_table"]
+           "SOURCE_TRAJECTORY", "TABLES", "TABLE_NAMES", "empty_table"]
 
 FLAG_GAP = 1
 FLAG_MEMBERSHIP = 2
@@ -98,6 +98,9 @@ TABLES: dict[str, tuple[tuple[str, np.dtype, str, str], ...]] = {
         ("radius", _F8, "m", "radius"),
     ),
 }
+
+#: The table names, in the store's order.
+TABLE_NAMES: tuple[str, ...] = tuple(TABLES)
 
 
 def empty_table(name: str) -> dict[str, np.ndarray]:

@@ -54,6 +54,7 @@ import os
 from pathlib import Path
 from typing import Any
 
+from collisio.atomic import write_text
 from collisio.errors import SidecarError
 
 __all__ = ["SIDECAR_NAME", "SIDECAR_VERSION", "REQUIRED_KEYS", "find_sidecar", "load_sidecar",
@@ -156,9 +157,7 @@ def write_sidecar(info: dict[str, Any], path: str | os.PathLike[str]) -> Path:
         p = p / SIDECAR_NAME
     clean = {k: v for k, v in info.items() if not k.startswith("_")}
     validate_sidecar(clean, p)
-    tmp = p.with_suffix(p.suffix + ".tmp")
-    tmp.write_text(json.dumps(clean, indent=2, sort_keys=True) + "\n")
-    os.replace(tmp, p)
+    write_text(p, json.dumps(clean, indent=2, sort_keys=True) + "\n")
     return p
 
 

@@ -17,7 +17,7 @@ from collisio.decks.deck import (
     render_deck,
     write_base_stl,
 )
-from collisio.decks.params import SiloParams, hertz_contact_time
+from collisio.decks.params import SiloParams
 from collisio.decks.simulate import liggghts_command, parse_screen_line
 from collisio.errors import ParameterError, SimulationError
 
@@ -50,7 +50,7 @@ def test_si_properties() -> None:
 
 def test_hertz_contact_time_matches_domain_figure() -> None:
     # DOMAIN.md: ~2.0e-4 s at 0.1 m/s with the paper's material.
-    assert hertz_contact_time(SiloParams(), 0.1) == pytest.approx(2.0e-4, rel=0.05)
+    assert SiloParams().contact_time(0.1) == pytest.approx(2.0e-4, rel=0.05)
 
 
 @pytest.mark.parametrize(

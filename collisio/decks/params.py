@@ -15,18 +15,9 @@ from dataclasses import dataclass
 from typing import Any
 
 from collisio.errors import ParameterError
-from collisio.physics import hertz_contact_time as _hertz
+from collisio.physics import REFERENCE_SPEED, STANDARD_GRAVITY, hertz_contact_time
 
-__all__ = ["SiloParams", "hertz_contact_time"]
-
-
-def hertz_contact_time(params: SiloParams, speed: float = 0.1) -> float:
-    """Hertz contact time of two grains of ``params`` colliding head-on at ``speed`` m/s, s.
-
-    See :func:`collisio.physics.hertz_contact_time`.
-    """
-    return _hertz(params.diameter, params.density, params.youngs_modulus,
-                  params.poisson_ratio, speed=speed)
+__all__ = ["SiloParams"]
 
 
 @dataclass(frozen=True)
@@ -120,7 +111,7 @@ class SiloParams:
     youngs_modulus: float = 5e6
     poisson_ratio: float = 0.45
     restitution: float = 0.3
-    gravity: float = 9.81
+    gravity: float = STANDARD_GRAVITY
     n_particles: int | None = None
     fill_fraction: float = 0.75
     fill_batch_size: int | None = None
@@ -256,12 +247,20 @@ class SiloParams:
         if self.batch_size > self.max_batch_size:
             self._fail("fill_batch_size", self.fill_batch_size,
                        f"at most {self.max_batch_size} grains fit in the insertion slab")
-        t_c = hertz_contact_time(self, 1.0)
+        t_c = self.contact_time(1.0)
         if self.dt > t_c / 8.0:
             self._fail("dt", self.dt, f"must resolve the Hertz contact (t_c at 1 m/s = "
                        f"{t_c:.2e} s); use dt <= t_c/8")
 
     # ------------------------------------------------------------------ derived, SI
+    def contact_time(self, speed: float = REFERENCE_SPEED) -> float:
+        """Hertz contact time of two grains colliding head-on at ``speed`` m/s, s.
+
+        :func:`collisio.physics.hertz_contact_time` of this deck's material.
+        """
+        return hertz_contact_time(self.diameter, self.density, self.youngs_modulus,
+                                  self.poisson_ratio, speed=speed)
+
     @property
     def radius(self) -> float:
         """Grain radius in m."""

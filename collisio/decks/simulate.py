@@ -22,6 +22,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, TextIO
 
+from collisio import __version__
 from collisio.decks.deck import (
     CONTACT_COLUMNS,
     TRAJ_COLUMNS,
@@ -564,14 +565,7 @@ def _finish(p: SiloParams, out: Path, files: DeckFiles, state: _RunState, cmd: l
                                                            if k in state.stage_cpu else None)}
                               for k, v in state.loop_time.items()}},
         "parameters": p.to_dict(),
-        "collisio_version": _version(),
+        "collisio_version": __version__,
     }
     return write_sidecar(info, out / SIDECAR_NAME)
 
-
-def _version() -> str:
-    try:
-        from collisio import __version__
-    except ImportError:  # pragma: no cover
-        return "unknown"
-    return str(__version__)

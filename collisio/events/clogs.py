@@ -33,13 +33,10 @@ import math
 
 import numpy as np
 
+from collisio.physics import CLOG_ENERGY
 from collisio.schema import FLOW_ARCH_REMOVAL, FLOW_CLOG_END, FLOW_CLOG_START
 
 __all__ = ["CLOG_ENERGY", "ClogDetector", "sidecar_flow_events"]
-
-#: The paper's clog threshold, J.
-CLOG_ENERGY = 1e-10
-
 
 
 def sidecar_flow_events(clogs: list[dict] | None) -> np.ndarray:

@@ -14,6 +14,7 @@ import numpy as np
 from collisio.errors import ParameterError
 from collisio.fits.least_squares import clean_xy, fit_curve
 from collisio.fits.result import FitResult
+from collisio.physics import STANDARD_GRAVITY
 
 __all__ = [
     "eq12",
@@ -25,9 +26,6 @@ __all__ = [
     "beverloo_2d",
     "fit_beverloo_2d",
 ]
-
-STANDARD_GRAVITY = 9.81
-
 
 def eq12(x: np.ndarray, a: float, b: float, c: float) -> np.ndarray:
     """Eq. 12 of the paper: ``a (1 + b exp(-x / c))``."""

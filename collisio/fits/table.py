@@ -9,6 +9,7 @@ import numpy as np
 from collisio.errors import ParameterError
 from collisio.fits.models import fit_eq12, fit_exit_velocity
 from collisio.fits.result import FitResult
+from collisio.physics import STANDARD_GRAVITY
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -79,7 +80,7 @@ def table_one(
         counts = combined["phi"].notnull().sum(dim=("outlet_width", "friction"))
         dt = float(combined["dt"].values[int(np.argmax(counts.values))])
     sub = combined.sel(dt=dt)
-    g = 9.81
+    g = STANDARD_GRAVITY
     cols: dict[tuple[float, str], list[float]] = {}
     fits: dict[float, dict[str, FitResult | None]] = {}
     d_mm = np.asarray(sub["outlet_width"].values, dtype=np.float64) * 1e3

@@ -9,7 +9,6 @@ from collisio.observables.area import disk_rectangle_area
 from collisio.observables.blocking import BlockingResult, block_average
 from collisio.observables.dataset import (
     SUMMARY_KEYS,
-    TABLES,
     analyze,
     analyze_plain,
     analyze_tables,
@@ -23,7 +22,6 @@ from collisio.observables.window import RunGeometry, Window, WindowBox, resolve_
 
 __all__ = [
     "SUMMARY_KEYS",
-    "TABLES",
     "BlockingResult",
     "FlowIntervals",
     "PlainDataset",
@@ -43,3 +41,12 @@ __all__ = [
     "summary",
     "wall_forces_from_frames",
 ]
+
+
+def __getattr__(name: str):
+    """``TABLES`` (the table names read) is now :data:`collisio.schema.TABLE_NAMES`."""
+    if name == "TABLES":
+        from collisio._moved import moved_attribute
+
+        return moved_attribute(__name__, name, "collisio.schema", new_name="TABLE_NAMES")
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -40,15 +40,13 @@ from collisio.observables.kinematics import (
 )
 from collisio.observables.plain import PlainDataset
 from collisio.observables.window import Window, resolve_geometry
+from collisio.schema import TABLE_NAMES
 
 if TYPE_CHECKING:
     import xarray as xr
 
-__all__ = ["analyze", "analyze_plain", "analyze_tables", "analyze_tables_plain", "SUMMARY_KEYS",
-           "TABLES"]
+__all__ = ["analyze", "analyze_plain", "analyze_tables", "analyze_tables_plain", "SUMMARY_KEYS"]
 
-#: The store tables the observables read.
-TABLES = ("contact_begin", "contact_end", "exit", "flow", "frames", "samples")
 #: The columns the observables read of the two big tables (the others are read whole).
 COLUMNS_USED = {
     "contact_begin": ("step", "i", "j", "cx", "cz", "flags"),
@@ -233,7 +231,7 @@ def analyze_tables_plain(
     duration_edges = (
         DEFAULT_LOG_EDGES if duration_edges is None else np.asarray(duration_edges, np.float64)
     )
-    for name in TABLES:
+    for name in TABLE_NAMES:
         if name not in tables or tables[name] is None:
             warnings.append(f"table {name!r} missing: its observables are NaN")
 
@@ -695,9 +693,9 @@ def analyze_plain(
     tables: dict[str, pd.DataFrame] = {}
     if hasattr(store, "tables"):  # an EventStore: every segment is opened once
         # only the columns the observables read of the contact tables (40 % of them)
-        tables = store.tables(*TABLES, cache=tables_cache, columns=COLUMNS_USED)
+        tables = store.tables(*TABLE_NAMES, cache=tables_cache, columns=COLUMNS_USED)
     else:  # any object with .table(name) and .attrs
-        for name in TABLES:
+        for name in TABLE_NAMES:
             try:
                 tables[name] = store.table(name)
             except (CollisioError, KeyError, FileNotFoundError):

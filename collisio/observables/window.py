@@ -12,12 +12,9 @@ from typing import Any, Literal
 import numpy as np
 
 from collisio.errors import ParameterError
+from collisio.physics import STANDARD_GRAVITY
 
 __all__ = ["RunGeometry", "Window", "WindowBox", "resolve_geometry"]
-
-#: Standard gravity (m s^-2), used when the attrs carry no ``gravity``.
-STANDARD_GRAVITY = 9.81
-
 
 @dataclass(frozen=True)
 class RunGeometry:

@@ -17,6 +17,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from collisio.atomic import write_text
 from collisio.report.paper import FRICTIONS, PAPER_CITATION, PAPER_SETUP, TABLE_I
 
 __all__ = ["EmbeddedFigure", "SummaryRow", "FitValue", "render_report", "write_report",
@@ -215,7 +216,5 @@ def write_report(content: ReportContent, path: str | os.PathLike[str]) -> Path:
     """Render and write the page atomically; return its path."""
     p = Path(path)
     p.parent.mkdir(parents=True, exist_ok=True)
-    tmp = p.with_name(p.name + ".tmp")
-    tmp.write_text(render_report(content), encoding="utf-8")
-    os.replace(tmp, p)
+    write_text(p, render_report(content), encoding="utf-8")
     return p

@@ -31,6 +31,7 @@ from typing import Any
 
 import numpy as np
 
+from collisio.atomic import atomic_path, write_bytes
 from collisio.errors import StoreError
 from collisio.schema import FLOW_KINDS, FLOW_SOURCES, TABLES
 
@@ -41,24 +42,6 @@ STORE_VERSION = 1
 _LOCK = "lock"
 #: attrs that may change when a store is resumed (the inputs grow).
 _MUTABLE_ATTRS = frozenset({"inputs", "collisio_version"})
-
-
-def _fsync_dir(path: Path) -> None:
-    fd = os.open(path, os.O_RDONLY)
-    try:
-        os.fsync(fd)
-    finally:
-        os.close(fd)
-
-
-def _atomic_write_bytes(path: Path, data: bytes) -> None:
-    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
-    with open(tmp, "wb") as fh:
-        fh.write(data)
-        fh.flush()
-        os.fsync(fh.fileno())
-    os.replace(tmp, path)
-    _fsync_dir(path.parent)
 
 
 def _load_consolidated(path: Path, key: str, selection: dict[str, tuple[str, ...]]
@@ -77,14 +60,9 @@ def _load_consolidated(path: Path, key: str, selection: dict[str, tuple[str, ...
 
 def _save_consolidated(path: Path, key: str, cols: dict[str, dict[str, np.ndarray]]) -> None:
     """Write every table's columns and ``key`` to ``path`` atomically (skipped on OSError)."""
-    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}.npz")
-    try:
+    with contextlib.suppress(OSError), atomic_path(path, suffix=".npz") as tmp:
         np.savez(tmp, key=np.array(key),
                  **{f"{name}.{c}": a for name, table in cols.items() for c, a in table.items()})
-        os.replace(tmp, path)
-    except OSError:
-        with contextlib.suppress(OSError):
-            tmp.unlink()
 
 
 class EventStore:
@@ -432,7 +410,7 @@ class EventStore:
             self._write_manifest(self._manifest)
 
     def _write_manifest(self, manifest: dict[str, Any]) -> None:
-        _atomic_write_bytes(self.path / MANIFEST,
+        write_bytes(self.path / MANIFEST,
                             (json.dumps(manifest, indent=1, sort_keys=True) + "\n").encode())
         self._manifest = manifest
 
@@ -459,43 +437,39 @@ class EventStore:
         k = len(self._manifest["segments"])
         name = f"seg-{k:06d}.nc"
         final = self.path / name
-        tmp = self.path / f".{name}.tmp-{os.getpid()}"
         rows = {}
-        with netCDF4.Dataset(tmp, "w", format="NETCDF4") as ds:
-            ds.setncattr("segment", k)
-            ds.setncattr("first_step", int(first_step))
-            ds.setncattr("last_step", int(last_step))
-            for tname, schema in TABLES.items():
-                cols = tables.get(tname, {})
-                n = int(len(cols[schema[0][0]])) if cols else 0
-                rows[tname] = n
-                g = ds.createGroup(tname)
-                g.createDimension("row", n if n else None)
-                for c, dt, units, long_name in schema:
-                    v = g.createVariable(c, dt, ("row",), fill_value=False)
-                    v.setncattr("units", units)
-                    v.setncattr("long_name", long_name)
-                    if n:
-                        a = np.asarray(cols[c], dtype=dt)
-                        if a.shape != (n,):
-                            raise StoreError(f"table {tname}: column {c} has {a.shape[0]} rows, "
-                                             f"expected {n}")
-                        v[:] = a
-            g = ds.createGroup("checkpoint")
-            scalars = {}
-            for key, val in checkpoint.items():
-                if isinstance(val, np.ndarray):
-                    g.createDimension(key, val.shape[0] if val.shape[0] else None)
-                    v = g.createVariable(key, val.dtype, (key,), fill_value=False)
-                    if val.shape[0]:
-                        v[:] = val
-                else:
-                    scalars[key] = val
-            g.setncattr("scalars", json.dumps(scalars, sort_keys=True))
-        with open(tmp, "rb+") as fh:
-            os.fsync(fh.fileno())
-        os.replace(tmp, final)
-        _fsync_dir(self.path)
+        with atomic_path(final, durable=True) as tmp:
+            with netCDF4.Dataset(tmp, "w", format="NETCDF4") as ds:
+                ds.setncattr("segment", k)
+                ds.setncattr("first_step", int(first_step))
+                ds.setncattr("last_step", int(last_step))
+                for tname, schema in TABLES.items():
+                    cols = tables.get(tname, {})
+                    n = int(len(cols[schema[0][0]])) if cols else 0
+                    rows[tname] = n
+                    g = ds.createGroup(tname)
+                    g.createDimension("row", n if n else None)
+                    for c, dt, units, long_name in schema:
+                        v = g.createVariable(c, dt, ("row",), fill_value=False)
+                        v.setncattr("units", units)
+                        v.setncattr("long_name", long_name)
+                        if n:
+                            a = np.asarray(cols[c], dtype=dt)
+                            if a.shape != (n,):
+                                raise StoreError(f"table {tname}: column {c} has "
+                                                 f"{a.shape[0]} rows, expected {n}")
+                            v[:] = a
+                g = ds.createGroup("checkpoint")
+                scalars = {}
+                for key, val in checkpoint.items():
+                    if isinstance(val, np.ndarray):
+                        g.createDimension(key, val.shape[0] if val.shape[0] else None)
+                        v = g.createVariable(key, val.dtype, (key,), fill_value=False)
+                        if val.shape[0]:
+                            v[:] = val
+                    else:
+                        scalars[key] = val
+                g.setncattr("scalars", json.dumps(scalars, sort_keys=True))
         seg = {"file": name, "first_step": int(first_step), "last_step": int(last_step),
                "n_frames": int(n_frames), "rows": rows}
         manifest = dict(self._manifest)

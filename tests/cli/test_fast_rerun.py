@@ -331,14 +331,15 @@ def test_wall_forces_are_cached_while_the_wall_dumps_are_unchanged(tmp_path, mon
 
 
 def test_projection_of_the_used_columns_equals_that_of_whole_tables(analyzed):
-    from collisio.observables import TABLES, analyze_tables_plain
+    from collisio.observables import analyze_tables_plain
+    from collisio.schema import TABLE_NAMES
 
     _, out, _ = analyzed
     kw = {"window": Window(), "outlet_width": 0.003, "outlet_center_x": 0.005, "base_z": 0.0,
           "density": 2500.0, "dt": 1e-5, "friction": 0.5}
     with EventStore.open(out / "events") as st:
         used = analyze_plain(st, **kw)
-        whole = analyze_tables_plain(st.tables(*TABLES), dict(st.attrs), **kw)
+        whole = analyze_tables_plain(st.tables(*TABLE_NAMES), dict(st.attrs), **kw)
     assert list(used.data_vars) == list(whole.data_vars)
     assert float(used["collisions_in_window"].values) > 0
     for name in [*used.data_vars, *used.coords]:
