@@ -197,13 +197,7 @@ class EventExtractor:
         self.buffered_frames = 0
 
     def _emit(self, table: str, **cols: Any) -> None:
-        n = None
-        out = {}
-        for col, dt, _, _ in TABLES[table]:
-            a = np.asarray(cols[col], dtype=dt)
-            if n is None:
-                n = a.shape[0] if a.ndim else None
-            out[col] = a
+        out = {col: np.asarray(cols[col], dtype=dt) for col, dt, _, _ in TABLES[table]}
         n = max((a.shape[0] for a in out.values() if a.ndim), default=1)
         for col in out:
             if out[col].ndim == 0:
@@ -262,12 +256,24 @@ class EventExtractor:
     def process(self, frame) -> None:
         """Consume one frame; its events go to the buffers (see :meth:`flush`).
 
+        The frame is checked, then goes through the contact step (begins and
+        ends), the exit step, the flow step (clogs from the trajectory and from
+        the sidecar's log) and the record step (the frames row, the samples).
+
         Raises
         ------
         DumpFormatError
             If the frame's step is not above the previous one, or its ids are
             not strictly increasing.
         """
+        f = self._frame_view(frame)
+        keys = self._contact_step(frame, f)
+        n_exits = self._exit_step(f)
+        ke = self._flow_step(frame, f, n_exits)
+        self._record_step(f, keys, ke)
+
+    def _frame_view(self, frame) -> _FrameView:
+        """Check the frame against the previous one and read its columns."""
         cfg = self.config
         step = int(frame.step)
         where = frame.source or "<memory>"
@@ -290,32 +296,36 @@ class EventExtractor:
             pos = frame.positions
         except KeyError as exc:
             raise DumpFormatError(where, None, str(exc.args[0])) from None
-        rad = self._radius(frame)
-        vel = self._velocities(frame)
-        time = step * cfg.dt
         first = self.last_step is None
         gap = (not first) and (step - self.last_step) > cfg.dump_interval
-        gap_flag = np.int8(FLAG_GAP if gap else 0)
+        same_set = ids.shape == self.prev_ids.shape and np.array_equal(ids, self.prev_ids)
+        return _FrameView(step=step, time=step * cfg.dt, where=where, ids=ids, pos=pos,
+                          rad=self._radius(frame), vel=self._velocities(frame), first=first,
+                          gap=gap, gap_flag=np.int8(FLAG_GAP if gap else 0), same_set=same_set)
 
+    def _contact_step(self, frame, f: _FrameView) -> np.ndarray:
+        """Contacts of the frame against the open ones: begins and ends; returns the open keys."""
+        cfg = self.config
+        step, pos, ids = f.step, f.pos, f.ids
         digits = cfg.precision
         if cfg.correction == "hysteresis":
             fp = frame.precision
             if fp is not None and fp < digits and not self._warned_precision:
                 self._warned_precision = True
                 warnings.warn(
-                    f"{where}: frame at step {step} has positions printed with {fp} significant "
-                    f"digits, fewer than the {digits} the precision correction assumes; "
-                    "re-run with precision set to the lowest precision of the dumps",
-                    DataQualityWarning, stacklevel=3)
+                    f"{f.where}: frame at step {step} has positions printed with {fp} "
+                    f"significant digits, fewer than the {digits} the precision correction "
+                    "assumes; re-run with precision set to the lowest precision of the dumps",
+                    DataQualityWarning, stacklevel=4)
             margin = cfg.width * 2.0 * max_quantum(pos, frame.box, digits)
         else:
             margin = 0.0
         try:
-            ci, cj, ov, _, _ = find_contacts(pos, rad, frame.box, frame.periodic, margin,
+            ci, cj, ov, _, _ = find_contacts(pos, f.rad, frame.box, frame.periodic, margin,
                                              geometry=False, workspace=self._workspace)
             keys = row_pair_keys(ids, ci, cj)
         except ParameterError as exc:
-            raise DumpFormatError(where, None, f"frame at step {step}: {exc}") from None
+            raise DumpFormatError(f.where, None, f"frame at step {step}: {exc}") from None
         m = ov.shape[0]
         if self._tol.shape[0] < m:  # reused across frames: fresh arrays cost page faults
             self._tol = np.zeros(int(m * 1.25) + 16)
@@ -327,84 +337,111 @@ class EventExtractor:
             tol = self._tol[:m]  # stays all zeros
         sel, n_begin, n_peak, n_flags, b, e = update_contacts(
             self.open_keys, self.open_begin, self.open_peak, self.open_flags, keys, ov, tol,
-            step, first, FLAG_OPEN_AT_START, workspace=self._workspace)
+            step, f.first, FLAG_OPEN_AT_START, workspace=self._workspace)
         if sel.shape[0] != keys.shape[0]:
             ci, cj, ov, keys = take_pairs(sel, ci, cj, ov, keys, workspace=self._workspace)
 
         # Membership changes against the previous frame.
-        same_set = ids.shape == self.prev_ids.shape and np.array_equal(ids, self.prev_ids)
-        if first or same_set:
+        if f.first or f.same_set:
             entered = np.zeros(ids.shape[0], dtype=bool)
         else:
             entered = ~_isin_sorted(ids, self.prev_ids)
         # -- begins (b: rows of the open contacts that began at this frame)
-        if not first and b.size:
-            self._emit("contact_begin", step=step, time=time,
-                       **begin_columns(pos, rad, frame.box, frame.periodic, ids, ci, cj, ov, b,
-                                       vel, entered, int(gap_flag), FLAG_MEMBERSHIP))
+        if not f.first and b.size:
+            self._emit("contact_begin", step=step, time=f.time,
+                       **begin_columns(pos, f.rad, frame.box, frame.periodic, ids, ci, cj, ov,
+                                       b, f.vel, entered, int(f.gap_flag), FLAG_MEMBERSHIP))
         # -- ends (e: rows of the previous open contacts that ended)
         if e.size:
             ek = self.open_keys[e]
             ei, ej = ek >> 32, ek & 0xFFFFFFFF
-            if same_set:
+            if f.same_set:
                 left = np.zeros(e.size, dtype=bool)
             else:
                 left = ~(_isin_sorted(ei, ids) & _isin_sorted(ej, ids))
-            eflags = self.open_flags[e] | gap_flag
+            eflags = self.open_flags[e] | f.gap_flag
             eflags = eflags | np.where(left, FLAG_MEMBERSHIP, 0).astype(np.int8)
             eb = self.open_begin[e]
             dur = np.where(eb >= 0, (step - eb) * cfg.dt, np.nan)
-            self._emit("contact_end", step=step, time=time, i=ei, j=ej, begin_step=eb,
+            self._emit("contact_end", step=step, time=f.time, i=ei, j=ej, begin_step=eb,
                        duration=dur, peak_overlap=self.open_peak[e], flags=eflags)
         # -- open contacts after this frame ("open at start" travels from begin to end)
         self.open_begin, self.open_peak, self.open_flags = n_begin, n_peak, n_flags
         self.open_keys = keys
+        return keys
 
-        # -- exits
-        n_exits = 0
+    def _exit_step(self, f: _FrameView) -> int:
+        """Particles that crossed the base since the previous frame; returns their number."""
+        base_z = self.config.base_z
+        ids, pos = f.ids, f.pos
+        if base_z is None or f.first or not ids.size or not self.prev_ids.size:
+            return 0
         z = pos[:, 2]
-        if cfg.base_z is not None and not first and ids.size and self.prev_ids.size:
-            if same_set:
-                crossed = (self.prev_z >= cfg.base_z) & (z < cfg.base_z)
-            else:
-                loc = np.searchsorted(self.prev_ids, ids)
-                loc = np.minimum(loc, self.prev_ids.shape[0] - 1)
-                both = self.prev_ids[loc] == ids
-                crossed = both & (self.prev_z[loc] >= cfg.base_z) & (z < cfg.base_z)
-            x = np.flatnonzero(crossed)
-            n_exits = int(x.size)
-            if n_exits:
-                self._emit("exit", step=step, time=time, id=ids[x], x=pos[x, 0], y=pos[x, 1],
-                           z=pos[x, 2], vx=vel[0][x], vy=vel[1][x], vz=vel[2][x])
-        # -- flow
-        ke = self._kinetic_energy(frame, rad, vel)
-        kinds = self.clogs.update(ke, n_exits, ids.shape[0])
+        if f.same_set:
+            crossed = (self.prev_z >= base_z) & (z < base_z)
+        else:
+            loc = np.searchsorted(self.prev_ids, ids)
+            loc = np.minimum(loc, self.prev_ids.shape[0] - 1)
+            both = self.prev_ids[loc] == ids
+            crossed = both & (self.prev_z[loc] >= base_z) & (z < base_z)
+        x = np.flatnonzero(crossed)
+        if x.size:
+            vel = f.vel
+            self._emit("exit", step=f.step, time=f.time, id=ids[x], x=pos[x, 0], y=pos[x, 1],
+                       z=pos[x, 2], vx=vel[0][x], vy=vel[1][x], vz=vel[2][x])
+        return int(x.size)
+
+    def _flow_step(self, frame, f: _FrameView, n_exits: int) -> float:
+        """Clog starts/ends from the trajectory and from the sidecar's log; returns the KE (J)."""
+        ke = self._kinetic_energy(frame, f.rad, f.vel)
+        kinds = self.clogs.update(ke, n_exits, f.ids.shape[0])
         if kinds:
-            self._emit("flow", step=step, time=time, kind=np.array(kinds),
+            self._emit("flow", step=f.step, time=f.time, kind=np.array(kinds),
                        source=SOURCE_TRAJECTORY)
         sc = self._sidecar
-        if first:  # clogs logged before the record are outside it
-            while self.sidecar_next < sc.shape[0] and sc[self.sidecar_next, 0] < step:
+        if f.first:  # clogs logged before the record are outside it
+            while self.sidecar_next < sc.shape[0] and sc[self.sidecar_next, 0] < f.step:
                 self.sidecar_next += 1
         k0 = self.sidecar_next
         k1 = k0
-        while k1 < sc.shape[0] and sc[k1, 0] <= step:
+        while k1 < sc.shape[0] and sc[k1, 0] <= f.step:
             k1 += 1
         if k1 > k0:
-            self._emit("flow", step=sc[k0:k1, 0], time=sc[k0:k1, 0] * cfg.dt,
+            self._emit("flow", step=sc[k0:k1, 0], time=sc[k0:k1, 0] * self.config.dt,
                        kind=sc[k0:k1, 1], source=SOURCE_SIDECAR)
             self.sidecar_next = k1
-        # -- frames and samples
-        self._frame_rows.append((step, time, ids.shape[0], keys.shape[0], ke, int(gap)))
+        return ke
+
+    def _record_step(self, f: _FrameView, keys: np.ndarray, ke: float) -> None:
+        """The frames row and (every ``sample_every`` frames) the particle samples."""
+        cfg = self.config
+        ids, pos, vel = f.ids, f.pos, f.vel
+        self._frame_rows.append((f.step, f.time, ids.shape[0], keys.shape[0], ke, int(f.gap)))
         if cfg.sample_every and self.n_frames % cfg.sample_every == 0:
-            self._emit("samples", step=step, time=time, id=ids, x=pos[:, 0], y=pos[:, 1],
-                       z=pos[:, 2], vx=vel[0], vy=vel[1], vz=vel[2], radius=rad)
+            self._emit("samples", step=f.step, time=f.time, id=ids, x=pos[:, 0], y=pos[:, 1],
+                       z=pos[:, 2], vx=vel[0], vy=vel[1], vz=vel[2], radius=f.rad)
         self.prev_ids = ids
-        self.prev_z = np.ascontiguousarray(z)
-        self.last_step = step
+        self.prev_z = np.ascontiguousarray(pos[:, 2])
+        self.last_step = f.step
         self.n_frames += 1
         self.buffered_frames += 1
 
+
+@dataclass(frozen=True)
+class _FrameView:
+    """One checked frame as the steps of :meth:`EventExtractor.process` read it."""
+
+    step: int
+    time: float
+    where: str
+    ids: np.ndarray
+    pos: np.ndarray
+    rad: np.ndarray
+    vel: tuple[np.ndarray, np.ndarray, np.ndarray]
+    first: bool
+    gap: bool
+    gap_flag: np.int8
+    same_set: bool
 
 def _isin_sorted(values: np.ndarray, sorted_ref: np.ndarray) -> np.ndarray:
     """``np.isin(values, sorted_ref)`` for a sorted reference, shape of ``values``."""
