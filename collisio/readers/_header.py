@@ -12,12 +12,16 @@ _MAX_HEADER_LINES = 64
 
 
 class HeaderError(Exception):
-    """Internal: a header problem at a line relative to the frame's first line (0-based)."""
+    """Internal: a header problem at a line relative to the frame's first line (0-based).
 
-    def __init__(self, rel_line: int, message: str) -> None:
+    ``truncated`` is True when the header's lines simply ran out (a cut file).
+    """
+
+    def __init__(self, rel_line: int, message: str, truncated: bool = False) -> None:
         super().__init__(message)
         self.rel_line = rel_line
         self.message = message
+        self.truncated = truncated
 
 
 @dataclass(frozen=True, slots=True)
@@ -86,7 +90,8 @@ def parse_header(data: bytes | memoryview) -> FrameHeader:
     def line() -> bytes:
         nonlocal pos, rel
         if rel >= complete:  # a header line must end with a newline
-            raise HeaderError(rel, "the frame's header is cut short (truncated file?)")
+            raise HeaderError(rel, "the frame's header is cut short (truncated file?)",
+                              truncated=True)
         out = pieces[rel]
         pos += len(out) + 1
         rel += 1

@@ -100,7 +100,7 @@ def parse_body(data: bytes | memoryview, header: FrameHeader) -> ParsedTable:
         buf, header.body, 0, nrows, ncols, out, maxmant, fb_start, fb_end, fb_flat, 0
     )
     if status != K.OK:
-        _raise(status, rows, pos, data, header)
+        raise_body(status, rows, pos, data, header)
     rest = bytes(data[pos:])
     if rest.strip():
         raise BodyError(
@@ -168,10 +168,6 @@ def new_buffers(nrows: int, ncols: int) -> tuple[np.ndarray, ...]:
 
 def raise_body(status: int, rows: int, pos: int, data: bytes, header: FrameHeader) -> None:
     """Raise the :class:`BodyError` of a kernel status (offsets relative to `data`)."""
-    _raise(status, rows, pos, data, header)
-
-
-def _raise(status: int, rows: int, pos: int, data: bytes, header: FrameHeader) -> None:
     data = bytes(data)
     ncols = len(header.columns)
     if status == K.ERR_EOF:

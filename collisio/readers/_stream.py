@@ -141,7 +141,7 @@ def stream_parsed(f: BinaryIO, *, chunk: int = CHUNK) -> Iterator[Parsed]:
                 header = parse_header(data[pos : pos + window])
                 break
             except HeaderError as e:
-                if "cut short" not in e.message:
+                if not e.truncated:
                     raise HeaderAt(base + pos, e) from None
                 if pos + window < len(data) and window < _HEADER_WINDOW:
                     window *= 8  # a long header: look further before reading more

@@ -133,7 +133,7 @@ class DumpTrajectory(Sequence[Frame]):
         try:
             header = parse_header(data)
         except HeaderError as e:
-            if last and "cut short" in e.message:
+            if last and e.truncated:
                 self._warn_truncated(path, off, None)
                 return None
             raise DumpFormatError(path, line_of(path, off) + e.rel_line, e.message) from None
@@ -191,7 +191,7 @@ class DumpTrajectory(Sequence[Frame]):
             try:
                 header = parse_header(data)
             except HeaderError as e:
-                if last and "cut short" in e.message:
+                if last and e.truncated:
                     yield off, None, None, True
                     return
                 raise DumpFormatError(path, line_of(path, off) + e.rel_line, e.message) from None
