@@ -101,6 +101,6 @@ def command(root: str, grid: str, size: str, only: tuple[str, ...], workers: int
 
 def __getattr__(name: str) -> Any:
     """The library names that lived here (``run_case``, ``discharge_dataset``, ...): moved."""
-    from collisio._moved import moved_attribute
+    from collisio.deprecation import moved_attribute
 
     return moved_attribute(__name__, name, "collisio.workflows.campaign")

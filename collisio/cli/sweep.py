@@ -71,6 +71,6 @@ def command(ctx: click.Context, run_dirs: tuple[str, ...], out_dir: str, schedul
 
 def __getattr__(name: str) -> Any:
     """The library names that lived here (``find_runs``, ``RunSpec``, ...): moved."""
-    from collisio._moved import moved_attribute
+    from collisio.deprecation import moved_attribute
 
     return moved_attribute(__name__, name, "collisio.workflows.sweep")

@@ -51,7 +51,7 @@ __all__ = sorted(_EXPORTS)
 
 def __getattr__(name: str) -> Any:
     if name in _MOVED:
-        from collisio._moved import moved_attribute
+        from collisio.deprecation import moved_attribute
 
         return moved_attribute(__name__, name, _MOVED[name])
     if name not in _EXPORTS:

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from collisio._moved import moved_attribute
+from collisio.deprecation import moved_attribute
 
 __all__: list[str] = []
 

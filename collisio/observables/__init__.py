@@ -46,7 +46,7 @@ __all__ = [
 def __getattr__(name: str):
     """``TABLES`` (the table names read) is now :data:`collisio.schema.TABLE_NAMES`."""
     if name == "TABLES":
-        from collisio._moved import moved_attribute
+        from collisio.deprecation import moved_attribute
 
         return moved_attribute(__name__, name, "collisio.schema", new_name="TABLE_NAMES")
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
