@@ -105,7 +105,7 @@ class ExtractionProgress:
             self._bar.update(frames)
 
     def __call__(self, frames_done: int, frames_total: int | None = None) -> None:
-        """Callback of :func:`collisio.events.run`: ``progress(frames_done, frames_total)``.
+        """``progress(frames_done, frames_total)``, the callback of the extraction.
 
         Frames are cumulative; the total (frames still to process) fixes the
         ETA, and the bytes read are estimated pro rata of the input size.
