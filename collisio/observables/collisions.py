@@ -8,6 +8,7 @@ the pair entered or left the dumped set, so the "new" contact may be old).
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from dataclasses import dataclass
 
 import numpy as np
@@ -20,6 +21,7 @@ from collisio.observables.window import WindowBox
 __all__ = [
     "CollisionSelection",
     "select_collisions",
+    "select_collisions_by_segment",
     "window_time_lags",
     "particle_time_lags",
     "window_contact_durations",
@@ -133,6 +135,94 @@ def select_collisions(
         n_flagged_excluded=0 if include_flagged else int((inside & flowing & membership).sum()),
         n_after_gap=int(((flags[keep] & FLAG_GAP) != 0).sum()),
     )
+
+
+def _empty_like(columns: list[str], table: pd.DataFrame | None) -> pd.DataFrame:
+    if table is not None:
+        return table.iloc[:0]
+    return pd.DataFrame({c: np.empty(0) for c in columns})
+
+
+def select_collisions_by_segment(
+    segments: Iterable[tuple[pd.DataFrame, pd.DataFrame | None]],
+    box: WindowBox,
+    intervals: FlowIntervals,
+    *,
+    include_flagged: bool = False,
+    samples: pd.DataFrame | None = None,
+) -> tuple[CollisionSelection, pd.DataFrame | None]:
+    """:func:`select_collisions` reduced segment by segment, with the contact ends it needs.
+
+    Parameters
+    ----------
+    segments : iterable of (DataFrame, DataFrame or None)
+        ``(contact_begin, contact_end)`` rows of each store segment in commit
+        order (e.g. from :meth:`collisio.store.EventStore.iter_segments`);
+        ``contact_end`` None when the store has no such table.
+    box, intervals, include_flagged, samples
+        As in :func:`select_collisions`.
+
+    Returns
+    -------
+    selection : CollisionSelection
+        Equal to ``select_collisions`` of the concatenated ``contact_begin``.
+    ends : DataFrame or None
+        The ``contact_end`` rows whose pair is a counted collision's (in store
+        order): :func:`window_contact_durations` of them equals that of the
+        whole table.  Only the counted rows and these ends are kept, so the
+        memory is one segment's plus the selection's, not the whole store's.
+    """
+    kept: list[pd.DataFrame] = []
+    ends: list[pd.DataFrame] = []
+    counted_keys = np.empty(0, dtype=np.int64)
+    n_in = n_clogged = n_flagged = n_gap = 0
+    first_begin: pd.DataFrame | None = None
+    first_end: pd.DataFrame | None = None
+    has_end = False
+    for begin, end in segments:
+        if first_begin is None:
+            first_begin = begin
+        part = select_collisions(begin, box, intervals, include_flagged=include_flagged,
+                                 samples=samples) if len(begin) else None
+        if part is not None:
+            n_in += part.n_in_window
+            n_clogged += part.n_clogged
+            n_flagged += part.n_flagged_excluded
+            n_gap += part.n_after_gap
+            if len(part.events):
+                kept.append(part.events)
+                keys = _pair_key(part.events["i"].to_numpy(np.int64),
+                                 part.events["j"].to_numpy(np.int64))
+                counted_keys = np.union1d(counted_keys, keys)
+        if end is None:
+            continue
+        has_end = True
+        if first_end is None:
+            first_end = end
+        if len(end) and counted_keys.size:
+            _require(end, "contact_end", ("i", "j", "begin_step", "duration"))
+            keys = _pair_key(end["i"].to_numpy(np.int64), end["j"].to_numpy(np.int64))
+            hit = np.isin(keys, counted_keys, assume_unique=False)
+            if hit.any():
+                ends.append(end[hit])
+    if kept:
+        events = pd.concat(kept, ignore_index=True)
+        events = events.sort_values(["step", "i", "j"], kind="stable").reset_index(drop=True)
+    else:
+        events = _empty_like(["step", "i", "j", "cx", "cz", "flags"], first_begin)
+        events = events.reset_index(drop=True)
+    sel = CollisionSelection(events=events, n_in_window=n_in, n_clogged=n_clogged,
+                             n_flagged_excluded=n_flagged, n_after_gap=n_gap)
+    if not has_end:
+        return sel, None
+    end_rows = (pd.concat(ends, ignore_index=True) if ends
+                else _empty_like(["i", "j", "begin_step", "duration"], first_end))
+    return sel, end_rows
+
+
+def _pair_key(i: np.ndarray, j: np.ndarray) -> np.ndarray:
+    """One int64 per pair of ids (ids below 2**32, as the store's pair keys)."""
+    return (i << 32) | (j & 0xFFFFFFFF)
 
 
 def window_time_lags(steps: np.ndarray, dt: float, intervals: FlowIntervals) -> np.ndarray:

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import os
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import asdict
 from datetime import UTC, datetime
 from typing import TYPE_CHECKING, Any
@@ -27,6 +28,7 @@ from collisio.observables.blocking import block_average
 from collisio.observables.collisions import (
     particle_time_lags,
     select_collisions,
+    select_collisions_by_segment,
     window_contact_durations,
     window_time_lags,
 )
@@ -191,6 +193,8 @@ def analyze_tables_plain(
     dt: float | None = None,
     friction: float | None = None,
     gravity: float | None = None,
+    contact_segments: Callable[[], Iterable[tuple[pd.DataFrame, pd.DataFrame | None]]]
+    | None = None,
 ) -> PlainDataset:
     """:func:`analyze_tables` as plain arrays: the same variables, before xarray.
 
@@ -198,6 +202,13 @@ def analyze_tables_plain(
     :class:`~collisio.observables.plain.PlainDataset` whose ``to_xarray()`` is
     what :func:`analyze_tables` returns, and whose ``to_netcdf(path)`` writes the
     same file without importing xarray (a fast ``collisio analyze`` re-run).
+
+    ``contact_segments``, when given, replaces ``tables["contact_begin"]`` and
+    ``tables["contact_end"]``: called once, it yields their rows segment by
+    segment (``(begin, end)`` pairs, in store order), reduced as they come
+    (:func:`~collisio.observables.collisions.select_collisions_by_segment`), so
+    that the memory does not grow with the number of events.  The values are
+    the same as with the whole tables.
     """
     from collisio import __version__
 
@@ -233,8 +244,9 @@ def analyze_tables_plain(
     duration_edges = (
         DEFAULT_LOG_EDGES if duration_edges is None else np.asarray(duration_edges, np.float64)
     )
+    streamed = ("contact_begin", "contact_end") if contact_segments is not None else ()
     for name in TABLES:
-        if name not in tables or tables[name] is None:
+        if name not in streamed and (name not in tables or tables[name] is None):
             warnings.append(f"table {name!r} missing: its observables are NaN")
 
     # --- record, clogs, flowing time ------------------------------------------------
@@ -249,11 +261,17 @@ def analyze_tables_plain(
         warnings.append("no flowing time in the record: rates are NaN")
 
     # --- collisions -----------------------------------------------------------------
-    begin = tables.get("contact_begin")
-    begin = _empty_begin() if begin is None else begin
-    sel = select_collisions(
-        begin, box, intervals, include_flagged=include_flagged, samples=tables.get("samples")
-    )
+    if contact_segments is not None:
+        sel, contact_end = select_collisions_by_segment(
+            contact_segments(), box, intervals, include_flagged=include_flagged,
+            samples=tables.get("samples"))
+    else:
+        begin = tables.get("contact_begin")
+        begin = _empty_begin() if begin is None else begin
+        sel = select_collisions(
+            begin, box, intervals, include_flagged=include_flagged,
+            samples=tables.get("samples"))
+        contact_end = tables.get("contact_end")
     if box.rule == "centre" and int(attrs.get("sample_every") or 1) > 1:
         warnings.append(
             "window rule 'centre' uses centres from samples taken every "
@@ -361,7 +379,7 @@ def analyze_tables_plain(
     zero_frac = float(np.mean(lags_w == 0)) if lags_w.size else np.nan
     pdf_w, cnt_w, out_w = pdf(lags_w[lags_w > 0], lag_edges)
     pdf_p, cnt_p, out_p = pdf(lags_p[lags_p > 0], lag_edges)
-    durations, n_unfinished = window_contact_durations(tables.get("contact_end"), sel.events)
+    durations, n_unfinished = window_contact_durations(contact_end, sel.events)
     pdf_d, _, out_d = pdf(durations, duration_edges)
     for label, n_out in (("window lag", out_w), ("particle lag", out_p), ("duration", out_d)):
         if n_out:
@@ -682,20 +700,38 @@ def analyze_plain(
         :func:`collisio.observables.wall_forces_from_frames` of the run's
         ``walls.dump``; the event store itself holds no wall data.
     tables_cache : path-like, optional
-        Consolidated copy of the store's tables (``.npz``), read instead of the
-        segments while the store is unchanged (see
-        :meth:`collisio.store.EventStore.tables`); only for an ``EventStore``.
+        Consolidated copy of the store's small tables (``.npz``: every table but
+        the two contact tables), read instead of the segments while the store
+        is unchanged (see :meth:`collisio.store.EventStore.tables`); only for an
+        ``EventStore``.
     **kwargs
         Passed to :func:`analyze_tables`.
 
     Returns
     -------
     PlainDataset
+
+    Notes
+    -----
+    From an ``EventStore`` the contact tables are read segment by segment
+    (:meth:`~collisio.store.EventStore.iter_segments`) and reduced as they
+    come: the memory is that of one segment and the counted collisions, flat
+    in the number of frames and events.
     """
     tables: dict[str, pd.DataFrame] = {}
-    if hasattr(store, "tables"):  # an EventStore: every segment is opened once
-        # only the columns the observables read of the contact tables (40 % of them)
-        tables = store.tables(*TABLES, cache=tables_cache, columns=COLUMNS_USED)
+    segments = None
+    if hasattr(store, "iter_segments"):  # an EventStore
+        small = tuple(t for t in TABLES if t not in COLUMNS_USED)
+        tables = store.tables(*small, cache=tables_cache)
+
+        def segments() -> Iterator[tuple[pd.DataFrame, pd.DataFrame | None]]:
+            n = 0
+            for seg in store.iter_segments(*COLUMNS_USED, columns=COLUMNS_USED):
+                n += 1
+                yield seg["contact_begin"], seg["contact_end"]
+            if not n:  # an empty store: its empty tables, typed
+                seg = store.tables(*COLUMNS_USED, columns=COLUMNS_USED)
+                yield seg["contact_begin"], seg["contact_end"]
     else:  # any object with .table(name) and .attrs
         for name in TABLES:
             try:
@@ -704,5 +740,5 @@ def analyze_plain(
                 continue
     if wall_forces is not None:
         tables["wall_forces"] = wall_forces
-    return analyze_tables_plain(tables, dict(store.attrs), **kwargs)
+    return analyze_tables_plain(tables, dict(store.attrs), contact_segments=segments, **kwargs)
 

@@ -26,6 +26,7 @@ import contextlib
 import fcntl
 import json
 import os
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -242,33 +243,73 @@ class EventStore:
             out[name] = tuple(c for c in schema if c in set(wanted))
         return out
 
-    def _read_segments(self, selection: dict[str, tuple[str, ...]]
-                       ) -> dict[str, dict[str, np.ndarray]]:
-        """The columns ``selection`` (table -> columns) from the segments, opening each
-        segment file once."""
+    def _segment_columns(self, selection: dict[str, tuple[str, ...]]
+                         ) -> Iterator[dict[str, dict[str, np.ndarray]]]:
+        """The columns ``selection`` (table -> columns) of each segment in commit order,
+        one segment file open at a time (tables without rows there are left out)."""
         import netCDF4
 
-        dtypes = {name: {c: dt for c, dt, *_ in TABLES[name]} for name in selection}
-        parts = {name: {c: [] for c in cols} for name, cols in selection.items()}
         for seg in self._manifest["segments"]:
             wanted = [name for name in selection if seg["rows"].get(name)]
             if not wanted:
                 continue
             f = self.path / seg["file"]
+            out: dict[str, dict[str, np.ndarray]] = {}
             try:
                 with netCDF4.Dataset(f, "r") as ds:
                     for name in wanted:
                         g = ds.groups[name]
-                        for c, acc in parts[name].items():
+                        cols = out[name] = {}
+                        for c in selection[name]:
                             v = g.variables[c]
                             v.set_auto_mask(False)
-                            acc.append(np.asarray(v[:]))
+                            cols[c] = np.asarray(v[:])
             except (OSError, KeyError) as exc:
                 raise StoreError(f"{f}: segment listed in the manifest is missing or corrupt "
                                  f"({exc}); delete the store and analyze again") from None
+            yield out
+
+    def _read_segments(self, selection: dict[str, tuple[str, ...]]
+                       ) -> dict[str, dict[str, np.ndarray]]:
+        """The columns ``selection`` (table -> columns) from the segments, opening each
+        segment file once."""
+        dtypes = {name: {c: dt for c, dt, *_ in TABLES[name]} for name in selection}
+        parts: dict[str, dict[str, list[np.ndarray]]] = {
+            name: {c: [] for c in cols} for name, cols in selection.items()}
+        for seg in self._segment_columns(selection):
+            for name, cols in seg.items():
+                for c, a in cols.items():
+                    parts[name][c].append(a)
         return {name: {c: (np.concatenate(v) if v else np.empty(0, dtype=dtypes[name][c]))
                        for c, v in cols.items()}
                 for name, cols in parts.items()}
+
+    def iter_segments(self, *names: str, columns: dict[str, Any] | None = None
+                      ) -> Iterator[dict[str, Any]]:
+        """The tables segment by segment, in commit order: one segment in memory at a time.
+
+        Concatenating the yielded tables gives :meth:`tables` (same rows, same
+        order), so a projection can reduce the big tables as it goes, its
+        memory bounded by one segment instead of growing with the run.
+
+        Parameters
+        ----------
+        *names : str
+            Table names (of the schema).
+        columns : dict of str to sequence of str, optional
+            table -> the columns to read, as in :meth:`tables`.
+
+        Yields
+        ------
+        dict of str to pandas.DataFrame
+            Each of ``names`` with the segment's rows (an empty table where it has none).
+        """
+        selection = self._selection(names, columns)
+        dtypes = {name: {c: dt for c, dt, *_ in TABLES[name]} for name in selection}
+        for seg in self._segment_columns(selection):
+            yield {name: self._frame(name, seg.get(name) or {
+                c: np.empty(0, dtype=dtypes[name][c]) for c in cols})
+                for name, cols in selection.items()}
 
     def fingerprint(self) -> str:
         """What the committed tables depend on, as a JSON string.
@@ -302,9 +343,11 @@ class EventStore:
         """Columns of several tables, from ``cache`` when it is of this very store state.
 
         Without ``cache``, each segment file is opened once.  With it, an
-        ``.npz`` file holding every column of every table and :meth:`fingerprint`:
-        read when the fingerprint matches, else (missing, stale or unreadable)
-        rebuilt from the segments.  A cache that cannot be written is skipped.
+        ``.npz`` file holding the columns asked for and :meth:`fingerprint`:
+        read when the fingerprint matches and it holds them, else (missing,
+        stale, unreadable, or made for other columns) rebuilt from the segments
+        with these columns only (no second copy of what is not read this way).
+        A cache that cannot be written is skipped.
         """
         selection = self._selection(names, columns)
         if cache is None:
@@ -313,9 +356,8 @@ class EventStore:
         key = self.fingerprint()
         cols = _load_consolidated(cache, key, selection)
         if cols is None:
-            every = self._read_segments({n: tuple(c for c, *_ in t) for n, t in TABLES.items()})
-            _save_consolidated(cache, key, every)
-            cols = {name: {c: every[name][c] for c in cs} for name, cs in selection.items()}
+            cols = self._read_segments(selection)
+            _save_consolidated(cache, key, cols)
         return cols
 
     def tables(self, *names: str, cache: str | os.PathLike[str] | None = None,
@@ -329,7 +371,7 @@ class EventStore:
         *names : str
             Table names (of :data:`collisio.events.schema.TABLES`).
         cache : path-like, optional
-            A consolidated copy of all the tables (``.npz``, outside the store
+            A consolidated copy of these tables (``.npz``, outside the store
             folder, e.g. ``OUT/tables.npz``), keyed on :meth:`fingerprint`.  It
             is read instead of the segments while the store is unchanged and
             (re)written otherwise: a re-run reads one file, not every segment.

@@ -6,7 +6,8 @@
   dtypes, attrs, CF coordinates, fill values, values), and xarray reads it back
   identical;
 - a re-run imports neither xarray, dask, distributed nor scipy, and reads the
-  store's tables from ``OUT/tables.npz``, not from the segments;
+  store's small tables from ``OUT/tables.npz`` (the contact tables, the bulk,
+  are streamed from the segments and have no second copy);
 - an unchanged re-run rewrites nothing; the dumps' diameter is remembered only
   for unchanged dumps.
 
@@ -221,12 +222,15 @@ def test_rerun_equals_a_fresh_run(analyzed, tmp_path):
         assert a.sizes["lag"] == 40
 
 
-def test_rerun_reads_the_consolidated_tables_not_the_segments(analyzed, tmp_path,
-                                                              monkeypatch):
+def test_rerun_reads_the_small_tables_from_the_cache_and_streams_the_contacts(
+        analyzed, tmp_path, monkeypatch):
     from collisio.cli.pipeline import TABLES_CACHE_NAME
 
     dump, out, _ = analyzed
     assert (out / TABLES_CACHE_NAME).is_file()  # written by the first run
+    with np.load(out / TABLES_CACHE_NAME) as npz:  # no second copy of the contact tables
+        assert not [k for k in npz.files if k.startswith("contact_")], npz.files
+        assert "frames.step" in npz.files
     work = tmp_path / "out"
     shutil.copytree(out, work)  # another path: the cache is stale and rebuilt once
     args = ["analyze", str(dump), "-o", str(work), *FLAGS, "--json"]

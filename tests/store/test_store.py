@@ -277,3 +277,34 @@ def test_selected_columns_are_the_full_tables_columns(tmp_path, reference):
         st.tables("exit", columns={"exit": ("x", "nope")})
     with pytest.raises(StoreError, match="no table 'nada'"):
         st.tables("exit", columns={"nada": ("x",)})
+
+
+def test_segments_concatenate_to_the_tables_and_project_alike(reference):
+    """``iter_segments`` yields the tables one segment at a time (concatenated: the
+    tables); the projection reduced segment by segment equals the whole-table one,
+    bit for bit, for both window rules and with flagged events counted or not."""
+    from collisio.observables import Window, analyze_plain
+    from collisio.observables.dataset import TABLES as USED
+    from collisio.observables.dataset import analyze_tables_plain
+
+    st = EventStore.open(reference)
+    assert len(st.segments) == N_FRAMES // OPTS["segment_frames"]
+    whole = st.tables(*TABLES)
+    parts = list(st.iter_segments(*TABLES))
+    assert len(parts) == len(st.segments)
+    for name in TABLES:
+        joined = pd.concat([p[name] for p in parts], ignore_index=True)
+        pd.testing.assert_frame_equal(joined, whole[name], check_exact=True, obj=name)
+    geo = {"outlet_width": 0.004, "outlet_center_x": 0.01, "base_z": 0.001,
+           "diameter": 0.001, "density": 2500.0, "friction": 0.5}
+    for window, flagged in ((Window(height=0.02), False), (Window(height=0.02), True),
+                            (Window(height=0.02, rule="centre"), False)):
+        a = analyze_plain(st, window=window, include_flagged=flagged, **geo)
+        b = analyze_tables_plain({n: whole[n] for n in USED}, dict(st.attrs), window=window,
+                                 include_flagged=flagged, **geo)
+        assert int(a["collisions_in_window"].values) > 0
+        assert set(a) == set(b)
+        for v in a:
+            np.testing.assert_array_equal(a[v].values, b[v].values, err_msg=v)
+        assert {k: v for k, v in a.attrs.items() if k != "created"} == \
+            {k: v for k, v in b.attrs.items() if k != "created"}
