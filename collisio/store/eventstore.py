@@ -33,7 +33,7 @@ from typing import Any
 import numpy as np
 
 from collisio.errors import StoreError
-from collisio.events.schema import FLOW_KINDS, FLOW_SOURCES, TABLES
+from collisio.schema import FLOW_KINDS, FLOW_SOURCES, TABLES
 
 __all__ = ["MANIFEST", "STORE_VERSION", "EventStore"]
 
@@ -369,7 +369,7 @@ class EventStore:
         Parameters
         ----------
         *names : str
-            Table names (of :data:`collisio.events.schema.TABLES`).
+            Table names (of :data:`collisio.schema.TABLES`).
         cache : path-like, optional
             A consolidated copy of these tables (``.npz``, outside the store
             folder, e.g. ``OUT/tables.npz``), keyed on :meth:`fingerprint`.  It
