@@ -80,6 +80,14 @@ class ExtractionProgress:
 
     def __exit__(self, *exc: object) -> None:
         if self._bar is not None:
+            if exc[0] is None and not self.total_frames and self.frames:
+                # a first pass does not count the frames beforehand (that would read the
+                # input twice): at its end every byte was read, the total is what was done
+                self.total_frames = self.frames
+                self.bytes = self.total_bytes
+                self._bar.total = self.frames
+                self._bar.set_postfix_str(f"{self.mb_per_s:.1f} MB/s", refresh=False)
+                self._bar.refresh()
             self._bar.close()
             self._bar = None
 
@@ -101,7 +109,8 @@ class ExtractionProgress:
             nbytes = int(round(self.total_bytes * frames / self.total_frames))
         self.bytes += int(nbytes or 0)
         if self._bar is not None:
-            self._bar.set_postfix_str(f"{self.mb_per_s:.1f} MB/s", refresh=False)
+            if self.total_frames:  # else the bytes read are not known until the end
+                self._bar.set_postfix_str(f"{self.mb_per_s:.1f} MB/s", refresh=False)
             self._bar.update(frames)
 
     def __call__(self, frames_done: int, frames_total: int | None = None) -> None:

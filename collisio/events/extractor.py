@@ -195,6 +195,8 @@ class EventExtractor:
         self._buf: dict[str, list[dict[str, np.ndarray]]] = {t: [] for t in TABLES}
         self._frame_rows: list[tuple] = []  # the frames table, one tuple per frame
         self.buffered_frames = 0
+        #: bytes of the event rows buffered since the last flush (frames table aside)
+        self.buffered_bytes = 0
 
     def _emit(self, table: str, **cols: Any) -> None:
         n = None
@@ -209,6 +211,7 @@ class EventExtractor:
             if out[col].ndim == 0:
                 out[col] = np.full(n, out[col], dtype=out[col].dtype)
         self._buf[table].append(out)
+        self.buffered_bytes += sum(a.nbytes for a in out.values())
 
     def flush(self) -> dict[str, dict[str, np.ndarray]]:
         """Return the tables of the frames processed since the last flush, and clear them."""

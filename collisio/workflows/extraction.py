@@ -25,6 +25,7 @@ import queue
 import threading
 import warnings
 from collections.abc import Callable, Iterable, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -41,11 +42,13 @@ from collisio.events.precision import (
     resolve_correction,
 )
 
-__all__ = ["DEFAULT_SEGMENT_FRAMES", "HEAD_BYTES", "extract", "fingerprint", "run",
-           "stat_fingerprint"]
+__all__ = ["DEFAULT_SEGMENT_BYTES", "DEFAULT_SEGMENT_FRAMES", "HEAD_BYTES", "extract",
+           "fingerprint", "run", "stat_fingerprint"]
 
 #: Frames per committed segment (also the resume granularity after a crash).
 DEFAULT_SEGMENT_FRAMES = 500
+#: Bytes of buffered event rows that also close a segment (memory flat in frames).
+DEFAULT_SEGMENT_BYTES = 32 * 2**20
 
 
 def extract(
@@ -67,6 +70,7 @@ def extract(
     inputs: list[dict[str, Any]] | None = None,
     progress: Callable[[int, int | None], None] | None = None,
     prefetch: int | None = None,
+    segment_bytes: int = DEFAULT_SEGMENT_BYTES,
 ) -> dict[str, Any]:
     """Extract the event tables of a frame stream into a store.
 
@@ -100,13 +104,22 @@ def extract(
         Store all particle states every this many frames (0: never).
     dump_interval : int, optional
         Steps between frames (default: sidecar, then ``frames.step_interval``,
-        then the first step difference).
+        then the first step difference).  A trajectory's ``step_interval`` (the
+        most common step difference) is not asked for before the pass, which
+        would read the whole input once more: the pass starts with the first
+        step difference and, when the most common one of the steps it saw
+        differs, the store is rebuilt with that (a second pass, never for a
+        regular dump).
     radius : float, optional
         Radius for dumps without radius/diameter, m (default: material diameter / 2).
     clog_energy : float
         Clog threshold on the kinetic energy of the dumped particles, J.
     segment_frames : int
         Frames per committed segment.
+    segment_bytes : int
+        A segment is also committed once its buffered event rows reach this
+        many bytes, so that the memory of the extraction does not grow with
+        the frames per segment (the tables are the same however they are cut).
     inputs : list of dict, optional
         Input files (``path``, ``size``) recorded in the attrs.
     progress : callable, optional
@@ -135,14 +148,32 @@ def extract(
 
     if segment_frames < 1:
         raise ParameterError(f"segment_frames must be >= 1, got {segment_frames}")
+    if segment_bytes < 1:
+        raise ParameterError(f"segment_bytes must be >= 1, got {segment_bytes}")
     own = not isinstance(store, EventStore)
     st = EventStore.open(store, "a") if own else store
+    opts = dict(dt=dt, geometry=geometry, material=material, sidecar=sidecar,
+                correction=correction, precision=precision, width=width,
+                sample_every=sample_every, radius=radius, clog_energy=clog_energy,
+                segment_frames=segment_frames, inputs=inputs, progress=progress,
+                prefetch=prefetch, segment_bytes=int(segment_bytes))
     try:
-        return _extract(frames, st, dt=dt, geometry=geometry, material=material,
-                        sidecar=sidecar, correction=correction, precision=precision,
-                        width=width, sample_every=sample_every, dump_interval=dump_interval,
-                        radius=radius, clog_energy=clog_energy, segment_frames=segment_frames,
-                        inputs=inputs, progress=progress, prefetch=prefetch)
+        # the warnings of a pass that may be redone with another interval wait for its end
+        caught: list[warnings.WarningMessage] | None = None
+        res: Any = None
+        try:
+            with warnings.catch_warnings(record=True) as caught:
+                warnings.simplefilter("always")
+                res = _extract(frames, st, dump_interval=dump_interval, **opts)
+        finally:
+            if not isinstance(res, _Redo):  # also when it raised
+                for w in caught or ():
+                    warnings.warn_explicit(w.message, w.category, w.filename, w.lineno,
+                                           source=w.source)
+        if not isinstance(res, _Redo):
+            return res
+        st.clear()  # gaps were flagged against the first step difference, not the mode
+        return _extract(frames, st, dump_interval=res.interval, **opts)
     finally:
         if own:
             st.close()
@@ -150,7 +181,7 @@ def extract(
 
 def _extract(frames, st, *, dt, geometry, material, sidecar, correction, precision, width,
              sample_every, dump_interval, radius, clog_energy, segment_frames, inputs,
-             progress, prefetch) -> dict[str, Any]:
+             progress, prefetch, segment_bytes) -> dict[str, Any]:
     from collisio.events.extractor import EventExtractor, ExtractorConfig  # numba: on use
 
     sc = sidecar or {}
@@ -192,8 +223,14 @@ def _extract(frames, st, *, dt, geometry, material, sidecar, correction, precisi
 
     if dump_interval is None:
         dump_interval = (sc.get("dumps", {}).get("trajectory", {}) or {}).get("interval")
+    # A trajectory's step_interval needs every step before the pass (a full read of the
+    # input): start from the first difference and check it against the steps seen.
+    check_interval = False
     if dump_interval is None and state is None:
-        dump_interval = getattr(frames, "step_interval", None)
+        if hasattr(type(frames), "step_interval"):
+            check_interval = True
+        else:
+            dump_interval = getattr(frames, "step_interval", None)
         if dump_interval is None and len(head) == 2 and head[1].step > head[0].step:
             dump_interval = int(head[1].step) - int(head[0].step)
     if dump_interval is None and state is not None:
@@ -202,6 +239,8 @@ def _extract(frames, st, *, dt, geometry, material, sidecar, correction, precisi
         dump_interval = 1
     dump_interval = int(dump_interval)
 
+    if precision is None and state is None and head and hasattr(type(frames), "precision"):
+        precision = head[0].precision  # the trajectory's: its first frame's (parsed already)
     if precision is None:
         precision = getattr(frames, "precision", None)
     if precision is None and head:
@@ -250,29 +289,59 @@ def _extract(frames, st, *, dt, geometry, material, sidecar, correction, precisi
 
     ex = (EventExtractor(config) if state is None
           else EventExtractor.from_state(config, state))
-    total = len(frames) - skipped if hasattr(frames, "__len__") else None
+    # The frame count of a trajectory is known without a read of its own only once its
+    # index is built (resuming asked for its steps); else the total is left unknown.
+    known = state is not None or not hasattr(type(frames), "step_interval")
+    total = len(frames) - skipped if known and hasattr(frames, "__len__") else None
     n_before = ex.n_frames
     if prefetch is None:
         prefetch = 4 if len(os.sched_getaffinity(0)) > 1 else 0
     ahead = _prefetched(it, prefetch) if prefetch > 0 else it
+    steps: list[int] | None = [] if check_interval else None
     try:
-        _loop(itertools.chain(head, ahead), ex, st, segment_frames, progress, total)
+        _loop(itertools.chain(head, ahead), ex, st, segment_frames, segment_bytes, progress,
+              total, steps)
     finally:
         close = getattr(ahead, "close", None)
         if close is not None:
             close()
+    if steps is not None:
+        mode = _most_common_difference(steps)
+        if mode is not None and mode != dump_interval:
+            # the most common difference always changes a flag (of the first difference or
+            # of the mode): the caller starts again with it (only for such irregular dumps)
+            return _Redo(mode)
     return {"frames": ex.n_frames - n_before, "skipped": skipped, "attrs": st.attrs}
 
 
-def _loop(stream, ex, st, segment_frames, progress, total) -> None:
+@dataclass(frozen=True)
+class _Redo:
+    """The pass flagged gaps against another interval than the trajectory's (steps)."""
+
+    interval: int
+
+
+def _most_common_difference(steps: list[int]) -> int | None:
+    """The most common step difference (the smallest of equally common ones), as
+    :attr:`collisio.readers.DumpTrajectory.step_interval` defines it; None for < 2 steps."""
+    d = np.diff(np.asarray(steps, dtype=np.int64))
+    if d.size == 0:
+        return None
+    vals, counts = np.unique(d, return_counts=True)
+    return int(vals[np.argmax(counts)])
+
+
+def _loop(stream, ex, st, segment_frames, segment_bytes, progress, total, steps) -> None:
     done = 0
     seg_first: int | None = None
     for frame in stream:
         if seg_first is None:
             seg_first = int(frame.step)
         ex.process(frame)
+        if steps is not None:
+            steps.append(ex.last_step)
         done += 1
-        if ex.n_frames % segment_frames == 0:
+        if ex.n_frames % segment_frames == 0 or ex.buffered_bytes >= segment_bytes:
             n = ex.buffered_frames
             st.commit(ex.flush(), ex.state(), first_step=seg_first, last_step=ex.last_step,
                       n_frames=n)

@@ -44,7 +44,8 @@ def test_grown_dump_resumes_and_equals_from_scratch(tmp_path, frames):
     calls = []
     opts = {"sidecar": D6_FLOW_SIDECAR, "segment_frames": 16, "sample_every": 10}
     r1 = run([dump], tmp_path / "s", progress=lambda d, t: calls.append((d, t)), **opts)
-    assert r1["frames"] == 50 and calls[-1] == (50, 50) and len(calls) == 50
+    # a first pass does not count the frames beforehand (that would read the dump twice)
+    assert r1["frames"] == 50 and calls[-1] == (50, None) and len(calls) == 50
     _write(dump, frames)  # the dump grew: same head, more frames
     r2 = run([dump], tmp_path / "s", **opts)
     assert (r2["frames"], r2["skipped"]) == (N - 50, 50)
@@ -92,3 +93,34 @@ def test_second_writer_refused_through_run(tmp_path, frames):
     with EventStore.open(tmp_path / "s", "a"):
         with pytest.raises(StoreError, match="being written by another process"):
             run([dump], tmp_path / "s", sidecar=D6_FLOW_SIDECAR)
+
+
+@pytest.mark.parametrize("shift", [0, 3])
+def test_interval_from_the_pass_equals_the_trajectorys_step_interval(tmp_path, frames, shift):
+    """Without a sidecar interval the pass starts from the first step difference and
+    checks it against the most common one of the steps it saw (a second pass when
+    they differ): the store equals one made with ``dump_interval=step_interval``."""
+    import dataclasses
+
+    from collisio.readers import open_dump
+
+    sub = list(frames[:40])
+    sub[0] = dataclasses.replace(sub[0], step=sub[0].step - shift * (sub[1].step - sub[0].step))
+    sub = sub[:20] + sub[22:]  # and a gap in the middle
+    dump = tmp_path / "traj.dump"
+    _write(dump, sub)
+    traj = open_dump(dump)
+    interval = traj.step_interval
+    assert (int(sub[1].step - sub[0].step) != interval) == bool(shift)
+    import json
+
+    side = json.loads(D6_FLOW_SIDECAR.read_text())
+    side["dumps"]["trajectory"].pop("interval", None)
+    opts = {"sidecar": side, "segment_frames": 16, "sample_every": 10}
+    run([dump], tmp_path / "a", **opts)
+    run([dump], tmp_path / "b", dump_interval=interval, **opts)
+    a, b = _tables(tmp_path / "a"), _tables(tmp_path / "b")
+    for t in TABLES:
+        pd.testing.assert_frame_equal(a[t], b[t], check_exact=True, obj=t)
+    assert a["frames"]["gap"].sum() == (2 if shift else 1)  # the first difference, the cut
+    assert EventStore.open(tmp_path / "a").attrs == EventStore.open(tmp_path / "b").attrs
