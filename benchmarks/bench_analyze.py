@@ -62,8 +62,10 @@ def _exe() -> str:
     return str(Path(sys.executable).with_name("collisio"))
 
 
-def run_process(cmd: Sequence[str]) -> tuple[float, float]:
-    """Run `cmd` to completion; return (wall seconds, peak RSS in MiB) of that process."""
+def run_process(cmd: Sequence[str]) -> tuple[float, float, float]:
+    """Run `cmd` to completion; return (wall seconds, peak RSS in MiB, CPU seconds) of
+    that process (CPU: user + system, from ``wait4``; steadier than the wall time when
+    other processes share the cores)."""
     t0 = time.perf_counter()
     proc = subprocess.Popen(list(cmd), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     _, status, usage = os.wait4(proc.pid, 0)
@@ -72,11 +74,12 @@ def run_process(cmd: Sequence[str]) -> tuple[float, float]:
     proc.returncode = os.waitstatus_to_exitcode(status)
     if proc.returncode != 0:
         raise SystemExit(f"bench_analyze: {' '.join(cmd)} failed ({proc.returncode}):\n{err}")
-    return wall, usage.ru_maxrss / 1024.0
+    return wall, usage.ru_maxrss / 1024.0, usage.ru_utime + usage.ru_stime
 
 
-def best(cmd: Sequence[str], repeat: int, fresh: Path | None = None) -> tuple[float, float]:
-    """Best wall time (and the peak RSS of that run) of `repeat` runs of `cmd`.
+def best(cmd: Sequence[str], repeat: int, fresh: Path | None = None
+         ) -> tuple[float, float, float]:
+    """Best wall time (and the peak RSS and CPU seconds of that run) of `repeat` runs.
 
     `fresh` is removed before each run, so that ``analyze`` starts from scratch.
     """
@@ -159,17 +162,25 @@ def make_region(flow_steps: int, record_steps: int) -> Path:
     return dump
 
 
+def _size(path: Path) -> int:
+    """Bytes of a file, or of the files under a folder (0 when missing)."""
+    if path.is_file():
+        return path.stat().st_size
+    return sum(f.stat().st_size for f in path.rglob("*") if f.is_file()) if path.is_dir() else 0
+
+
 def load_average() -> str:
     """The machine's 1/5/15-minute load averages, for the record."""
     return " ".join(f"{x:.2f}" for x in os.getloadavg())
 
 
-def ratio_line(name: str, a: tuple[float, float], b: tuple[float, float], what: str,
+def ratio_line(name: str, a: tuple[float, ...], b: tuple[float, ...], what: str,
                target: str) -> None:
-    """Print one side-by-side row: times, ratio a/b, peak RSS of each, the target."""
+    """Print one side-by-side row: times, ratio a/b, CPU seconds and peak RSS of each, the
+    target."""
     print(f"{name:10s} {a[0]:8.2f} s {b[0]:8.2f} s  ratio {a[0] / b[0]:5.2f}  "
-          f"RSS {a[1]:6.0f} / {b[1]:6.0f} MiB  ({what}; target {target})  load {load_average()}",
-          flush=True)
+          f"CPU {a[2]:6.2f} / {b[2]:6.2f} s  RSS {a[1]:6.0f} / {b[1]:6.0f} MiB  "
+          f"({what}; target {target})  load {load_average()}", flush=True)
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -200,9 +211,13 @@ def main(argv: list[str] | None = None) -> None:
             a = best(analyze_cmd([ns.big], out, BIG_FLAGS), ns.repeat, out)
             b = best(ovito_cmd([ns.big]), ns.repeat)
             ratio_line("big", a, b, "analyze / OVITO read, 10k x 200 %g", "<= 1.0")
+            print(f"{'disk':10s} event store {_size(out / 'events') / 1e6:.0f} MB, "
+                  f"tables.npz {_size(out / 'tables.npz') / 1e6:.1f} MB (a cache: no second "
+                  "copy of the store)", flush=True)
             one = best(analyze_cmd([ns.big], out, BIG_FLAGS, pin="0"), ns.repeat, out)
             print(f"{'cores':10s} {one[0]:8.2f} s {a[0]:8.2f} s  speed-up 2 cores / 1 core "
-                  f"{one[0] / a[0]:5.2f}  (target >= 1.7)", flush=True)
+                  f"{one[0] / a[0]:5.2f}  CPU {one[2]:6.2f} / {a[2]:6.2f} s  (target >= 1.7)  "
+                  f"load {load_average()}", flush=True)
         else:
             print(f"big: {ns.big} is missing (python benchmarks/make_dumps.py); rows 1, 5 skipped")
         a = best(analyze_cmd([region], out, side), ns.repeat, out)
@@ -224,9 +239,11 @@ def main(argv: list[str] | None = None) -> None:
             long_ = best(analyze_cmd([ns.big_long], out, BIG_FLAGS), 1, out)
             extra_mb = (ns.big_long.stat().st_size - ns.big.stat().st_size) / 1e6
             rate = extra_mb / max(long_[0] - short[0], 1e-9)
+            cpu_rate = extra_mb / max(long_[2] - short[2], 1e-9)
             print(f"{'growth':10s} {long_[0]:8.2f} s {short[0]:8.2f} s  marginal "
-                  f"{rate:6.0f} MB/s (target >= 300)  peak RSS 1000/200 frames "
-                  f"{long_[1] / short[1]:4.2f} (target <= 1.1)  load {load_average()}")
+                  f"{rate:6.0f} MB/s (target >= 300; per CPU second {cpu_rate:6.0f} MB/s)  "
+                  f"peak RSS 1000/200 frames {long_[1] / short[1]:4.2f} ({long_[1]:.0f} / "
+                  f"{short[1]:.0f} MiB; target <= 1.1)  load {load_average()}", flush=True)
     finally:
         shutil.rmtree(work, ignore_errors=True)
 

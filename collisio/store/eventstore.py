@@ -475,7 +475,10 @@ class EventStore:
 
     def _write_manifest(self, manifest: dict[str, Any]) -> None:
         _atomic_write_bytes(self.path / MANIFEST,
-                            (json.dumps(manifest, indent=1, sort_keys=True) + "\n").encode())
+                            # compact: the C encoder (indent= takes the pure-Python one, 0.1 s
+                            # a commit for a store of 1500 one-frame input files)
+                            (json.dumps(manifest, sort_keys=True, separators=(",", ":"))
+                             + "\n").encode())
         self._manifest = manifest
 
     def commit(self, tables: dict[str, dict[str, np.ndarray]], checkpoint: dict[str, Any],
