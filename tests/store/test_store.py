@@ -284,8 +284,8 @@ def test_segments_concatenate_to_the_tables_and_project_alike(reference):
     tables); the projection reduced segment by segment equals the whole-table one,
     bit for bit, for both window rules and with flagged events counted or not."""
     from collisio.observables import Window, analyze_plain
-    from collisio.observables.dataset import TABLES as USED
     from collisio.observables.dataset import analyze_tables_plain
+    from collisio.schema import TABLE_NAMES as USED
 
     st = EventStore.open(reference)
     assert len(st.segments) == N_FRAMES // OPTS["segment_frames"]
