@@ -181,7 +181,8 @@ def select_collisions_by_segment(
     has_end = False
     for begin, end in segments:
         if first_begin is None:
-            first_begin = begin
+            first_begin = begin.iloc[:0].copy()  # the columns and dtypes (a copy: a view
+            # would keep the whole segment alive)
         part = select_collisions(begin, box, intervals, include_flagged=include_flagged,
                                  samples=samples) if len(begin) else None
         if part is not None:
@@ -194,17 +195,18 @@ def select_collisions_by_segment(
                 keys = _pair_key(part.events["i"].to_numpy(np.int64),
                                  part.events["j"].to_numpy(np.int64))
                 counted_keys = np.union1d(counted_keys, keys)
-        if end is None:
-            continue
-        has_end = True
-        if first_end is None:
-            first_end = end
-        if len(end) and counted_keys.size:
-            _require(end, "contact_end", ("i", "j", "begin_step", "duration"))
-            keys = _pair_key(end["i"].to_numpy(np.int64), end["j"].to_numpy(np.int64))
-            hit = np.isin(keys, counted_keys, assume_unique=False)
-            if hit.any():
-                ends.append(end[hit])
+        part = None
+        if end is not None:
+            has_end = True
+            if first_end is None:
+                first_end = end.iloc[:0].copy()
+            if len(end) and counted_keys.size:
+                _require(end, "contact_end", ("i", "j", "begin_step", "duration"))
+                keys = _pair_key(end["i"].to_numpy(np.int64), end["j"].to_numpy(np.int64))
+                hit = np.isin(keys, counted_keys, assume_unique=False)
+                if hit.any():
+                    ends.append(end[hit])
+        del begin, end  # one segment in memory: not this one while the next is read
     if kept:
         events = pd.concat(kept, ignore_index=True)
         events = events.sort_values(["step", "i", "j"], kind="stable").reset_index(drop=True)

@@ -358,7 +358,10 @@ def analyze_plain(
             n = 0
             for seg in store.iter_segments(*COLUMNS_USED, columns=COLUMNS_USED):
                 n += 1
-                yield seg["contact_begin"], seg["contact_end"]
+                pair = seg.pop("contact_begin"), seg.pop("contact_end")
+                del seg
+                yield pair
+                del pair
             if not n:  # an empty store: its empty tables, typed
                 seg = store.tables(*COLUMNS_USED, columns=COLUMNS_USED)
                 yield seg["contact_begin"], seg["contact_end"]

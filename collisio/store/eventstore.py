@@ -242,10 +242,12 @@ class EventStore:
                             v = g.variables[c]
                             v.set_auto_mask(False)
                             cols[c] = np.asarray(v[:])
+                        del cols
             except (OSError, KeyError) as exc:
                 raise StoreError(f"{f}: segment listed in the manifest is missing or corrupt "
                                  f"({exc}); delete the store and analyze again") from None
             yield out
+            del out  # nothing of this segment stays referenced while the next is read
 
     def _read_segments(self, selection: dict[str, tuple[str, ...]]
                        ) -> dict[str, dict[str, np.ndarray]]:
@@ -285,9 +287,12 @@ class EventStore:
         selection = self._selection(names, columns)
         dtypes = {name: {c: dt for c, dt, *_ in TABLES[name]} for name in selection}
         for seg in self._segment_columns(selection):
-            yield {name: self._frame(name, seg.get(name) or {
+            out = {name: self._frame(name, seg.pop(name, None) or {
                 c: np.empty(0, dtype=dtypes[name][c]) for c in cols})
                 for name, cols in selection.items()}
+            del seg  # the arrays now live in the frames only
+            yield out
+            del out
 
     def fingerprint(self) -> str:
         """What the committed tables depend on, as a JSON string.
