@@ -43,7 +43,7 @@ from collisio.events.precision import (
 )
 
 __all__ = ["DEFAULT_SEGMENT_BYTES", "DEFAULT_SEGMENT_FRAMES", "HEAD_BYTES", "extract",
-           "fingerprint", "run", "stat_fingerprint"]
+           "fingerprint", "resolved_paths", "run", "stat_fingerprint"]
 
 #: Frames per committed segment (also the resume granularity after a crash).
 DEFAULT_SEGMENT_FRAMES = 500
@@ -403,6 +403,28 @@ def _prefetched(iterable: Iterable[Any], depth: int):
 HEAD_BYTES = 65536
 
 
+def resolved_paths(paths: Sequence[str | os.PathLike[str]]) -> list[str]:
+    """``str(Path(p).resolve())`` of each path, resolving each folder once.
+
+    A file that is not a symbolic link resolves to its resolved folder and its
+    name, so a run of 1500 one-frame files costs one ``lstat`` each instead of
+    one per path component (0.2 s a call under load).
+    """
+    folders: dict[str, str] = {}
+    out = []
+    for p in paths:
+        a = os.path.abspath(os.fspath(p))
+        if ".." in Path(os.fspath(p)).parts or os.path.islink(a):
+            out.append(str(Path(p).resolve()))  # what a lexical join could get wrong
+            continue
+        folder, name = os.path.split(a)
+        real = folders.get(folder)
+        if real is None:
+            real = folders[folder] = str(Path(folder).resolve())
+        out.append(os.path.join(real, name))
+    return out
+
+
 def _head_hash(path: str | os.PathLike[str], nbytes: int) -> str:
     with open(path, "rb") as fh:
         return hashlib.sha256(fh.read(nbytes)).hexdigest()
@@ -414,8 +436,8 @@ def fingerprint(paths: Sequence[str | os.PathLike[str]]) -> list[dict[str, Any]]
     ``head_sha256`` hashes the first ``head_bytes = min(size, HEAD_BYTES)`` bytes.
     """
     out = []
-    for p in paths:
-        ap = Path(p).resolve()
+    for p in map(Path, resolved_paths(paths)):
+        ap = p
         size = ap.stat().st_size
         nb = min(size, HEAD_BYTES)
         out.append({"path": str(ap), "size": size, "head_bytes": nb,
@@ -513,7 +535,7 @@ def stat_fingerprint(paths: Sequence[str | os.PathLike[str]]) -> list[dict[str, 
     appended, rewritten nor touched since.
     """
     out = []
-    for p in sorted({str(Path(p).resolve()) for p in paths}):
+    for p in sorted(set(resolved_paths(paths))):
         st = os.stat(p)
         out.append({"path": p, "size": st.st_size, "mtime_ns": st.st_mtime_ns})
     return out

@@ -124,3 +124,23 @@ def test_interval_from_the_pass_equals_the_trajectorys_step_interval(tmp_path, f
         pd.testing.assert_frame_equal(a[t], b[t], check_exact=True, obj=t)
     assert a["frames"]["gap"].sum() == (2 if shift else 1)  # the first difference, the cut
     assert EventStore.open(tmp_path / "a").attrs == EventStore.open(tmp_path / "b").attrs
+
+
+def test_resolved_paths_are_pathlib_resolve(tmp_path, monkeypatch):
+    """Folders resolved once: the same paths as ``Path.resolve`` through folder and file
+    links, ``..``, relative and missing paths."""
+    import os
+    from pathlib import Path
+
+    from collisio.workflows.extraction import resolved_paths
+
+    (tmp_path / "real").mkdir()
+    (tmp_path / "real" / "a.dump").write_text("x")
+    os.symlink(tmp_path / "real", tmp_path / "lnk")
+    os.symlink(tmp_path / "real" / "a.dump", tmp_path / "real" / "b.dump")
+    monkeypatch.chdir(tmp_path / "lnk")
+    cases = ["a.dump", "b.dump", "./a.dump", "../lnk/a.dump", str(tmp_path / "lnk" / "a.dump"),
+             "missing.dump", tmp_path / "lnk" / "b.dump"]
+    assert resolved_paths(cases) == [str(Path(c).resolve()) for c in cases]
+    assert set(resolved_paths(cases)) == {str(tmp_path.resolve() / "real" / n)
+                                          for n in ("a.dump", "missing.dump")}
