@@ -7,9 +7,10 @@ task of ``collisio sweep`` and each case of ``collisio campaign``.  An output fo
   processes no frame again, so another window or binning only replays events);
 - ``OUT/observables.nc``: the observables dataset (netCDF4, plain xarray opens it);
 - ``OUT/summary.json``: the ``--json`` summary, the settings and the inputs;
-- ``OUT/tables.npz`` and ``OUT/wall_forces.npz``: read caches (the store's tables
-  in one file, the wall-force table), keyed on what they were made from and
-  rebuilt when stale; deleting them changes nothing but the time of a re-run.
+- ``OUT/tables.npz`` and ``OUT/wall_forces.npz``: read caches (the store's small
+  tables in one file, not the contact tables, which the projection streams from the
+  segments; the wall-force table), keyed on what they were made from and rebuilt
+  when stale; deleting them changes nothing but the time of a re-run.
 
 ``summary.json`` is written last: its presence with the same settings and
 inputs marks the run as done (the sweep's resume test).  It also records what
@@ -52,7 +53,7 @@ DATASET_NAME = "observables.nc"
 SUMMARY_NAME = "summary.json"
 #: Cache of the wall-force table read from the sidecar's wall dumps (Janssen profile).
 WALLS_NAME = "wall_forces.npz"
-#: Consolidated copy of the event store's tables (one file instead of every segment).
+#: Consolidated copy of the event store's small tables (frames, exit, flow, samples).
 TABLES_CACHE_NAME = "tables.npz"
 
 
