@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import json
 import os
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import asdict
 from datetime import UTC, datetime
 from typing import TYPE_CHECKING, Any
@@ -20,6 +21,7 @@ import pandas as pd
 
 from collisio.errors import CollisioError, ParameterError
 from collisio.observables.binning import DEFAULT_LOG_EDGES, DEFAULT_U_EDGES
+from collisio.observables.collisions import select_collisions_by_segment
 from collisio.observables.families import (
     collision_family,
     derived_family,
@@ -169,6 +171,8 @@ def analyze_tables_plain(
     dt: float | None = None,
     friction: float | None = None,
     gravity: float | None = None,
+    contact_segments: Callable[[], Iterable[tuple[pd.DataFrame, pd.DataFrame | None]]]
+    | None = None,
 ) -> PlainDataset:
     """:func:`analyze_tables` as plain arrays: the same variables, before xarray.
 
@@ -176,6 +180,13 @@ def analyze_tables_plain(
     :class:`~collisio.observables.plain.PlainDataset` whose ``to_xarray()`` is
     what :func:`analyze_tables` returns, and whose ``to_netcdf(path)`` writes the
     same file without importing xarray (a fast ``collisio analyze`` re-run).
+
+    ``contact_segments``, when given, replaces ``tables["contact_begin"]`` and
+    ``tables["contact_end"]``: called once, it yields their rows segment by
+    segment (``(begin, end)`` pairs, in store order), reduced as they come
+    (:func:`~collisio.observables.collisions.select_collisions_by_segment`), so
+    that the memory does not grow with the number of events.  The values are
+    the same as with the whole tables.
     """
     from collisio import __version__
 
@@ -211,12 +222,20 @@ def analyze_tables_plain(
     duration_edges = (
         DEFAULT_LOG_EDGES if duration_edges is None else np.asarray(duration_edges, np.float64)
     )
+    streamed = ("contact_begin", "contact_end") if contact_segments is not None else ()
     for name in TABLE_NAMES:
-        if name not in tables or tables[name] is None:
+        if name not in streamed and (name not in tables or tables[name] is None):
             warnings.append(f"table {name!r} missing: its observables are NaN")
 
     rec_f, rec = record_family(tables, attrs, geo, warnings)
-    coll_f = collision_family(tables, attrs, box, rec, geo, include_flagged, warnings)
+    selection = None
+    if contact_segments is not None:
+        selection, ends = select_collisions_by_segment(
+            contact_segments(), box, rec.intervals, include_flagged=include_flagged,
+            samples=tables.get("samples"))
+        tables = {**tables, "contact_end": ends}  # only the ends of counted pairs
+    coll_f = collision_family(tables, attrs, box, rec, geo, include_flagged, warnings,
+                              selection=selection)
     exit_f = exit_family(tables, rec, geo, band, exit_bins, warnings)
     samp_f = sample_family(tables, box, rec, geo, band, u_edges, warnings)
     lag_f = lag_family(tables, coll_f, rec, geo, lag_edges, duration_edges, warnings)
@@ -311,20 +330,41 @@ def analyze_plain(
         :func:`collisio.observables.wall_forces_from_frames` of the run's
         ``walls.dump``; the event store itself holds no wall data.
     tables_cache : path-like, optional
-        Consolidated copy of the store's tables (``.npz``), read instead of the
-        segments while the store is unchanged (see
-        :meth:`collisio.store.EventStore.tables`); only for an ``EventStore``.
+        Consolidated copy of the store's small tables (``.npz``: every table but
+        the two contact tables), read instead of the segments while the store
+        is unchanged (see :meth:`collisio.store.EventStore.tables`); only for an
+        ``EventStore``.
     **kwargs
         Passed to :func:`analyze_tables`.
 
     Returns
     -------
     PlainDataset
+
+    Notes
+    -----
+    From an ``EventStore`` the contact tables are read segment by segment
+    (:meth:`~collisio.store.EventStore.iter_segments`) and reduced as they
+    come: the memory is that of one segment and the counted collisions, flat
+    in the number of frames and events.
     """
     tables: dict[str, pd.DataFrame] = {}
-    if hasattr(store, "tables"):  # an EventStore: every segment is opened once
-        # only the columns the observables read of the contact tables (40 % of them)
-        tables = store.tables(*TABLE_NAMES, cache=tables_cache, columns=COLUMNS_USED)
+    segments = None
+    if hasattr(store, "iter_segments"):  # an EventStore
+        small = tuple(t for t in TABLE_NAMES if t not in COLUMNS_USED)
+        tables = store.tables(*small, cache=tables_cache)
+
+        def segments() -> Iterator[tuple[pd.DataFrame, pd.DataFrame | None]]:
+            n = 0
+            for seg in store.iter_segments(*COLUMNS_USED, columns=COLUMNS_USED):
+                n += 1
+                pair = seg.pop("contact_begin"), seg.pop("contact_end")
+                del seg
+                yield pair
+                del pair
+            if not n:  # an empty store: its empty tables, typed
+                seg = store.tables(*COLUMNS_USED, columns=COLUMNS_USED)
+                yield seg["contact_begin"], seg["contact_end"]
     else:  # any object with .table(name) and .attrs
         for name in TABLE_NAMES:
             try:
@@ -333,5 +373,5 @@ def analyze_plain(
                 continue
     if wall_forces is not None:
         tables["wall_forces"] = wall_forces
-    return analyze_tables_plain(tables, dict(store.attrs), **kwargs)
+    return analyze_tables_plain(tables, dict(store.attrs), contact_segments=segments, **kwargs)
 

@@ -28,6 +28,7 @@ from collisio.errors import ParameterError
 from collisio.observables.binning import bin_centres, pdf
 from collisio.observables.blocking import block_average
 from collisio.observables.collisions import (
+    CollisionSelection,
     particle_time_lags,
     select_collisions,
     window_contact_durations,
@@ -232,17 +233,21 @@ def record_family(tables: dict[str, pd.DataFrame], attrs: dict[str, Any], geo: R
 
 def collision_family(tables: dict[str, pd.DataFrame], attrs: dict[str, Any], box: WindowBox,
                      rec: Record, geo: RunGeometry, include_flagged: bool,
-                     warnings: list[str]) -> Family:
+                     warnings: list[str], selection: CollisionSelection | None = None
+                     ) -> Family:
     """Collisions counted in the window (``contact_begin``) and their rate Γ.
 
     ``values``: ``gamma``, ``gamma_err`` (s^-1), ``events`` (the counted rows)
-    and ``steps`` (their steps).
+    and ``steps`` (their steps).  ``selection``: the counted collisions already
+    selected (segment by segment), instead of ``tables["contact_begin"]``.
     """
-    begin = tables.get("contact_begin")
-    begin = _empty_begin() if begin is None else begin
-    sel = select_collisions(
-        begin, box, rec.intervals, include_flagged=include_flagged, samples=tables.get("samples")
-    )
+    if selection is not None:
+        sel = selection
+    else:
+        begin = tables.get("contact_begin")
+        begin = _empty_begin() if begin is None else begin
+        sel = select_collisions(begin, box, rec.intervals, include_flagged=include_flagged,
+                                samples=tables.get("samples"))
     if box.rule == "centre" and int(attrs.get("sample_every") or 1) > 1:
         warnings.append(
             "window rule 'centre' uses centres from samples taken every "
