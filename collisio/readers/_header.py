@@ -46,6 +46,15 @@ class FrameHeader:
         Offset in the frame's bytes of the first data line.
     body_line : int
         0-based line of the first data line within the frame.
+    units : str or None
+        The ``ITEM: UNITS`` value (LAMMPS's ``units`` style, ``dump_modify
+        units yes``), written once before a file's first frame; None elsewhere.
+    time : float or None
+        The ``ITEM: TIME`` value (``dump_modify time yes``): the simulated time
+        of the frame in the dump's time unit.
+    text : tuple of int
+        Columns that hold text (e.g. ``element``, or ``type`` written as type
+        labels): parsed as skipped tokens, never as numbers.
     """
 
     step: int
@@ -57,13 +66,53 @@ class FrameHeader:
     kind: str
     body: int
     body_line: int
+    units: str | None = None
+    time: float | None = None
+    text: tuple[int, ...] = ()
+
+
+#: LAMMPS's ``bigint`` (int64) bounds every step and count.
+MAX_BIGINT = 2**63 - 1
+
+#: Columns that must hold numbers (a letter there is damage, not a text column).
+NUMERIC = frozenset(
+    "id x y z xu yu zu xs ys zs xsu ysu zsu ix iy iz vx vy vz fx fy fz radius diameter "
+    "mass omegax omegay omegaz".split()
+)
+#: Columns LAMMPS always writes as text.
+TEXT = frozenset({"element"})
+
+_LETTER = frozenset(b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz_")
 
 
 def _int(text: bytes, rel: int, what: str) -> int:
     try:
-        return int(text)
+        v = int(text)
     except ValueError:
-        raise HeaderError(rel, f"{what} must be an integer, got {text.strip()[:40]!r}") from None
+        raise HeaderError(rel - 1, f"{what} must be an integer, got {text.strip()[:40]!r}") from None
+    if not 0 <= v <= MAX_BIGINT:
+        raise HeaderError(
+            rel - 1,
+            f"{what} is {v}: LAMMPS writes a number from 0 to 2^63-1 here; the header is "
+            "damaged",
+        )
+    return v
+
+
+def text_columns(columns: tuple[str, ...], first_line: bytes | None) -> tuple[int, ...]:
+    """Indices of the columns that hold text: named ``element``, or (outside
+    :data:`NUMERIC`) a token of the first data line that starts with a letter
+    (not ``nan``/``inf``)."""
+    tokens = first_line.split() if first_line is not None else []
+    out = []
+    for k, name in enumerate(columns):
+        if name in TEXT:
+            out.append(k)
+        elif name not in NUMERIC and k < len(tokens) and tokens[k][0] in _LETTER:
+            low = tokens[k].lower()
+            if not (low.startswith(b"nan") or low.startswith(b"inf")):
+                out.append(k)
+    return tuple(out)
 
 
 def parse_header(data: bytes | memoryview) -> FrameHeader:
@@ -80,6 +129,8 @@ def parse_header(data: bytes | memoryview) -> FrameHeader:
     box = None
     periodic = (False, False, False)
     tilt = None
+    units: str | None = None
+    time: float | None = None
     pieces = bytes(data[:16384]).split(b"\n", _MAX_HEADER_LINES)
     complete = len(pieces) - 1  # the last piece has no newline after it
 
@@ -99,13 +150,33 @@ def parse_header(data: bytes | memoryview) -> FrameHeader:
             raise HeaderError(item_rel, f"expected an 'ITEM:' line, got {text[:60]!r}")
         item = text[5:].strip().decode("ascii", "replace")
         if item == "TIMESTEP":
+            if step is not None:
+                raise HeaderError(item_rel, "a second ITEM: TIMESTEP before ITEM: ATOMS")
             step = _int(line(), rel, "the TIMESTEP")
+        elif item == "UNITS":
+            units = line().strip().decode("ascii", "replace")[:40]
+        elif item == "TIME":
+            r0 = rel
+            v = line().strip()
+            try:
+                time = float(v)
+            except ValueError:
+                raise HeaderError(r0, f"ITEM: TIME must be a number, got {v[:40]!r}") from None
+            if not np.isfinite(time):
+                raise HeaderError(r0, "ITEM: TIME is NaN or inf")
         elif item in ("NUMBER OF ATOMS", "NUMBER OF ENTRIES"):
             count = _int(line(), rel, item)
             if count < 0:
                 raise HeaderError(rel - 1, f"{item} is negative ({count})")
         elif item.startswith("BOX BOUNDS"):
             words = item.split()[2:]
+            if words[:2] == ["abc", "origin"]:
+                raise HeaderError(
+                    item_rel,
+                    "a general triclinic box (ITEM: BOX BOUNDS abc origin) is not supported; "
+                    "write the dump without 'dump_modify triclinic/general yes' (LAMMPS then "
+                    "writes the restricted triclinic box, which collisio reads)",
+                )
             triclinic = words[:3] == ["xy", "xz", "yz"]
             flags = words[3:] if triclinic else words
             if flags:
@@ -135,8 +206,17 @@ def parse_header(data: bytes | memoryview) -> FrameHeader:
                 box[2] = b[2, :2]
             else:
                 box = b
-            if not np.all(np.isfinite(box)):
-                raise HeaderError(rel - 3, "BOX BOUNDS contain NaN or inf")
+            if not np.all(np.isfinite(box)) or not np.all(np.isfinite(box[:, 1] - box[:, 0])):
+                raise HeaderError(rel - 3, "BOX BOUNDS contain NaN or inf (or overflow)")
+            if tilt is not None and not np.all(np.isfinite(tilt)):
+                raise HeaderError(rel - 3, "the box's tilt factors are NaN or inf")
+            if np.any(box[:, 1] < box[:, 0]):
+                k = int(np.flatnonzero(box[:, 1] < box[:, 0])[0])
+                raise HeaderError(
+                    rel - 3 + k,
+                    f"BOX BOUNDS: the upper bound {box[k, 1]:g} is below the lower bound "
+                    f"{box[k, 0]:g}; the header is damaged",
+                )
         elif item.startswith("ATOMS") or item.startswith("ENTRIES"):
             kind = "ATOMS" if item.startswith("ATOMS") else "ENTRIES"
             columns = tuple(item.split()[1:])
@@ -149,8 +229,16 @@ def parse_header(data: bytes | memoryview) -> FrameHeader:
                 raise HeaderError(item_rel, f"column name(s) {dup} appear twice")
             if box is None:
                 box = np.full((3, 2), np.nan)
-            return FrameHeader(step, count, box, periodic, tilt, columns, kind, pos, rel)
+            first = None
+            if count > 0:
+                if rel >= complete:  # the first data line decides the text columns
+                    raise HeaderError(rel, "the frame's header is cut short (truncated file?)")
+                first = pieces[rel]
+            text = text_columns(columns, first)
+            return FrameHeader(
+                step, count, box, periodic, tilt, columns, kind, pos, rel, units, time, text
+            )
         else:
-            # Optional items of newer LAMMPS (UNITS, TIME) carry one value line.
+            # Other one-value items (none known today): skip the value line.
             line()
     raise HeaderError(0, "no 'ITEM: ATOMS' line in the first 64 lines of the frame")

@@ -18,8 +18,10 @@ from collisio.errors import DumpFormatError
 
 __all__ = [
     "CHUNK",
+    "FRAME_STARTS",
     "MARKER",
     "compression_of",
+    "frame_start",
     "iter_raw_frames",
     "line_of",
     "open_bytes",
@@ -28,6 +30,10 @@ __all__ = [
 
 MARKER = b"ITEM: TIMESTEP"
 _NL_MARKER = b"\n" + MARKER
+#: A frame starts with ITEM: TIMESTEP, or with the ITEM: UNITS (once per file)
+#: and ITEM: TIME (each frame) that LAMMPS writes before it with ``dump_modify
+#: units yes`` / ``time yes``.
+FRAME_STARTS = (MARKER, b"ITEM: TIME\n", b"ITEM: TIME\r\n", b"ITEM: UNITS")
 CHUNK = 1 << 22  # 4 MiB
 
 _MAGIC = {
@@ -174,6 +180,44 @@ def _read_into(f: BinaryIO, n: int) -> bytes:
     return b"".join(parts) if len(parts) != 1 else parts[0]
 
 
+_PRE_ITEMS = (b"ITEM: TIME", b"ITEM: UNITS")
+
+
+def frame_start(buf: bytes | memoryview, at: int, floor: int = 0) -> tuple[int, bool]:
+    """Where the frame whose ``ITEM: TIMESTEP`` line starts at `at` begins.
+
+    LAMMPS writes ``ITEM: UNITS`` (once) and ``ITEM: TIME`` (each frame), each
+    with its value line, *before* ``ITEM: TIMESTEP`` (``dump_modify units yes
+    time yes``); the frame begins at the first of them.
+
+    Parameters
+    ----------
+    buf : bytes
+        Text holding the line at `at`.
+    at : int
+        Offset of an ``ITEM: TIMESTEP`` line.
+    floor : int
+        Offset of a line start in `buf` before which nothing is looked at.
+
+    Returns
+    -------
+    start : int
+        Offset of the frame's first line.
+    certain : bool
+        False when the search reached `floor` (the lines before it are not in `buf`).
+    """
+    while at > floor:
+        lo = max(floor, at - 512)
+        lines = bytes(buf[lo:at]).split(b"\n")  # `at` starts a line: the last piece is b""
+        if len(lines) < 3 or (len(lines) == 3 and lo > floor):
+            return at, lo > floor  # no item line before, or a long one (not an item)
+        item, value = lines[-3], lines[-2]
+        if item.rstrip(b"\r") not in _PRE_ITEMS:
+            return at, True
+        at -= len(item) + len(value) + 2
+    return at, False
+
+
 def iter_raw_frames(
     f: BinaryIO, path: str, *, base: int = 0, chunk: int = CHUNK
 ) -> Iterator[tuple[int, memoryview, bool]]:
@@ -203,9 +247,9 @@ def iter_raw_frames(
     buf = _read_into(f, chunk)
     if not buf:
         return
-    if not buf.startswith(MARKER):
+    if not buf.startswith(FRAME_STARTS):
         lead = buf.lstrip()
-        if not lead.startswith(MARKER):
+        if not lead.startswith(FRAME_STARTS):
             first = buf.split(b"\n", 1)[0][:80].decode("utf-8", "replace")
             raise DumpFormatError(
                 path,
@@ -223,9 +267,12 @@ def iter_raw_frames(
     while True:
         m = buf.find(_NL_MARKER, search)
         if m >= 0:
-            yield base + start, view[start : m + 1], False
-            start = m + 1
+            nxt, _ = frame_start(buf, m + 1, start)
             search = m + 1
+            if nxt <= start:  # the frame's own TIMESTEP, after its ITEM: TIME
+                continue
+            yield base + start, view[start:nxt], False
+            start = nxt
             continue
         if eof:
             if start < len(buf):

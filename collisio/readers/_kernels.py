@@ -197,7 +197,9 @@ def _is_digit(ch):
 
 
 @njit(cache=True, nogil=True)
-def parse_table(buf, start, row0, nrows, ncols, out, maxmant, fb_start, fb_end, fb_flat, nfb0):
+def parse_table(
+    buf, start, row0, nrows, ncols, out, maxmant, fb_start, fb_end, fb_flat, nfb0, text
+):
     """Parse ``nrows`` lines of ``ncols`` whitespace-separated decimal numbers.
 
     Parameters
@@ -229,6 +231,9 @@ def parse_table(buf, start, row0, nrows, ncols, out, maxmant, fb_start, fb_end, 
         `buf` and its flat index into `out`, from entry `nfb0` on.
     nfb0 : int
         Fallback entries already used by earlier calls.
+    text : ndarray, shape (ncols,), uint8
+        1 for a column of text tokens (skipped: any run of non-separator
+        bytes; its entries of `out` are set to 0), 0 for a column of numbers.
 
     Returns
     -------
@@ -267,6 +272,13 @@ def parse_table(buf, start, row0, nrows, ncols, out, maxmant, fb_start, fb_end, 
                 ch = buf[p]
             if ch == 10:
                 return ERR_FEW_COLUMNS, r, p, nfb
+            if text[c]:
+                while not (ch == 32 or ch == 10 or ch == 9 or ch == 13):
+                    p += 1
+                    ch = buf[p]
+                out[k] = 0.0
+                k += nrows
+                continue
             tok = p
             neg = ch == 45
             if neg or ch == 43:

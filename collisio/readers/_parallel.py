@@ -25,7 +25,14 @@ from collections.abc import Callable, Iterator
 from concurrent.futures import ThreadPoolExecutor
 from typing import BinaryIO
 
-from collisio.readers._io import CHUNK, MARKER, _read_into, compression_of, open_bytes
+from collisio.readers._io import (
+    CHUNK,
+    MARKER,
+    _read_into,
+    compression_of,
+    frame_start,
+    open_bytes,
+)
 from collisio.readers._stream import Parsed, stream_parsed
 
 __all__ = ["RANGE_BYTES", "frame_ranges", "parallel_items"]
@@ -48,7 +55,11 @@ def _next_frame_start(f: BinaryIO, pos: int, size: int) -> int:
         data = tail + block
         k = data.find(_NL_MARKER)
         if k >= 0:
-            return base - len(tail) + k + 1
+            at = base - len(tail) + k + 1
+            lo = max(0, at - 1024)  # back over the ITEM: TIME/UNITS written before it
+            f.seek(lo)
+            start, certain = frame_start(f.read(at - lo), at - lo, 0)
+            return lo + start if certain or lo == 0 else at
         tail = data[-(len(_NL_MARKER) - 1) :]
         base += len(block)
     return size
@@ -155,7 +166,7 @@ def _parse_stream(
 
     items: list[tuple] = []
     try:
-        for item in stream_parsed(f, chunk=chunk):
+        for item in stream_parsed(f, chunk=chunk, size=end - start):
             off = start + item.offset
             if item.truncated and not final:  # cut short by the next range's first frame
                 h = item.header
@@ -229,6 +240,7 @@ class _Blocks:
         self._base = 0  # offset of its first byte
         self._size = 0  # its bytes so far
         self._prev = b""  # the stream's last bytes (a marker may straddle chunks)
+        self._seen = 0  # bytes of the stream read so far
 
     def block(self, k: int) -> tuple[int, list[tuple[bytes, int, int]], bool] | None:
         """Block `k` as ``(base, spans, final)``: its offset in the decompressed
@@ -257,7 +269,7 @@ class _Blocks:
                 self._emit(self._pend, True)
             self._done = True
             return
-        cut = _last_frame_start(self._prev, more)
+        cut = _block_cut(self._prev, more, self._seen <= _LOOK_BACK)
         self._pend.append((more, 0, len(more)))
         if cut is not None and self._size + cut > 0:  # a frame starts inside the block
             block, self._pend = _split(self._pend, self._size + cut)
@@ -266,8 +278,9 @@ class _Blocks:
             self._size = len(more) - cut
         else:
             self._size += len(more)
-        w = len(_NL_MARKER)
+        w = _LOOK_BACK
         self._prev = more[-w:] if len(more) >= w else (self._prev + more)[-w:]
+        self._seen += len(more)
 
     def close(self) -> None:
         """Close the file (call once no worker uses it)."""
@@ -299,6 +312,29 @@ def _split(pieces: list[tuple[bytes, int, int]], at: int) -> tuple[list, list]:
             left.append((b, lo, lo + at))
         return left, [(b, lo + at, hi), *pieces[k + 1 :]]
     return left, []
+
+
+_LOOK_BACK = 2048
+
+
+def _block_cut(prev: bytes, more: bytes, whole: bool = False) -> int | None:
+    """Where to end a block: the start of the last frame that begins in `more`,
+    relative to `more` (see :func:`_last_frame_start`), backed over the ``ITEM:
+    TIME``/``UNITS`` lines LAMMPS writes before ``ITEM: TIMESTEP``; None when
+    there is none or `prev` (the stream's last bytes before `more`, all of them
+    when `whole`) is too short to tell (the block then grows).
+    """
+    k = _last_frame_start(prev[-len(_NL_MARKER) :], more)
+    if k is None:
+        return None
+    if k > 0:
+        head = (prev + more[max(0, k - _LOOK_BACK) : k])[-_LOOK_BACK:]
+    else:
+        head = prev[: len(prev) + k][-_LOOK_BACK:]
+    start, certain = frame_start(head, len(head), 0)
+    if not certain and not (whole and len(head) == len(prev) + k):
+        return None
+    return k - (len(head) - start)
 
 
 def _last_frame_start(prev: bytes, more: bytes) -> int | None:

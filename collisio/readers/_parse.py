@@ -13,10 +13,12 @@ __all__ = [
     "BodyError",
     "ParsedTable",
     "digits_of",
+    "min_bytes",
     "new_buffers",
     "parse_body",
     "raise_body",
     "resolve_fallbacks",
+    "text_mask",
 ]
 
 
@@ -96,8 +98,17 @@ def parse_body(data: bytes | memoryview, header: FrameHeader) -> ParsedTable:
         raise BodyError(len(data), "the frame does not end with a newline", truncated=True)
     buf = np.frombuffer(data, dtype=np.uint8)
     out, maxmant, fb_start, fb_end, fb_flat = new_buffers(nrows, ncols)
+    need = min_bytes(header)
+    if need > len(data) - header.body:
+        lines = bytes(data[header.body :]).count(b"\n")
+        raise BodyError(
+            header.body,
+            f"NUMBER OF {header.kind} is {nrows}, but the frame holds only {lines} lines "
+            "before the next frame; the header is damaged",
+        )
     status, rows, pos, nfb = K.parse_table(
-        buf, header.body, 0, nrows, ncols, out, maxmant, fb_start, fb_end, fb_flat, 0
+        buf, header.body, 0, nrows, ncols, out, maxmant, fb_start, fb_end, fb_flat, 0,
+        text_mask(header),
     )
     if status != K.OK:
         _raise(status, rows, pos, data, header)
@@ -151,6 +162,20 @@ def resolve_fallbacks(
         out[k] = v
         c = k // nrows
         digits[c] = max(digits[c], _significant(tok))
+
+
+def min_bytes(header: FrameHeader) -> int:
+    """Fewest bytes that can hold the data lines of `header` (a token and a
+    separator per column): a count the file cannot hold is refused before any
+    allocation."""
+    return 2 * header.count * len(header.columns)
+
+
+def text_mask(header: FrameHeader) -> np.ndarray:
+    """The ``text`` argument of :func:`~collisio.readers._kernels.parse_table`."""
+    mask = np.zeros(len(header.columns), dtype=np.uint8)
+    mask[list(header.text)] = 1
+    return mask
 
 
 def new_buffers(nrows: int, ncols: int) -> tuple[np.ndarray, ...]:

@@ -17,14 +17,16 @@ import numpy as np
 
 from collisio.readers import _kernels as K
 from collisio.readers._header import FrameHeader, HeaderError, parse_header
-from collisio.readers._io import CHUNK, MARKER, _read_into
+from collisio.readers._io import CHUNK, FRAME_STARTS, MARKER, _NL_MARKER, _read_into
 from collisio.readers._parse import (
     BodyError,
     ParsedTable,
     digits_of,
+    min_bytes,
     new_buffers,
     raise_body,
     resolve_fallbacks,
+    text_mask,
 )
 
 __all__ = ["Parsed", "stream_parsed"]
@@ -46,6 +48,19 @@ class Parsed:
     table: ParsedTable | None
     truncated: bool = False
     rows: int = 0  # lines read of a truncated frame
+
+
+def _marker_ahead(f: BinaryIO, data: bytes | bytearray) -> bool:
+    """Whether an ``ITEM: TIMESTEP`` line follows in the unread rest of `f`
+    (reads it without keeping it: the caller stops after this)."""
+    tail = bytes(data[-len(_NL_MARKER) :])
+    while True:
+        block = _read_into(f, CHUNK)
+        if not block:
+            return False
+        if _NL_MARKER in tail + block:
+            return True
+        tail = block[-len(_NL_MARKER) :]
 
 
 class HeaderAt(Exception):
@@ -89,8 +104,27 @@ def _fill(f: BinaryIO, data: bytes | bytearray, keep: int, chunk: int) -> bytes 
     return out
 
 
-def stream_parsed(f: BinaryIO, *, chunk: int = CHUNK) -> Iterator[Parsed]:
+#: Frames whose data lines need more bytes than this are checked against the
+#: stream before their arrays are allocated, even when its length is unknown.
+READ_AHEAD = 1 << 24
+
+
+def _count_line(data: bytes | bytearray, pos: int, body: int) -> int:
+    """0-based line, within the frame at `pos`, of its ``NUMBER OF`` value."""
+    head = bytes(data[pos : pos + body])
+    k = head.find(b"ITEM: NUMBER OF")
+    return head.count(b"\n", 0, k) + 1 if k >= 0 else 0
+
+
+def stream_parsed(
+    f: BinaryIO, *, chunk: int = CHUNK, size: int | None = None
+) -> Iterator[Parsed]:
     """Parse every frame of a byte stream in one pass.
+
+    A frame's ``NUMBER OF ATOMS`` is checked against the bytes the stream can
+    still hold (its length `size` when known, else by reading ahead when the
+    frame would need more than :data:`READ_AHEAD` bytes) before its arrays
+    are allocated: a damaged count is an error, never a giant allocation.
 
     Raises
     ------
@@ -103,13 +137,17 @@ def stream_parsed(f: BinaryIO, *, chunk: int = CHUNK) -> Iterator[Parsed]:
     eof = not data
     base = 0  # absolute offset of data[0]
     pos = 0
+    ended = -1  # absolute offset of the last line when the stream lacked its final newline
 
     def refill(keep: int) -> None:
-        nonlocal data, base, pos, eof
+        nonlocal data, base, pos, eof, ended
         size = len(data) - keep
         data = _fill(f, data, keep, chunk)
         if len(data) == size:
             eof = True
+            if data and data[-1] != 10:  # a last line without its newline: end it
+                ended = base + bytes(data).rfind(b"\n") + 1
+                data = bytes(data) + b"\n"
         base += keep
         pos -= keep
 
@@ -130,7 +168,7 @@ def stream_parsed(f: BinaryIO, *, chunk: int = CHUNK) -> Iterator[Parsed]:
             if len(data) - pos < len(MARKER) and not eof:
                 refill(pos)
                 continue
-            if not data.startswith(MARKER, pos):
+            if not data.startswith(FRAME_STARTS, pos):
                 line = bytes(data[pos : data.find(b"\n", pos)][:60]) if b"\n" in data[pos:] else b""
                 raise BodyError(
                     base + pos,
@@ -151,9 +189,31 @@ def stream_parsed(f: BinaryIO, *, chunk: int = CHUNK) -> Iterator[Parsed]:
                     return
                 refill(pos)
         frame_offset = base + pos
+        need = min_bytes(header)
+        have = len(data) - pos - header.body
+        if need > have and size is not None and need > size - (base + pos + header.body):
+            have = -1  # the stream cannot hold the frame
+        elif need > have and size is None and need > READ_AHEAD:
+            while have < need and not eof:
+                refill(pos)
+                have = len(data) - pos - header.body
+        if have < need and (have < 0 or eof):
+            if _NL_MARKER in data[pos + header.body :] or _marker_ahead(f, data):
+                rel = _count_line(data, pos, header.body)
+                raise HeaderAt(
+                    frame_offset,
+                    HeaderError(
+                        rel,
+                        f"NUMBER OF {header.kind} is {header.count}, more than the rest of "
+                        f"the file can hold before the next frame; the header is damaged",
+                    ),
+                )
+            yield Parsed(frame_offset, header, None, truncated=True)
+            return
         nrows, ncols = header.count, len(header.columns)
         out, maxmant, fb_start, fb_end, fb_flat = new_buffers(nrows, ncols)
         digits = np.zeros(ncols, dtype=np.int64)
+        text = text_mask(header)
         row = 0
         nfb = 0
         p = pos + header.body
@@ -164,7 +224,7 @@ def stream_parsed(f: BinaryIO, *, chunk: int = CHUNK) -> Iterator[Parsed]:
             elif end > p:
                 buf = np.frombuffer(data, dtype=np.uint8, count=end)
                 status, row, p, nfb2 = K.parse_table(
-                    buf, p, row, nrows, ncols, out, maxmant, fb_start, fb_end, fb_flat, nfb
+                    buf, p, row, nrows, ncols, out, maxmant, fb_start, fb_end, fb_flat, nfb, text
                 )
                 if nfb2 > nfb:
                     try:
@@ -180,6 +240,10 @@ def stream_parsed(f: BinaryIO, *, chunk: int = CHUNK) -> Iterator[Parsed]:
                 status = K.ERR_EOF
             if status == K.OK:
                 break
+            if status != K.ERR_EOF and 0 <= ended <= base + p:
+                # the unterminated last line is cut short: the file is truncated
+                yield Parsed(frame_offset, header, None, truncated=True, rows=row)
+                return
             if status != K.ERR_EOF:
                 try:
                     raise_body(status, row, p, data, header)

@@ -21,6 +21,7 @@ Policies for damaged input (each is tested):
 
 from __future__ import annotations
 
+import os
 import warnings
 from collections import deque
 from collections.abc import Iterable, Iterator, Sequence
@@ -33,7 +34,7 @@ import numpy as np
 from collisio.errors import DumpFormatError
 from collisio.readers._build import build_frame, check_columns
 from collisio.readers._header import FrameHeader, HeaderError, parse_header
-from collisio.readers._io import iter_raw_frames, line_of, open_bytes, read_span
+from collisio.readers._io import compression_of, iter_raw_frames, line_of, open_bytes, read_span
 from collisio.readers._parallel import parallel_items
 from collisio.readers._parse import BodyError, ParsedTable, parse_body
 from collisio.readers._stream import HeaderAt, stream_parsed
@@ -109,6 +110,7 @@ class DumpTrajectory(Sequence[Frame]):
             self._sel = _selection
             self._warned = _parent._warned
             return
+        self._warned: set[tuple[str, object]] = set()  # warnings given once
         firsts = []
         for k, p in enumerate(files):
             firsts.append((self._first_header(p), k, p))
@@ -117,7 +119,6 @@ class DumpTrajectory(Sequence[Frame]):
         self._first = tuple(h for h, _, _ in firsts)
         self._index: dict[str, np.ndarray] | None = None
         self._sel = None
-        self._warned: set[tuple[str, object]] = set()  # warnings given once
         self._first_frame: Frame | None = None
 
     # ------------------------------------------------------------------ headers
@@ -173,6 +174,27 @@ class DumpTrajectory(Sequence[Frame]):
             stacklevel=4,
         )
 
+    def _warn_unterminated(self, path: str) -> None:
+        """Warn (once) when a plain file's last line, read, has no newline (LAMMPS
+        always writes one; compressed files are not checked)."""
+        key = ("unterminated", path)
+        if key in self._warned or compression_of(path) is not None:
+            return
+        self._warned.add(key)
+        if os.path.getsize(path) == 0:
+            return
+        with open(path, "rb") as f:
+            f.seek(max(0, os.path.getsize(path) - 256))
+            if f.read().rstrip(b" \t\r").endswith(b"\n"):
+                return
+        warnings.warn(
+            f"{path}: the file does not end with a newline; its last line is read as "
+            "complete (had the file been cut inside that line's last number, that number "
+            "would be short)",
+            DumpWarning,
+            stacklevel=4,
+        )
+
     def _warn_superseded(self, k: int, steps: list[int]) -> None:
         if ("superseded", k) in self._warned or not steps:
             return
@@ -205,6 +227,11 @@ class DumpTrajectory(Sequence[Frame]):
                 blank = len(tail) - len(tail.rstrip(b" \t\r"))
                 if blank and tail[: len(tail) - blank].endswith(b"\n"):
                     data = data[: len(data) - blank]
+                elif not tail.endswith(b"\n"):
+                    if len(tail.rsplit(b"\n", 1)[-1].split()) != len(header.columns):
+                        yield off, header, None, True  # its last line is cut short
+                        return
+                    data = bytes(data) + b"\n"  # a last line without its newline
                 if not self._complete(data, header):
                     yield off, header, None, True
                     return
@@ -212,7 +239,8 @@ class DumpTrajectory(Sequence[Frame]):
 
     def _parsed_items(self, f: BinaryIO, path: str) -> Iterator[tuple]:
         """(offset, header, ParsedTable, truncated) from the single-pass parser."""
-        for item in _with_dump_errors(stream_parsed(f), path):
+        size = os.path.getsize(path) if compression_of(path) is None else None
+        for item in _with_dump_errors(stream_parsed(f, size=size), path):
             yield item.offset, item.header, item.table, item.truncated
 
     def _parallel_items(self, k: int, threads: int) -> Iterator[tuple]:
@@ -278,6 +306,8 @@ class DumpTrajectory(Sequence[Frame]):
                 dropped.append(header.step)
                 continue
             yield off, header, payload
+        else:
+            self._warn_unterminated(path)
         self._warn_superseded(k, dropped)
 
     @staticmethod
@@ -369,7 +399,12 @@ class DumpTrajectory(Sequence[Frame]):
         if self._sel is not None:
             return self[0]
         if getattr(self, "_first_frame", None) is None:
-            self._first_frame = next(iter(self._stream(1)))
+            frame = next(iter(self._stream(1)), None)
+            if frame is None:
+                raise DumpFormatError(
+                    self.files[0], None, "the dump holds no complete frame (truncated?)"
+                )
+            self._first_frame = frame
         return self._first_frame
 
     @overload
@@ -460,6 +495,8 @@ class DumpTrajectory(Sequence[Frame]):
                     handle = open_bytes(self.files[k])
                     hfile = k
                 data = read_span(self.files[k], off, length, handle)
+                if not data.endswith(b"\n"):
+                    data += b"\n"  # the file's last line, without its newline
                 hpos = off + length
                 yield _Raw(k, off, data, parse_header(data), False)
         finally:

@@ -105,15 +105,15 @@ def test_steps_backwards_in_one_file_is_an_error(tmp_path, frames, mode):
 
 
 @pytest.mark.parametrize("mode", MODES)
-@pytest.mark.parametrize("cut", ["mid_body", "mid_token", "mid_header", "gz"])
+@pytest.mark.parametrize("cut", ["mid_body", "mid_line", "mid_header", "gz"])
 def test_truncated_last_frame_warns_and_keeps_complete_frames(tmp_path, frames, mode, cut):
     path = tmp_path / "d.dump"
     text = write_text(path, frames)
     start = text.rindex("ITEM: TIMESTEP")
     if cut == "mid_header":
         keep = start + len("ITEM: TIMESTEP\n500\nITEM: NUMB")
-    elif cut == "mid_token":
-        keep = len(text) - 4  # the last number loses its end and the newline
+    elif cut == "mid_line":
+        keep = text.rindex(" ", 0, len(text) - 1)  # the last line loses its last number
     else:
         keep = start + (len(text) - start) // 2
     data = text[:keep].encode()
@@ -133,6 +133,26 @@ def test_truncated_last_frame_warns_and_keeps_complete_frames(tmp_path, frames, 
         f"{path}:{line}: the last frame {at}is truncated (the file ends inside it); it is "
         "skipped and the complete frames before it are kept"
     )
+
+
+@pytest.mark.parametrize("mode", MODES)
+def test_last_line_without_newline_is_read_with_a_warning(tmp_path, frames, mode):
+    path = tmp_path / "d.dump"
+    text = write_text(path, frames)
+    path.write_bytes(text.rstrip("\n").encode())
+    with warnings.catch_warnings(record=True) as rec:
+        warnings.simplefilter("always")
+        got = read_all(str(path), mode)
+    assert [f.step for f in got] == [0, 100, 200, 300, 400, 500]
+    assert np.array_equal(got[-1].positions, frames[-1].positions)
+    msgs = [str(w.message) for w in rec if issubclass(w.category, DumpWarning)]
+    if mode == "threads_gz":  # compressed files are not checked for it
+        assert msgs == []
+        return
+    assert msgs == [
+        f"{path}: the file does not end with a newline; its last line is read as complete "
+        "(had the file been cut inside that line's last number, that number would be short)"
+    ]
 
 
 def _corrupt(tmp_path, frames, edit, frame: int = 2):

@@ -12,11 +12,15 @@ from collisio.readers._parse import digits_of, new_buffers, resolve_fallbacks
 
 from .naive import naive_parse_table, naive_sort_columns
 
+NUM4 = np.zeros(4, np.uint8)  # four number columns, no text column
+
 
 def kernel_parse(text: bytes, nrows: int, ncols: int):
     buf = np.frombuffer(text, dtype=np.uint8)
     out, maxmant, fs, fe, ff = new_buffers(nrows, ncols)
-    status, rows, pos, nfb = K.parse_table(buf, 0, 0, nrows, ncols, out, maxmant, fs, fe, ff, 0)
+    status, rows, pos, nfb = K.parse_table(
+        buf, 0, 0, nrows, ncols, out, maxmant, fs, fe, ff, 0, np.zeros(ncols, np.uint8)
+    )
     digits = digits_of(maxmant)
     resolve_fallbacks(text, 0, out, digits, nrows, fs[:nfb], fe[:nfb], ff[:nfb])
     return status, rows, pos, nfb, out, digits
@@ -142,9 +146,13 @@ def test_resume_across_buffers_gives_the_same_table():
     out, maxmant, fs, fe, ff = new_buffers(50, 4)
     first = "".join(lines[:20]).encode()
     rest = "".join(lines[20:]).encode()
-    st1 = K.parse_table(np.frombuffer(first, np.uint8), 0, 0, 50, 4, out, maxmant, fs, fe, ff, 0)
+    st1 = K.parse_table(
+        np.frombuffer(first, np.uint8), 0, 0, 50, 4, out, maxmant, fs, fe, ff, 0, NUM4
+    )
     assert st1[:3] == (K.ERR_EOF, 20, len(first))
-    st2 = K.parse_table(np.frombuffer(rest, np.uint8), 0, 20, 50, 4, out, maxmant, fs, fe, ff, 0)
+    st2 = K.parse_table(
+        np.frombuffer(rest, np.uint8), 0, 20, 50, 4, out, maxmant, fs, fe, ff, 0, NUM4
+    )
     assert st2[:2] == (K.OK, 50)
     assert same_bits(out, naive_parse_table(whole, 4)[0])
 
