@@ -13,10 +13,11 @@ from collisio.readers import _kernels as K
 from collisio.readers._header import FrameHeader, HeaderError
 from collisio.readers._parse import BodyError, ParsedTable
 from collisio.readers.frame import Frame
+from collisio.readers.units import DIMENSIONS, UnitStyle
 
 __all__ = ["INT_COLUMNS", "build_frame", "check_columns", "derivable"]
 
-INT_COLUMNS = frozenset({"id", "type", "mol", "proc", "procp1"})
+INT_COLUMNS = frozenset({"id", "type", "mol", "proc", "procp1", "ix", "iy", "iz"})
 _AXES = ("x", "y", "z")
 
 
@@ -81,8 +82,14 @@ def _plan(names: tuple[str, ...]) -> _Plan:
     )
 
 
-def build_frame(header: FrameHeader, parsed: ParsedTable, source: str) -> Frame:
+def build_frame(
+    header: FrameHeader, parsed: ParsedTable, source: str, scale: UnitStyle | None = None
+) -> Frame:
     """Build the sorted, absolute-coordinate :class:`Frame` of a parsed frame.
+
+    Text columns (``header.text``) are left out.  With `scale` (a non-SI
+    LAMMPS style), the box, the tilt, ``ITEM: TIME`` and every column of known
+    dimension (:data:`~collisio.readers.units.DIMENSIONS`) are converted to SI.
 
     Raises
     ------
@@ -102,18 +109,29 @@ def build_frame(header: FrameHeader, parsed: ParsedTable, source: str) -> Frame:
             "particle must be dumped once per frame",
         )
     cols: dict[str, np.ndarray] = dict(zip(names, table, strict=True))
-    if plan.int_cols:
-        floats = table[list(plan.int_cols)]
+    int_cols = [k for k in plan.int_cols if k not in header.text]
+    if int_cols:
+        floats = table[int_cols]
         ints = floats.astype(np.int64)
         if (ints != floats).any():
-            bad = [names[k] for j, k in enumerate(plan.int_cols) if (ints[j] != floats[j]).any()]
+            bad = [names[k] for j, k in enumerate(int_cols) if (ints[j] != floats[j]).any()]
             raise BodyError(
                 header.body,
                 f"column {bad[0]!r} of the frame at step {header.step} holds non-integer values",
             )
-        for j, k in enumerate(plan.int_cols):
+        for j, k in enumerate(int_cols):
             cols[names[k]] = ints[j]
-    box = header.box
+    for k in header.text:
+        del cols[names[k]]
+    box, tilt, time = header.box, header.tilt, header.time
+    if scale is not None:
+        box = box * scale.length
+        tilt = None if tilt is None else tilt * scale.length
+        time = None if time is None else time * scale.time
+        for name in list(cols):
+            dim = DIMENSIONS.get(name, "1")
+            if dim != "1":
+                cols[name] = cols[name] * scale.factor(dim)
     scaled = plan.scaled
     if scaled and not np.all(np.isfinite(box)):
         raise BodyError(header.body, "scaled coordinates need the ITEM: BOX BOUNDS of the frame")
@@ -123,8 +141,8 @@ def build_frame(header: FrameHeader, parsed: ParsedTable, source: str) -> Frame:
         if a in scaled:
             k = _AXES.index(a)
             v = box[k, 0] + cols[s] * (box[k, 1] - box[k, 0])
-            if header.tilt is not None:
-                xy, xz, yz = header.tilt
+            if tilt is not None:
+                xy, xz, yz = tilt
                 if a == "x":
                     v = v + _scaled(cols, scaled, "y") * xy + _scaled(cols, scaled, "z") * xz
                 elif a == "y":
@@ -142,9 +160,10 @@ def build_frame(header: FrameHeader, parsed: ParsedTable, source: str) -> Frame:
         periodic=header.periodic,
         ids=cols["id"],
         columns=cols,
-        tilt=header.tilt,
+        tilt=tilt,
         source=source,
         precision=precision,
+        time=time,
     )
 
 

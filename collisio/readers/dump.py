@@ -40,6 +40,7 @@ from collisio.readers._parse import BodyError, ParsedTable, parse_body
 from collisio.readers._stream import HeaderAt, stream_parsed
 from collisio.readers.frame import Frame
 from collisio.readers.paths import PathArg, expand_paths
+from collisio.readers.units import DIMENSIONS, STYLES, UnitStyle, refusal
 
 __all__ = ["DumpTrajectory", "DumpWarning", "expand_paths", "open_dump"]
 
@@ -98,6 +99,8 @@ class DumpTrajectory(Sequence[Frame]):
         *,
         require: Iterable[str] = (),
         threads: int = 1,
+        units: str | None = None,
+        to_si: bool = True,
         _parent: DumpTrajectory | None = None,
         _selection: np.ndarray | None = None,
     ) -> None:
@@ -106,6 +109,9 @@ class DumpTrajectory(Sequence[Frame]):
         if _parent is not None:
             self.files = _parent.files
             self._first = _parent._first
+            self.units = _parent.units
+            self.to_si = _parent.to_si
+            self._scale = _parent._scale
             self._index = _parent._index_arrays()
             self._sel = _selection
             self._warned = _parent._warned
@@ -120,6 +126,51 @@ class DumpTrajectory(Sequence[Frame]):
         self._index: dict[str, np.ndarray] | None = None
         self._sel = None
         self._first_frame: Frame | None = None
+        self._setup_units(units, to_si)
+
+    # -------------------------------------------------------------------- units
+    def _setup_units(self, assumed: str | None, to_si: bool) -> None:
+        """Set ``units`` (the LAMMPS style) and the SI factors of the frames.
+
+        Raises
+        ------
+        DumpFormatError
+            When files declare different styles, the declared style differs
+            from `assumed`, or the style cannot be converted to SI.
+        """
+        declared = {h.units: p for h, p in zip(self._first, self.files, strict=True) if h.units}
+        if len(declared) > 1:
+            (a, pa), (b, pb) = list(declared.items())[:2]
+            raise DumpFormatError(
+                pb, 1, f"ITEM: UNITS is {b!r} here but {a!r} in {pa}: one run has one style"
+            )
+        style = next(iter(declared), None)
+        where = declared.get(style, self.files[0]) if style else self.files[0]
+        if style and assumed and assumed != style:
+            raise DumpFormatError(
+                where, 2, f"the dump says 'units {style}' but 'units {assumed}' was given "
+                "(from the log or the caller); the dump's own ITEM: UNITS wins only when "
+                "they agree: check which run these files come from"
+            )
+        style = style or assumed
+        self.units: str | None = style
+        self.to_si = bool(to_si)
+        self._scale: UnitStyle | None = None
+        if style is None:
+            return
+        why = refusal(style)
+        if why is not None:
+            raise DumpFormatError(where, 2 if declared else None, why)
+        if to_si and not STYLES[style].is_si:
+            self._scale = STYLES[style]
+            kept = [c for c in self._first[0].columns if c not in DIMENSIONS]
+            if kept:
+                warnings.warn(
+                    f"{where}: 'units {style}' converted to SI for the known columns; "
+                    f"{', '.join(kept)} kept in the dump's own units",
+                    DumpWarning,
+                    stacklevel=4,
+                )
 
     # ------------------------------------------------------------------ headers
     def _first_header(self, path: str) -> FrameHeader:
@@ -159,7 +210,7 @@ class DumpTrajectory(Sequence[Frame]):
         check_columns(header, self.require)
 
     def _make(self, header: FrameHeader, parsed: ParsedTable, path: str) -> Frame:
-        return build_frame(header, parsed, path)
+        return build_frame(header, parsed, path, self._scale)
 
     def _warn_truncated(self, path: str, off: int, step: int | None) -> None:
         key = ("truncated", path)
@@ -420,7 +471,7 @@ class DumpTrajectory(Sequence[Frame]):
                 threads=self.threads,
                 _parent=self,
                 _selection=pos[i],
-            )
+            )  # units come from the parent
         if isinstance(i, int | np.integer):
             n = pos.shape[0]
             j = int(i) + n if i < 0 else int(i)
@@ -518,7 +569,14 @@ class DumpTrajectory(Sequence[Frame]):
                 yield pending.popleft().result()
 
 
-def open_dump(paths: PathArg, *, require: Iterable[str] = (), threads: int = 1) -> DumpTrajectory:
+def open_dump(
+    paths: PathArg,
+    *,
+    require: Iterable[str] = (),
+    threads: int = 1,
+    units: str | None = None,
+    to_si: bool = True,
+) -> DumpTrajectory:
     """Open one or many LIGGGHTS/LAMMPS ``dump custom`` text files as one trajectory.
 
     Parameters
@@ -539,6 +597,15 @@ def open_dump(paths: PathArg, *, require: Iterable[str] = (), threads: int = 1) 
         blocks of whole frames that each worker decompresses (one at a time)
         and then parses, so decompression overlaps parsing.  ``threads=1``
         reads and parses in the calling thread only.
+    units : str, optional
+        The LAMMPS ``units`` style to assume when the dump has no ``ITEM:
+        UNITS`` (e.g. read from the run's log); a dump that declares another
+        style is an error.  None with no ``ITEM: UNITS``: the numbers are taken
+        as they are (SI for LIGGGHTS ``units si``).
+    to_si : bool
+        Convert a non-SI style to SI (see :mod:`collisio.readers.units`): box,
+        tilt, positions, radii, velocities, forces, masses, angular velocities,
+        torques and ``ITEM: TIME``.  False keeps the dump's own units.
 
     Returns
     -------
@@ -551,6 +618,9 @@ def open_dump(paths: PathArg, *, require: Iterable[str] = (), threads: int = 1) 
     ------
     DumpFormatError
         For a missing file, a malformed dump, a missing required column, NaN or
-        inf, or steps going backwards within a file.
+        inf, steps going backwards within a file, or units that cannot be
+        converted (``lj``, ``electron``) or disagree.
     """
-    return DumpTrajectory(expand_paths(paths), require=require, threads=threads)
+    return DumpTrajectory(
+        expand_paths(paths), require=require, threads=threads, units=units, to_si=to_si
+    )

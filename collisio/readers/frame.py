@@ -41,6 +41,9 @@ class Frame:
         ``x``/``xu``/``xs``/``xsu`` as dumped), i.e. the printf precision, since
         ``%g`` drops trailing zeros (6 for LIGGGHTS's default ``%g``, 15 for
         ``%.15g``), or None when unknown (e.g. a frame built in memory).
+    time : float or None
+        The frame's ``ITEM: TIME`` (LAMMPS ``dump_modify time yes``), s, or
+        None when the dump does not write it.
     """
 
     step: int
@@ -51,6 +54,7 @@ class Frame:
     tilt: np.ndarray | None = None
     source: str = ""
     precision: int | None = None
+    time: float | None = None
 
     @property
     def natoms(self) -> int:

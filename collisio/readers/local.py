@@ -85,6 +85,12 @@ class LocalDumpTrajectory(DumpTrajectory):
         self.names = tuple(names) if names is not None else getattr(_parent, "names", None)
         super().__init__(files, _parent=_parent, **kw)
 
+    def _setup_units(self, assumed: str | None, to_si: bool) -> None:
+        """``dump local`` columns have no known dimension: never converted."""
+        self.units = next((h.units for h in self._first if h.units), assumed)
+        self.to_si = False
+        self._scale = None
+
     def _check(self, header: FrameHeader) -> None:
         if header.kind != "ENTRIES":
             raise HeaderError(
