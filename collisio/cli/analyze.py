@@ -12,9 +12,11 @@ from __future__ import annotations
 import json
 import logging
 import os
+import re
 
 import click
 
+from collisio.cli.main import warning_line
 from collisio.cli.options import (
     analysis_options,
     extraction_from_kwargs,
@@ -74,7 +76,10 @@ def command(ctx: click.Context, dumps: tuple[str, ...], out_dir: str, sidecar: s
     if json_output:
         click.echo(json.dumps(result.summary))
         return
-    click.echo(format_summary_table(result.summary))
+    click.echo(format_summary_table({**result.summary, "warnings": []}))
+    for w in result.summary.get("warnings") or ():
+        if not quiet:
+            click.echo(warning_line(re.sub(r"^\w*Warning: ", "", str(w))), err=True)
     if not quiet:
         click.echo(f"wrote {result.dataset_path} and the event store {result.store_dir}: "
                    f"{result.frames_extracted} new frames, {result.frames_skipped} already "

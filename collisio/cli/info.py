@@ -34,19 +34,23 @@ def describe_dumps(paths: list[str]) -> dict[str, Any]:
         ``step_interval``, ``n_gaps``, ``missing_frames``, ``gaps`` (up to
         :data:`MAX_LISTED_GAPS` of ``{"after_step", "next_step"}``), ``columns``,
         ``precision`` (significant digits of positions), ``natoms_min``,
-        ``natoms_max``.
+        ``natoms_max``, ``spacing`` (``"single"``, ``"regular"`` or ``"log"``:
+        log-spaced steps have no gaps) and ``units`` (the LAMMPS style of
+        ``ITEM: UNITS``, or None).
     """
     import numpy as np
 
     from collisio.readers import open_dump
+    from collisio.readers.steps import step_spacing
 
     traj = open_dump(paths)
     steps = np.asarray(traj.steps, dtype=np.int64)
     natoms = np.asarray(traj.natoms, dtype=np.int64)
-    interval = traj.step_interval
+    spacing = step_spacing(steps)
+    interval = spacing.interval
     gaps: list[dict[str, int]] = []
     n_gaps = missing = 0
-    if interval:
+    if interval and spacing.kind == "regular":
         diffs = np.diff(steps)
         where = np.flatnonzero(diffs > interval)
         n_gaps = int(where.size)
@@ -67,6 +71,8 @@ def describe_dumps(paths: list[str]) -> dict[str, Any]:
         "precision": traj.precision if steps.size else None,
         "natoms_min": int(natoms.min()) if natoms.size else None,
         "natoms_max": int(natoms.max()) if natoms.size else None,
+        "spacing": spacing.kind,
+        "units": traj.units,
     }
 
 
@@ -81,7 +87,8 @@ def _text(info: dict[str, Any]) -> str:
         + (f": {info['files'][0]}" if nf == 1 else f": {info['files'][0]} .. {info['files'][-1]}"),
         f"frames       {info['n_frames']}",
         f"steps        {info['first_step']} .. {info['last_step']}",
-        f"interval     {info['step_interval']} steps",
+        f"interval     {info['step_interval']} steps"
+        + (" (log-spaced: the interval grows by decades)" if info.get("spacing") == "log" else ""),
         f"gaps         {info['n_gaps']} ({info['missing_frames']} frames missing)",
     ]
     for g in info["gaps"]:
@@ -92,6 +99,7 @@ def _text(info: dict[str, Any]) -> str:
         f"columns      {' '.join(info['columns'])}",
         f"precision    {prec_text}",
         f"atoms        {info['natoms_min']} .. {info['natoms_max']} per frame",
+        f"units        {info.get('units') or 'not in the dump (taken as SI)'}",
     ]
     return "\n".join(lines)
 

@@ -10,6 +10,7 @@ from __future__ import annotations
 import importlib
 import logging
 import sys
+import warnings
 
 import click
 
@@ -65,6 +66,36 @@ def cli(ctx: click.Context, verbose: int, quiet: bool, debug: bool) -> None:
     logging.basicConfig(level=level, format="collisio: %(message)s", stream=sys.stderr)
     ctx.ensure_object(dict)
     ctx.obj.update(verbose=verbose, quiet=quiet, debug=debug)
+    ctx.with_resource(OneLineWarnings(quiet=quiet))
+
+
+def warning_line(message: object) -> str:
+    """The one ``collisio: warning: ...`` line of a warning's message."""
+    text = " ".join(str(message).split())
+    return f"collisio: warning: {text}"
+
+
+class OneLineWarnings(warnings.catch_warnings):
+    """Within the block, each Python warning is one ``collisio: warning: ...`` line on
+    stderr (no category, no source path or line), each text once; none with `quiet`."""
+
+    def __init__(self, quiet: bool = False) -> None:
+        super().__init__()
+        self._quiet = quiet
+        self._seen: set[str] = set()
+
+    def __enter__(self):
+        out = super().__enter__()
+        warnings.simplefilter("ignore" if self._quiet else "always")
+
+        def show(message, category, filename, lineno, file=None, line=None):
+            text = warning_line(message)
+            if text not in self._seen:
+                self._seen.add(text)
+                click.echo(text, err=True)
+
+        warnings.showwarning = show
+        return out
 
 
 def main(argv: list[str] | None = None) -> int:

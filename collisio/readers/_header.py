@@ -89,7 +89,8 @@ def _int(text: bytes, rel: int, what: str) -> int:
     try:
         v = int(text)
     except ValueError:
-        raise HeaderError(rel - 1, f"{what} must be an integer, got {text.strip()[:40]!r}") from None
+        got = text.strip()[:40]
+        raise HeaderError(rel - 1, f"{what} must be an integer, got {got!r}") from None
     if not 0 <= v <= MAX_BIGINT:
         raise HeaderError(
             rel - 1,

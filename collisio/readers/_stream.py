@@ -17,7 +17,7 @@ import numpy as np
 
 from collisio.readers import _kernels as K
 from collisio.readers._header import FrameHeader, HeaderError, parse_header
-from collisio.readers._io import CHUNK, FRAME_STARTS, MARKER, _NL_MARKER, _read_into
+from collisio.readers._io import _NL_MARKER, CHUNK, FRAME_STARTS, MARKER, _read_into
 from collisio.readers._parse import (
     BodyError,
     ParsedTable,

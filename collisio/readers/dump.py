@@ -144,6 +144,15 @@ class DumpTrajectory(Sequence[Frame]):
             raise DumpFormatError(
                 pb, 1, f"ITEM: UNITS is {b!r} here but {a!r} in {pa}: one run has one style"
             )
+        for h, p in zip(self._first, self.files, strict=True):
+            if h.text:
+                names = ", ".join(repr(h.columns[k]) for k in h.text)
+                warnings.warn(
+                    f"{p}: column(s) {names} hold text (LAMMPS element or type labels); "
+                    "they are skipped",
+                    DumpWarning,
+                    stacklevel=4,
+                )
         style = next(iter(declared), None)
         where = declared.get(style, self.files[0]) if style else self.files[0]
         if style and assumed and assumed != style:
