@@ -168,7 +168,7 @@ class DumpTrajectory(Sequence[Frame]):
         if style is None:
             return
         why = refusal(style)
-        if why is not None:
+        if why is not None and to_si:
             raise DumpFormatError(where, 2 if declared else None, why)
         if to_si and not STYLES[style].is_si:
             self._scale = STYLES[style]
