@@ -54,6 +54,7 @@ ids change gets a :class:`~collisio.errors.DumpFormatError` that points to
 from __future__ import annotations
 
 import numpy as np
+from MDAnalysis import units as mda_units
 from MDAnalysis.coordinates.base import ReaderBase
 from MDAnalysis.core.topology import Topology
 from MDAnalysis.core.topologyattrs import (
@@ -66,8 +67,6 @@ from MDAnalysis.core.topologyattrs import (
     Segids,
 )
 from MDAnalysis.topology.base import TopologyReaderBase
-
-from MDAnalysis import units as mda_units
 
 from collisio.errors import DumpFormatError, ParameterError
 from collisio.readers.dump import DumpTrajectory, open_dump
