@@ -86,7 +86,8 @@ class OneLineWarnings(warnings.catch_warnings):
 
     def __enter__(self):
         out = super().__enter__()
-        warnings.simplefilter("ignore" if self._quiet else "always")
+        if self._quiet:
+            warnings.simplefilter("ignore")
 
         def show(message, category, filename, lineno, file=None, line=None):
             text = warning_line(message)

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import dataclasses
 import json
 from pathlib import Path
 from typing import Any
@@ -12,34 +11,20 @@ import click
 from collisio.errors import ParameterError
 
 
-def _defaults() -> dict[str, Any]:
-    from collisio.decks.params import SiloParams
-
-    return {f.name: f.default for f in dataclasses.fields(SiloParams) if f.init}
-
-
 def _parse_set(values: tuple[str, ...]) -> dict[str, Any]:
+    """``--set NAME=VALUE`` items, each checked against its field's type."""
+    from collisio.decks.params import parse_value
+
     out: dict[str, Any] = {}
-    defaults = _defaults()
     for item in values:
         if "=" not in item:
             raise ParameterError(f"--set {item!r}: expected NAME=VALUE, e.g. "
                                  "--set check_every=1000")
         name, raw = item.split("=", 1)
-        name = name.strip()
-        if name not in defaults:
-            raise ParameterError(f"--set {name}: unknown parameter; known: "
-                                 f"{', '.join(sorted(defaults))}")
         try:
-            value = json.loads(raw)
-        except json.JSONDecodeError:
-            value = raw
-        if raw.strip().lower() in ("none", "null"):
-            value = None
-        default = defaults[name]
-        if isinstance(default, float) and isinstance(value, int) and not isinstance(value, bool):
-            value = float(value)
-        out[name] = value
+            out[name.strip()] = parse_value(name.strip(), raw)
+        except ParameterError as exc:
+            raise ParameterError(f"--set {name.strip()}: {exc}") from None
     return out
 
 

@@ -17,7 +17,64 @@ from typing import Any
 from collisio.errors import ParameterError
 from collisio.physics import hertz_contact_time as _hertz
 
-__all__ = ["SiloParams", "hertz_contact_time"]
+__all__ = ["SiloParams", "hertz_contact_time", "parse_value"]
+
+_TRUE = ("true", "yes", "on", "1")
+_FALSE = ("false", "no", "off", "0")
+
+
+def _field_kind(annotation: str) -> tuple[str, bool]:
+    """(``"float"``, ``"int"`` or ``"bool"``, whether None is allowed) of a field's type."""
+    parts = [p.strip() for p in str(annotation).split("|")]
+    optional = "None" in parts
+    kind = next(p for p in parts if p != "None")
+    return kind, optional
+
+
+def _type_error(name: str, kind: str, optional: bool, value: Any) -> ParameterError:
+    what = {"float": "a finite number", "int": "an integer", "bool": "true or false"}[kind]
+    return ParameterError(
+        f"parameter {name}={value!r}: must be {what}" + (" or none" if optional else "")
+    )
+
+
+def parse_value(name: str, text: str) -> Any:
+    """The value of silo parameter `name` written as `text` (e.g. from ``--set``),
+    checked against the field's type: ``float`` (finite), ``int``, ``bool``
+    (``true/false``, ``yes/no``, ``on/off``, ``1/0``), ``none`` where allowed.
+
+    Raises
+    ------
+    ParameterError
+        In one line, for an unknown name or a value of the wrong type; the range
+        is checked when the :class:`SiloParams` is built.
+    """
+    fields = {f.name: f for f in dataclasses.fields(SiloParams) if f.init}
+    if name not in fields:
+        raise ParameterError(f"unknown parameter {name!r}; known: {', '.join(sorted(fields))}")
+    kind, optional = _field_kind(fields[name].type)
+    raw = text.strip()
+    low = raw.lower()
+    if optional and low in ("none", "null"):
+        return None
+    if kind == "bool":
+        if low in _TRUE:
+            return True
+        if low in _FALSE:
+            return False
+        raise _type_error(name, kind, optional, text)
+    if kind == "int":
+        try:
+            return int(raw.replace("_", ""), 10)
+        except ValueError:
+            raise _type_error(name, kind, optional, text) from None
+    try:
+        v = float(raw)
+    except ValueError:
+        raise _type_error(name, kind, optional, text) from None
+    if not math.isfinite(v):
+        raise _type_error(name, kind, optional, text)
+    return v
 
 
 def hertz_contact_time(params: SiloParams, speed: float = 0.1) -> float:
@@ -156,7 +213,27 @@ class SiloParams:
     def _fail(self, name: str, value: Any, why: str) -> None:
         raise ParameterError(f"parameter {name}={value!r}: {why}")
 
+    def _check_types(self) -> None:
+        """Every field has its annotated type (a wrong type is a ParameterError, not a
+        TypeError deep in a check or a text that reaches the deck)."""
+        for f in dataclasses.fields(self):
+            if not f.init:
+                continue
+            kind, optional = _field_kind(f.type)
+            v = getattr(self, f.name)
+            if v is None and optional:
+                continue
+            ok = {
+                "bool": isinstance(v, bool),
+                "int": isinstance(v, int) and not isinstance(v, bool),
+                "float": isinstance(v, int | float) and not isinstance(v, bool)
+                and math.isfinite(v),
+            }[kind]
+            if not ok:
+                raise _type_error(f.name, kind, optional, v)
+
     def _validate(self) -> None:  # noqa: C901 - a flat list of checks reads best
+        self._check_types()
         pos_float = ("silo_width_d", "silo_height_d", "depth_d", "diameter", "density",
                      "youngs_modulus", "dt", "gravity", "settle_kinetic_energy",
                      "clog_kinetic_energy", "fill_slab_d", "arch_height_d", "removal_depth_d",
