@@ -58,3 +58,14 @@ D6_FLOW_LOG = D6_FLOW_RUN / "clogs.txt"
 
 #: All fixture runs by name.
 RUNS: dict[str, Path] = {"D3_clog": D3_CLOG_RUN, "D6_flow": D6_FLOW_RUN}
+
+# ------------------------------------------------------------ LAMMPS-made dumps
+#: Small dumps written by LAMMPS 2025.7.22 (PyPI ``lammps[mpi]``, serial) from
+#: ``fixtures/lammps_features/in.features``, one per dump feature: ``si_units_time``
+#: (ITEM: UNITS si and ITEM: TIME), ``element`` (a text column), ``scaled`` (xs.. and xsu..
+#: with ix iy iz), ``unwrapped`` (xu.. with image flags), ``logsteps`` (logfreq(1,9,10)),
+#: ``one_frame``, ``triclinic`` (tilt xy = 3 mm), ``general`` (BOX BOUNDS abc origin),
+#: ``real`` (units real, argon) and ``lj`` (units lj).  Rerunning the deck gives the same bytes.
+LAMMPS_FEATURES = FIXTURES / "lammps_features"
+#: The deck of the LAMMPS vibrated bed (pair granular + pair tracker); run at test time.
+LAMMPS_BED_DECK = FIXTURES / "lammps_bed" / "in.bed"
