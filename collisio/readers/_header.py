@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["FrameHeader", "HeaderError", "parse_header"]
+__all__ = ["FrameHeader", "HeaderError", "count_error", "parse_header"]
 
 _MAX_HEADER_LINES = 64
 
@@ -55,6 +55,9 @@ class FrameHeader:
     text : tuple of int
         Columns that hold text (e.g. ``element``, or ``type`` written as type
         labels): parsed as skipped tokens, never as numbers.
+    count_pos : int
+        Offset in the frame's bytes of the ``NUMBER OF`` value line (where a
+        count the file cannot hold is reported).
     """
 
     step: int
@@ -69,6 +72,7 @@ class FrameHeader:
     units: str | None = None
     time: float | None = None
     text: tuple[int, ...] = ()
+    count_pos: int = 0
 
 
 #: LAMMPS's ``bigint`` (int64) bounds every step and count.
@@ -98,6 +102,14 @@ def _int(text: bytes, rel: int, what: str) -> int:
             "damaged",
         )
     return v
+
+
+def count_error(header: FrameHeader) -> str:
+    """The message of a count that the rest of the file cannot hold."""
+    return (
+        f"NUMBER OF {header.kind} is {header.count}, more than the rest of the file can "
+        "hold before the next frame; the header is damaged"
+    )
 
 
 def text_columns(columns: tuple[str, ...], first_line: bytes | None) -> tuple[int, ...]:
@@ -132,6 +144,7 @@ def parse_header(data: bytes | memoryview) -> FrameHeader:
     tilt = None
     units: str | None = None
     time: float | None = None
+    count_pos = 0
     pieces = bytes(data[:16384]).split(b"\n", _MAX_HEADER_LINES)
     complete = len(pieces) - 1  # the last piece has no newline after it
 
@@ -166,6 +179,7 @@ def parse_header(data: bytes | memoryview) -> FrameHeader:
             if not np.isfinite(time):
                 raise HeaderError(r0, "ITEM: TIME is NaN or inf")
         elif item in ("NUMBER OF ATOMS", "NUMBER OF ENTRIES"):
+            count_pos = pos
             count = _int(line(), rel, item)
             if count < 0:
                 raise HeaderError(rel - 1, f"{item} is negative ({count})")
@@ -237,7 +251,8 @@ def parse_header(data: bytes | memoryview) -> FrameHeader:
                 first = pieces[rel]
             text = text_columns(columns, first)
             return FrameHeader(
-                step, count, box, periodic, tilt, columns, kind, pos, rel, units, time, text
+                step, count, box, periodic, tilt, columns, kind, pos, rel, units, time, text,
+                count_pos,
             )
         else:
             # Other one-value items (none known today): skip the value line.

@@ -162,7 +162,8 @@ def _parse_stream(
         The error that stopped the range (absolute offsets), raised by the
         consumer after `items`.
     """
-    from collisio.readers._parse import BodyError
+    from collisio.readers._header import count_error
+    from collisio.readers._parse import BodyError, min_bytes
 
     items: list[tuple] = []
     try:
@@ -170,6 +171,8 @@ def _parse_stream(
             off = start + item.offset
             if item.truncated and not final:  # cut short by the next range's first frame
                 h = item.header
+                if h is not None and min_bytes(h) > end - off:
+                    return items, BodyError(off + h.count_pos, count_error(h))
                 if h is None:
                     msg = "the frame's header is cut short by the next ITEM: TIMESTEP"
                 else:

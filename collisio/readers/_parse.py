@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from collisio.readers import _kernels as K
-from collisio.readers._header import FrameHeader
+from collisio.readers._header import FrameHeader, count_error
 
 __all__ = [
     "BodyError",
@@ -96,16 +96,10 @@ def parse_body(data: bytes | memoryview, header: FrameHeader) -> ParsedTable:
     ncols = len(header.columns)
     if len(data) == 0 or data[-1] != 10:  # bytes or memoryview: an int either way
         raise BodyError(len(data), "the frame does not end with a newline", truncated=True)
+    if min_bytes(header) > len(data) - header.body:
+        raise BodyError(header.count_pos, count_error(header))
     buf = np.frombuffer(data, dtype=np.uint8)
     out, maxmant, fb_start, fb_end, fb_flat = new_buffers(nrows, ncols)
-    need = min_bytes(header)
-    if need > len(data) - header.body:
-        lines = bytes(data[header.body :]).count(b"\n")
-        raise BodyError(
-            header.body,
-            f"NUMBER OF {header.kind} is {nrows}, but the frame holds only {lines} lines "
-            "before the next frame; the header is damaged",
-        )
     status, rows, pos, nfb = K.parse_table(
         buf, header.body, 0, nrows, ncols, out, maxmant, fb_start, fb_end, fb_flat, 0,
         text_mask(header),

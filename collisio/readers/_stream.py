@@ -16,7 +16,7 @@ from typing import BinaryIO
 import numpy as np
 
 from collisio.readers import _kernels as K
-from collisio.readers._header import FrameHeader, HeaderError, parse_header
+from collisio.readers._header import FrameHeader, HeaderError, count_error, parse_header
 from collisio.readers._io import _NL_MARKER, CHUNK, FRAME_STARTS, MARKER, _read_into
 from collisio.readers._parse import (
     BodyError,
@@ -109,13 +109,6 @@ def _fill(f: BinaryIO, data: bytes | bytearray, keep: int, chunk: int) -> bytes 
 READ_AHEAD = 1 << 24
 
 
-def _count_line(data: bytes | bytearray, pos: int, body: int) -> int:
-    """0-based line, within the frame at `pos`, of its ``NUMBER OF`` value."""
-    head = bytes(data[pos : pos + body])
-    k = head.find(b"ITEM: NUMBER OF")
-    return head.count(b"\n", 0, k) + 1 if k >= 0 else 0
-
-
 def stream_parsed(
     f: BinaryIO, *, chunk: int = CHUNK, size: int | None = None
 ) -> Iterator[Parsed]:
@@ -199,15 +192,7 @@ def stream_parsed(
                 have = len(data) - pos - header.body
         if have < need and (have < 0 or eof):
             if _NL_MARKER in data[pos + header.body :] or _marker_ahead(f, data):
-                rel = _count_line(data, pos, header.body)
-                raise HeaderAt(
-                    frame_offset,
-                    HeaderError(
-                        rel,
-                        f"NUMBER OF {header.kind} is {header.count}, more than the rest of "
-                        f"the file can hold before the next frame; the header is damaged",
-                    ),
-                )
+                raise BodyError(frame_offset + header.count_pos, count_error(header))
             yield Parsed(frame_offset, header, None, truncated=True)
             return
         nrows, ncols = header.count, len(header.columns)

@@ -33,10 +33,10 @@ import numpy as np
 
 from collisio.errors import DumpFormatError
 from collisio.readers._build import build_frame, check_columns
-from collisio.readers._header import FrameHeader, HeaderError, parse_header
+from collisio.readers._header import FrameHeader, HeaderError, count_error, parse_header
 from collisio.readers._io import compression_of, iter_raw_frames, line_of, open_bytes, read_span
 from collisio.readers._parallel import parallel_items
-from collisio.readers._parse import BodyError, ParsedTable, parse_body
+from collisio.readers._parse import BodyError, ParsedTable, min_bytes, parse_body
 from collisio.readers._stream import HeaderAt, stream_parsed
 from collisio.readers.frame import Frame
 from collisio.readers.paths import PathArg, expand_paths
@@ -281,6 +281,9 @@ class DumpTrajectory(Sequence[Frame]):
                     yield off, None, None, True
                     return
                 raise DumpFormatError(path, line_of(path, off) + e.rel_line, e.message) from None
+            if not last and min_bytes(header) > len(data) - header.body:
+                line = line_of(path, off + header.count_pos)
+                raise DumpFormatError(path, line, count_error(header))
             if last:
                 # blanks after the final newline are not a truncated line
                 tail = bytes(data[-256:])
