@@ -186,7 +186,8 @@ class _Scale:
         self.time = PS_PER[self.time_unit]
         self.velocity = self.length / self.time
         self.force = u.force * FORCE_FACTOR
-        self.mass = u.mass * U_PER_KG
+        # g/mol (real, metal) is MDAnalysis's u: exactly 1, not 1e-3/N_A kg in u
+        self.mass = 1.0 if style in ("real", "metal") else u.mass * U_PER_KG
 
 
 class LiggghtsReader(ReaderBase):
