@@ -64,7 +64,8 @@ def command(ctx: click.Context, dumps: tuple[str, ...], out_dir: str, sidecar: s
                                     outlet_center=outlet_center, base_z=base_z,
                                     diameter=diameter, density=density, friction=friction,
                                     sidecar=sidecar,
-                                    dump_diameter=known_dump_diameter(out_dir, paths))
+                                    dump_diameter=known_dump_diameter(out_dir, paths),
+                                    outlet=settings.window_box is None)
     for name, source in params.sources.items():
         log.info("%s from %s", name, source)
     quiet = bool((ctx.obj or {}).get("quiet"))

@@ -47,6 +47,10 @@ analysis_options = _stack(
                  help="Shift of the window centre from the outlet centre, m."),
     click.option("--window-offset-z", type=float, default=0.0, show_default=True,
                  help="Height of the window bottom above the base, m."),
+    click.option("--window-box", default=None, metavar="XLO:XHI,ZLO:ZHI",
+                 help="Absolute window, m (XLO:XHI,YLO:YHI,ZLO:ZHI in 3D: a volume fraction), "
+                      "for runs without an outlet (hopper, chute, vibrated bed); replaces the "
+                      "outlet-relative window; V_c, exits, flow rate and clogs are then null."),
     click.option("--window-rule", type=click.Choice(["contact", "centre"]), default="contact",
                  show_default=True,
                  help="A collision is in the window by its contact point, or by either centre."),
@@ -84,7 +88,7 @@ def extraction_from_kwargs(kwargs: dict[str, Any]) -> dict[str, Any]:
 
 
 _SETTING_KEYS = ("window_width", "window_height", "window_offset_x", "window_offset_z",
-                 "window_rule", "vc_band", "lag_bins_per_decade", "u_bin_width",
+                 "window_box", "window_rule", "vc_band", "lag_bins_per_decade", "u_bin_width",
                  "include_flagged")
 
 

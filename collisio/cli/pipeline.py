@@ -65,6 +65,10 @@ class AnalysisSettings:
     window_offset_x, window_offset_z : float
         Shift of the window centre from the outlet centre along x, and of its
         bottom above the base, m.
+    window_box : str or None
+        ``XLO:XHI,ZLO:ZHI`` (or ``XLO:XHI,YLO:YHI,ZLO:ZHI``), absolute, m: the
+        window of a run without an outlet (see
+        :func:`collisio.observables.window.parse_window_box`).
     window_rule : {"contact", "centre"}
         A collision is in the window by its contact point, or by a centre.
     vc_band : float or None
@@ -81,6 +85,7 @@ class AnalysisSettings:
     window_height: float | None = None
     window_offset_x: float = 0.0
     window_offset_z: float = 0.0
+    window_box: str | None = None
     window_rule: str = "contact"
     vc_band: float | None = None
     lag_bins_per_decade: int = 10
@@ -93,6 +98,13 @@ class AnalysisSettings:
                 f"--lag-bins-per-decade must be >= 1, got {self.lag_bins_per_decade}")
         if not 0 < self.u_bin_width <= 5:
             raise ParameterError(f"--u-bin-width must be in (0, 5], got {self.u_bin_width}")
+        if self.window_box is not None:
+            from collisio.observables.window import parse_window_box
+
+            try:
+                parse_window_box(self.window_box)
+            except ParameterError as exc:
+                raise ParameterError(f"--window-box: {exc}") from None
 
     def lag_edges(self) -> np.ndarray:
         """Log-bin edges of the lag PDFs, s: 1e-6 .. 1e2 with this many bins per decade."""
@@ -365,9 +377,13 @@ def analyze_run(
         warnings.simplefilter("always")
         store = EventStore.open(out / STORE_DIR)
         try:
+            from collisio.observables.window import parse_window_box
+
+            box = (None if settings.window_box is None
+                   else parse_window_box(settings.window_box, settings.window_rule))
             window = Window(width=settings.window_width, height=settings.window_height,
                             offset_x=settings.window_offset_x, offset_z=settings.window_offset_z,
-                            rule=settings.window_rule)  # type: ignore[arg-type]
+                            rule=settings.window_rule, box=box)  # type: ignore[arg-type]
             ds = analyze_plain(store, window=window, vc_band=settings.vc_band,
                          wall_forces=_wall_forces(params.sidecar, out / WALLS_NAME),
                          tables_cache=out / TABLES_CACHE_NAME,

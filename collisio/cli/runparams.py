@@ -225,6 +225,7 @@ def resolve_run_parameters(
     friction: float | None = None,
     sidecar: str | os.PathLike[str] | None = None,
     dump_diameter: float | None = None,
+    outlet: bool = True,
 ) -> RunParameters:
     """Combine flags, sidecar, log and dump into the parameters of one run.
 
@@ -256,6 +257,9 @@ def resolve_run_parameters(
         :func:`collisio.cli.pipeline.known_dump_diameter`): used instead of
         reading the first frame again when neither the flag nor the sidecar
         gives the diameter.
+    outlet : bool
+        False for a ``--window-box`` run: the outlet's width, centre and base
+        may be missing (NaN).
 
     Returns
     -------
@@ -313,6 +317,10 @@ def resolve_run_parameters(
     flags = {"dt": "--dt (s)", "outlet_width": "--outlet-width (m)",
              "outlet_center_x": "--outlet-center (m)", "base_z": "--base-z (m)",
              "diameter": "--diameter (m)", "density": "--density (kg/m3)"}
+    if not outlet:  # a window-box run: no outlet needed (NaN: its observables are null)
+        for k in ("outlet_width", "outlet_center_x", "base_z"):
+            if values.get(k) is None:
+                values[k], sources[k] = float("nan"), "none (window box)"
     missing = [flag for k, flag in flags.items() if values.get(k) is None]
     if missing:
         first = Path(dump_paths[0]) if dump_paths else Path(".")

@@ -68,8 +68,9 @@ def _centres_inside(events: pd.DataFrame, samples: pd.DataFrame, box: WindowBox)
 
     Centres come from the latest ``samples`` frame at or before the event.
     """
-    _require(samples, "samples", ("step", "id", "x", "z"))
-    smp = samples[["step", "id", "x", "z"]].sort_values("step", kind="stable")
+    xyz = ["x", "y", "z"] if box.is_3d else ["x", "z"]
+    _require(samples, "samples", ("step", "id", *xyz))
+    smp = samples[["step", "id", *xyz]].sort_values("step", kind="stable")
     ev = events[["step", "i", "j"]].reset_index(drop=True)
     ev["_row"] = np.arange(len(ev))
     ev = ev.sort_values("step", kind="stable")
@@ -78,7 +79,8 @@ def _centres_inside(events: pd.DataFrame, samples: pd.DataFrame, box: WindowBox)
         merged = pd.merge_asof(
             ev, smp.rename(columns={"id": col}), on="step", by=col, direction="backward"
         )
-        ok = box.contains(merged["x"].to_numpy(), merged["z"].to_numpy())
+        ok = box.contains(merged["x"].to_numpy(), merged["z"].to_numpy(),
+                          merged["y"].to_numpy() if box.is_3d else None)
         inside[merged["_row"].to_numpy()] |= ok
     return inside
 
@@ -112,7 +114,8 @@ def select_collisions(
     """
     _require(begin, "contact_begin", ("step", "i", "j", "cx", "cz", "flags"))
     if box.rule == "contact":
-        inside = box.contains(begin["cx"].to_numpy(), begin["cz"].to_numpy())
+        inside = box.contains(begin["cx"].to_numpy(), begin["cz"].to_numpy(),
+                              begin["cy"].to_numpy() if box.is_3d else None)
     else:
         if samples is None or not len(samples):
             raise ParameterError(

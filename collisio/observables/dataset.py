@@ -51,7 +51,7 @@ __all__ = ["analyze", "analyze_plain", "analyze_tables", "analyze_tables_plain",
 TABLES = ("contact_begin", "contact_end", "exit", "flow", "frames", "samples")
 #: The columns the observables read of the two big tables (the others are read whole).
 COLUMNS_USED = {
-    "contact_begin": ("step", "i", "j", "cx", "cz", "flags"),
+    "contact_begin": ("step", "i", "j", "cx", "cy", "cz", "flags"),
     "contact_end": ("i", "j", "begin_step", "duration"),
 }
 
@@ -211,6 +211,7 @@ def analyze_tables_plain(
                         f"= {diameter:g} m")
     geo = resolve_geometry(
         attrs,
+        outlet=window.box is None,
         outlet_width=outlet_width,
         outlet_center_x=outlet_center_x,
         base_z=base_z,
@@ -223,6 +224,13 @@ def analyze_tables_plain(
     if np.isnan(geo.density):
         warnings.append("no particle density given (density=): the mass flow rate is NaN")
     box = window.resolve(geo)
+    # A run analysed in an absolute box may have no outlet (a hopper, a chute, a bed):
+    # then V_c, exits, flow rate and clogs are not computed (NaN, null in --json).
+    has_outlet = bool(np.isfinite([geo.outlet_width, geo.outlet_center_x, geo.base_z]).all())
+    if not has_outlet:
+        warnings.append("no outlet (window box): V_c, exits, flow rate and clogs are not "
+                        "computed")
+        tables = {k: v for k, v in tables.items() if k not in ("exit", "flow")}
     band = geo.diameter if vc_band is None else float(vc_band)
     if not band > 0:
         raise ParameterError(f"vc_band must be > 0 m, got {band!r}")
@@ -234,6 +242,8 @@ def analyze_tables_plain(
         DEFAULT_LOG_EDGES if duration_edges is None else np.asarray(duration_edges, np.float64)
     )
     for name in TABLES:
+        if not has_outlet and name in ("exit", "flow"):
+            continue
         if name not in tables or tables[name] is None:
             warnings.append(f"table {name!r} missing: its observables are NaN")
 
@@ -340,10 +350,13 @@ def analyze_tables_plain(
             phi, phi_err = res.mean, res.stderr
         temps, temp, temp_err, temp_series = _temperature(ss, sample_flowing)
         pdfs = velocity_pdfs(ss, sample_flowing, u_edges)
-        cell_steps, cell_speed = outlet_cell_speeds(
-            samples, geo.outlet_center_x, geo.base_z, band
-        )
-        cell_speed = cell_speed[intervals.is_flowing(cell_steps)]
+        if has_outlet:
+            cell_steps, cell_speed = outlet_cell_speeds(
+                samples, geo.outlet_center_x, geo.base_z, band
+            )
+            cell_speed = cell_speed[intervals.is_flowing(cell_steps)]
+        else:
+            cell_speed = np.empty(0)
         n_cell = int(cell_speed.size)
         if n_cell:
             res = block_average(cell_speed)
@@ -368,7 +381,14 @@ def analyze_tables_plain(
             warnings.append(f"{n_out} {label} values fall outside the bins")
 
     # --- derived --------------------------------------------------------------------
-    d_mm2 = (geo.outlet_width / MM) ** 2
+    # Gamma*, T_L* normalize by the window's size: D^2 for the paper's D x D window, the
+    # box's area (mm^2) for a quasi-2D window box, its volume (mm^3) for a 3D one.
+    if window.box is None:
+        d_mm2, per_size, size_name = (geo.outlet_width / MM) ** 2, "mm-2", "D^2 (D in mm)"
+    elif box.is_3d:
+        d_mm2, per_size, size_name = box.volume / MM**3, "mm-3", "the box volume V (mm^3)"
+    else:
+        d_mm2, per_size, size_name = box.area / MM**2, "mm-2", "the window area A (mm^2)"
     gamma_d2 = gamma / d_mm2
     gamma_star = gamma / (d_mm2 * phi) if phi > 0 else np.nan
     gamma_star_err = _ratio_stderr(gamma_star, [(gamma, gamma_err), (phi, phi_err)])
@@ -385,14 +405,16 @@ def analyze_tables_plain(
         "gamma_per_s": _var(gamma, (), "s-1", "collision frequency in the window per second "
                             "of flow"),
         "gamma_per_s_stderr": _var(gamma_err, (), "s-1", "standard error of gamma_per_s"),
-        "gamma_over_d2_per_s_mm2": _var(gamma_d2, (), "s-1 mm-2", "Gamma / D^2 (D in mm)"),
-        "gamma_over_d2_per_s_mm2_stderr": _var(gamma_err / d_mm2, (), "s-1 mm-2",
-                                               "standard error of Gamma / D^2"),
-        "phi": _var(phi, (), "1", "mean area packing fraction in the window"),
+        "gamma_over_d2_per_s_mm2": _var(gamma_d2, (), f"s-1 {per_size}",
+                                        f"Gamma / {size_name}"),
+        "gamma_over_d2_per_s_mm2_stderr": _var(gamma_err / d_mm2, (), f"s-1 {per_size}",
+                                               "standard error of gamma_over_d2_per_s_mm2"),
+        "phi": _var(phi, (), "1", "mean volume packing fraction in the box" if box.is_3d
+                    else "mean area packing fraction in the window"),
         "phi_stderr": _var(phi_err, (), "1", "standard error of phi"),
-        "gamma_star_per_s_mm2": _var(gamma_star, (), "s-1 mm-2",
-                                     "normalized collision frequency Gamma / (D^2 phi), D in mm"),
-        "gamma_star_per_s_mm2_stderr": _var(gamma_star_err, (), "s-1 mm-2",
+        "gamma_star_per_s_mm2": _var(gamma_star, (), f"s-1 {per_size}",
+                                     f"normalized collision frequency Gamma / (phi {size_name})"),
+        "gamma_star_per_s_mm2_stderr": _var(gamma_star_err, (), f"s-1 {per_size}",
                                             "standard error of gamma_star_per_s_mm2"),
         "v_c_m_per_s": _var(v_c, (), "m s-1", "downward exit speed at the outlet centre",
                             band_m=band),
@@ -414,8 +436,10 @@ def analyze_tables_plain(
         "mean_time_lag_s": _var(tl, (), "s", "window-wide mean time lag between successive "
                                 "collisions"),
         "mean_time_lag_s_stderr": _var(tl_err, (), "s", "standard error of mean_time_lag_s"),
-        "t_l_star": _var(t_l_star, (), "s mm2", "normalized mean time lag T_L D^2 phi, D in mm"),
-        "t_l_star_stderr": _var(t_l_star_err, (), "s mm2", "standard error of t_l_star"),
+        "t_l_star": _var(t_l_star, (), "s " + per_size.replace("-", ""),
+                         f"normalized mean time lag T_L phi {size_name}"),
+        "t_l_star_stderr": _var(t_l_star_err, (), "s " + per_size.replace("-", ""),
+                                "standard error of t_l_star"),
         "mean_time_lag_particle_s": _var(tlp, (), "s", "per-particle mean time lag between "
                                          "successive collisions"),
         "mean_time_lag_particle_s_stderr": _var(tlp_err, (), "s",
@@ -555,6 +579,7 @@ def analyze_tables_plain(
         "parameters": json.dumps(parameters, sort_keys=True),
         "window": json.dumps(box.to_dict(), sort_keys=True),
         "window_rule": box.rule,
+        "outlet": "yes" if has_outlet else "none",
         "flagged_events_counted": int(include_flagged),
         "vc_band": band,
         "dt": geo.dt,

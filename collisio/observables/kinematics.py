@@ -11,7 +11,7 @@ import pandas as pd
 
 from collisio.errors import ParameterError
 from collisio.observables._special import normal_cdf
-from collisio.observables.area import disk_rectangle_area
+from collisio.observables.area import disk_rectangle_area, sphere_box_volume
 from collisio.observables.binning import pdf
 from collisio.observables.window import WindowBox
 
@@ -83,9 +83,18 @@ def sample_series(
         raise ParameterError("table 'samples' has no radius column; pass diameter=")
     x = samples["x"].to_numpy(np.float64)
     z = samples["z"].to_numpy(np.float64)
-    area = disk_rectangle_area(x, z, r, box.xlo, box.xhi, box.zlo, box.zhi)
-    phi = np.bincount(inv, weights=area, minlength=uniq.size) / box.area
-    inside = box.contains(x, z)
+    if box.is_3d:  # a volume fraction
+        if "y" not in samples.columns:
+            raise ParameterError("table 'samples' lacks column 'y' for a 3D window box")
+        y = samples["y"].to_numpy(np.float64)
+        vol = sphere_box_volume(x, y, z, r, box.xlo, box.xhi, box.ylo, box.yhi,
+                                box.zlo, box.zhi)
+        phi = np.bincount(inv, weights=vol, minlength=uniq.size) / box.volume
+        inside = box.contains(x, z, y)
+    else:  # the paper's area fraction in the window plane
+        area = disk_rectangle_area(x, z, r, box.xlo, box.xhi, box.zlo, box.zhi)
+        phi = np.bincount(inv, weights=area, minlength=uniq.size) / box.area
+        inside = box.contains(x, z)
     n_in = np.bincount(inv[inside], minlength=uniq.size).astype(np.int64)
     vz = samples["vz"].to_numpy(np.float64)
     sum_vz = np.bincount(inv[inside], weights=vz[inside], minlength=uniq.size)

@@ -26,6 +26,9 @@ PER_RUN_DIMS = ("frame", "sample", "avalanche", "clog", "window_lag", "particle_
 BIN_DIMS = ("u", "lag", "duration", "exit_x")
 
 _INT_KEYS = {"n_frames", "collisions_in_window", "n_clogs"}
+#: Summary keys that only a run with an outlet has (None for a window-box run without one).
+OUTLET_KEYS = {"v_c_m_per_s", "v_c_m_per_s_stderr", "n_clogs", "flow_rate_per_s",
+               "flow_rate_per_s_stderr"}
 
 
 def summary(ds: xr.Dataset) -> dict[str, Any]:
@@ -43,9 +46,13 @@ def summary(ds: xr.Dataset) -> dict[str, Any]:
         and ``warnings`` (list of str).  NaN is given as None.
     """
     out: dict[str, Any] = {}
+    no_outlet = ds.attrs.get("outlet") == "none"
     for key in SUMMARY_KEYS:
         if key not in ds:
             raise ParameterError(f"dataset has no variable {key!r}: not a collisio run dataset")
+        if no_outlet and key in OUTLET_KEYS:
+            out[key] = None
+            continue
         value = ds[key].values
         if value.ndim:
             raise ParameterError(

@@ -13,7 +13,11 @@ import numpy as np
 
 from collisio.errors import ParameterError
 
-__all__ = ["RunGeometry", "Window", "WindowBox", "resolve_geometry"]
+__all__ = ["OUTLET_FIELDS", "RunGeometry", "Window", "WindowBox", "parse_window_box",
+           "resolve_geometry"]
+
+#: Geometry fields a run without an outlet (a hopper, a chute, a vibrated bed) lacks.
+OUTLET_FIELDS = ("outlet_width", "outlet_center_x", "base_z")
 
 #: Standard gravity (m s^-2), used when the attrs carry no ``gravity``.
 STANDARD_GRAVITY = 9.81
@@ -59,7 +63,9 @@ class RunGeometry:
         return float(self.density * np.pi * self.diameter**3 / 6.0)
 
 
-def resolve_geometry(attrs: dict[str, Any], **overrides: float | None) -> RunGeometry:
+def resolve_geometry(
+    attrs: dict[str, Any], *, outlet: bool = True, **overrides: float | None
+) -> RunGeometry:
     """Build a :class:`RunGeometry` from store attrs and explicit values.
 
     Parameters
@@ -68,6 +74,9 @@ def resolve_geometry(attrs: dict[str, Any], **overrides: float | None) -> RunGeo
         The store's attrs: ``dt``, ``gravity``, ``geometry`` {``outlet_width``,
         ``outlet_center_x``, ``base_z``}, ``material`` {``diameter``,
         ``density``, ``friction``}.
+    outlet : bool
+        False for a run analysed in an absolute window box (no outlet): the
+        :data:`OUTLET_FIELDS` not given are NaN instead of an error.
     **overrides : float or None
         Any field of :class:`RunGeometry`; a value that is not None wins over
         the attrs.
@@ -106,6 +115,10 @@ def resolve_geometry(attrs: dict[str, Any], **overrides: float | None) -> RunGeo
         found["density"] = float("nan")
     if found["gravity"] is None:
         found["gravity"] = STANDARD_GRAVITY
+    if not outlet:
+        for key in OUTLET_FIELDS:
+            if found[key] is None:
+                found[key] = float("nan")
     missing = [k for k, v in found.items() if v is None]
     if missing:
         flags = ", ".join(f"{k}=" for k in missing)
@@ -115,7 +128,7 @@ def resolve_geometry(attrs: dict[str, Any], **overrides: float | None) -> RunGeo
         )
     values = {k: float(v) for k, v in found.items()}
     for key in ("outlet_width", "diameter", "density", "dt", "gravity"):
-        if key == "density" and np.isnan(values[key]):
+        if key in ("density", "outlet_width") and np.isnan(values[key]):
             continue
         if not values[key] > 0:
             raise ParameterError(f"{key} must be > 0, got {values[key]!r}")
@@ -138,6 +151,10 @@ class Window:
         A collision is in the window when its contact point is inside
         (``"contact"``, the default) or when at least one of the two centres
         is inside (``"centre"``).
+    box : WindowBox, optional
+        Absolute bounds (m), for runs without an outlet (``--window-box``):
+        they replace the outlet-relative ones, and the outlet-only
+        observables (V_c, exits, flow rate, clogs) are not computed.
     """
 
     width: float | None = None
@@ -145,6 +162,7 @@ class Window:
     offset_x: float = 0.0
     offset_z: float = 0.0
     rule: Literal["contact", "centre"] = "contact"
+    box: WindowBox | None = None
 
     def __post_init__(self) -> None:
         if self.rule not in ("contact", "centre"):
@@ -156,6 +174,9 @@ class Window:
 
     def resolve(self, geometry: RunGeometry) -> WindowBox:
         """The window's bounds in the run's coordinates."""
+        if self.box is not None:
+            b = self.box
+            return WindowBox(b.xlo, b.xhi, b.zlo, b.zhi, self.rule, b.ylo, b.yhi)
         width = geometry.outlet_width if self.width is None else float(self.width)
         height = geometry.outlet_width if self.height is None else float(self.height)
         xmid = geometry.outlet_center_x + self.offset_x
@@ -165,25 +186,95 @@ class Window:
 
 @dataclass(frozen=True)
 class WindowBox:
-    """Window bounds (m): ``xlo < x < xhi`` and ``zlo <= z < zhi``; and the rule."""
+    """Window bounds (m): ``xlo < x < xhi`` and ``zlo <= z < zhi`` (and, for a 3D
+    box, ``ylo <= y < yhi``); and the rule.
+
+    A quasi-2D window (``ylo``/``yhi`` None) spans the cell's depth: its
+    packing fraction is an area fraction; a 3D box's is a volume fraction.
+    """
 
     xlo: float
     xhi: float
     zlo: float
     zhi: float
     rule: str = "contact"
+    ylo: float | None = None
+    yhi: float | None = None
+
+    def __post_init__(self) -> None:
+        pairs = [("x", self.xlo, self.xhi), ("z", self.zlo, self.zhi)]
+        if (self.ylo is None) != (self.yhi is None):
+            raise ParameterError("a window box needs both y bounds or neither")
+        if self.ylo is not None:
+            pairs.append(("y", self.ylo, self.yhi))
+        for axis, lo, hi in pairs:
+            if not (np.isfinite(lo) and np.isfinite(hi) and hi > lo):
+                raise ParameterError(
+                    f"window box: {axis} bounds {lo!r}:{hi!r} must be finite with lo < hi (m)"
+                )
+
+    @property
+    def is_3d(self) -> bool:
+        """True when the box also bounds y."""
+        return self.ylo is not None
 
     @property
     def area(self) -> float:
-        """Window area (m^2)."""
+        """Window area in the x-z plane (m^2)."""
         return (self.xhi - self.xlo) * (self.zhi - self.zlo)
 
-    def contains(self, x: np.ndarray, z: np.ndarray) -> np.ndarray:
-        """Boolean mask, shape of ``x``: which points ``(x, z)`` (m) are inside."""
+    @property
+    def volume(self) -> float:
+        """Box volume (m^3); NaN for a quasi-2D window."""
+        if self.ylo is None or self.yhi is None:
+            return float("nan")
+        return self.area * (self.yhi - self.ylo)
+
+    def contains(self, x: np.ndarray, z: np.ndarray, y: np.ndarray | None = None) -> np.ndarray:
+        """Boolean mask, shape of ``x``: which points ``(x, [y,] z)`` (m) are inside.
+
+        For a 3D box `y` is required."""
         x = np.asarray(x, dtype=np.float64)
         z = np.asarray(z, dtype=np.float64)
-        return (x > self.xlo) & (x < self.xhi) & (z >= self.zlo) & (z < self.zhi)
+        inside = (x > self.xlo) & (x < self.xhi) & (z >= self.zlo) & (z < self.zhi)
+        if self.ylo is not None:
+            if y is None:
+                raise ParameterError("a 3D window box needs the y coordinates")
+            y = np.asarray(y, dtype=np.float64)
+            inside &= (y >= self.ylo) & (y < self.yhi)
+        return inside
 
     def to_dict(self) -> dict[str, Any]:
         """Plain dict, for provenance attrs."""
         return asdict(self)
+
+
+def parse_window_box(text: str, rule: str = "contact") -> WindowBox:
+    """A :class:`WindowBox` from ``"XLO:XHI,ZLO:ZHI"`` (quasi-2D) or
+    ``"XLO:XHI,YLO:YHI,ZLO:ZHI"`` (3D), absolute, m.
+
+    Raises
+    ------
+    ParameterError
+        In one line, for any other form.
+    """
+    parts = [p.strip() for p in str(text).split(",")]
+    if len(parts) not in (2, 3):
+        raise ParameterError(
+            f"window box {text!r}: expected XLO:XHI,ZLO:ZHI or XLO:XHI,YLO:YHI,ZLO:ZHI (m)"
+        )
+    ranges = []
+    for p in parts:
+        lo_hi = p.split(":")
+        try:
+            lo, hi = (float(v) for v in lo_hi)
+        except ValueError:
+            raise ParameterError(
+                f"window box {text!r}: {p!r} is not LO:HI with two numbers (m)"
+            ) from None
+        ranges.append((lo, hi))
+    if len(ranges) == 2:
+        (xlo, xhi), (zlo, zhi) = ranges
+        return WindowBox(xlo, xhi, zlo, zhi, rule)
+    (xlo, xhi), (ylo, yhi), (zlo, zhi) = ranges
+    return WindowBox(xlo, xhi, zlo, zhi, rule, ylo, yhi)

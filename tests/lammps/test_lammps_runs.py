@@ -83,3 +83,39 @@ def test_the_feature_deck_writes_the_committed_dumps(run_lammps, tmp_path):
     assert len(dumps) == 10
     for name in dumps:
         assert (tmp_path / name).read_bytes() == (LAMMPS_FEATURES / name).read_bytes(), name
+
+
+def test_window_box_on_the_bed_without_an_outlet(bed, tmp_path, capsys):
+    """A 3D box over the bed's lower half: collisions, phi (a volume fraction), Gamma*,
+    temperature and lags; the outlet-only values are null, not errors."""
+    import json
+
+    from collisio.cli.main import main
+    from collisio.store import EventStore
+
+    out = tmp_path / "o"
+    code = main(["-q", "analyze", str(bed / "traj.dump"), "-o", str(out), "--dt", "2e-5",
+                 "--density", "2500", "--window-box", "0:0.02,0:0.02,0:0.01",
+                 "--sample-every", "10", "--correction", "none", "--json"])
+    data = json.loads(capsys.readouterr().out)
+    assert code == 0
+    for key in ("v_c_m_per_s", "v_c_m_per_s_stderr", "n_clogs", "flow_rate_per_s",
+                "flow_rate_per_s_stderr"):
+        assert data[key] is None, key
+    assert data["flowing_time_s"] == pytest.approx(2000 * 2e-5)  # no clog without an outlet
+    # the count, against the stored begins by brute force (contact point in the box)
+    with EventStore.open(out / "events") as st:
+        b = st.table("contact_begin")
+    inside = ((b["cx"] > 0) & (b["cx"] < 0.02) & (b["cy"] >= 0) & (b["cy"] < 0.02)
+              & (b["cz"] >= 0) & (b["cz"] < 0.01))
+    assert data["collisions_in_window"] == int(inside.sum()) > 500
+    assert data["gamma_per_s"] == pytest.approx(data["collisions_in_window"] / 0.04)
+    # phi: a volume fraction, close to (beads with their centre inside) x v / V
+    traj = open_dump(str(bed / "traj.dump"))
+    v = 4 / 3 * np.pi * 0.001**3
+    est = np.mean([np.sum(f.positions[:, 2] < 0.01) * v / (0.02 * 0.02 * 0.01)
+                   for f in traj[::10]])
+    assert 0.02 < data["phi"] < 0.64 and data["phi"] == pytest.approx(est, rel=0.15)
+    assert data["gamma_star_per_s_mm2"] == pytest.approx(
+        data["gamma_per_s"] / (data["phi"] * 20 * 20 * 10), rel=1e-12)  # per mm^3 in 3D
+    assert data["granular_temperature"] > 0 and data["mean_time_lag_s"] > 0
