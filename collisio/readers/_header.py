@@ -221,7 +221,9 @@ def parse_header(data: bytes | memoryview) -> FrameHeader:
                 box[2] = b[2, :2]
             else:
                 box = b
-            if not np.all(np.isfinite(box)) or not np.all(np.isfinite(box[:, 1] - box[:, 0])):
+            with np.errstate(over="ignore", invalid="ignore"):
+                extent = box[:, 1] - box[:, 0]
+            if not np.all(np.isfinite(box)) or not np.all(np.isfinite(extent)):
                 raise HeaderError(rel - 3, "BOX BOUNDS contain NaN or inf (or overflow)")
             if tilt is not None and not np.all(np.isfinite(tilt)):
                 raise HeaderError(rel - 3, "the box's tilt factors are NaN or inf")
