@@ -31,6 +31,7 @@ from collisio.observables.families import (
     record_family,
     sample_family,
     var,
+    window_size,
 )
 from collisio.observables.plain import PlainDataset
 from collisio.observables.window import Window, resolve_geometry
@@ -43,7 +44,7 @@ __all__ = ["analyze", "analyze_plain", "analyze_tables", "analyze_tables_plain",
 
 #: The columns the observables read of the two big tables (the others are read whole).
 COLUMNS_USED = {
-    "contact_begin": ("step", "i", "j", "cx", "cz", "flags"),
+    "contact_begin": ("step", "i", "j", "cx", "cy", "cz", "flags"),
     "contact_end": ("i", "j", "begin_step", "duration"),
 }
 
@@ -200,6 +201,7 @@ def analyze_tables_plain(
                         f"= {diameter:g} m")
     geo = resolve_geometry(
         attrs,
+        outlet=window.box is None,
         outlet_width=outlet_width,
         outlet_center_x=outlet_center_x,
         base_z=base_z,
@@ -212,6 +214,13 @@ def analyze_tables_plain(
     if np.isnan(geo.density):
         warnings.append("no particle density given (density=): the mass flow rate is NaN")
     box = window.resolve(geo)
+    # A run analysed in an absolute box may have no outlet (a hopper, a chute, a bed):
+    # then V_c, exits, flow rate and clogs are not computed (NaN, null in --json).
+    has_outlet = bool(np.isfinite([geo.outlet_width, geo.outlet_center_x, geo.base_z]).all())
+    if not has_outlet:
+        warnings.append("no outlet (window box): V_c, exits, flow rate and clogs are not "
+                        "computed")
+        tables = {k: v for k, v in tables.items() if k not in ("exit", "flow")}
     band = geo.diameter if vc_band is None else float(vc_band)
     if not band > 0:
         raise ParameterError(f"vc_band must be > 0 m, got {band!r}")
@@ -224,6 +233,8 @@ def analyze_tables_plain(
     )
     streamed = ("contact_begin", "contact_end") if contact_segments is not None else ()
     for name in TABLE_NAMES:
+        if not has_outlet and name in ("exit", "flow"):
+            continue
         if name not in streamed and (name not in tables or tables[name] is None):
             warnings.append(f"table {name!r} missing: its observables are NaN")
 
@@ -234,12 +245,14 @@ def analyze_tables_plain(
             contact_segments(), box, rec.intervals, include_flagged=include_flagged,
             samples=tables.get("samples"))
         tables = {**tables, "contact_end": ends}  # only the ends of counted pairs
+    size = window_size(window, box, geo)
     coll_f = collision_family(tables, attrs, box, rec, geo, include_flagged, warnings,
-                              selection=selection)
+                              selection=selection, size=size)
     exit_f = exit_family(tables, rec, geo, band, exit_bins, warnings)
-    samp_f = sample_family(tables, box, rec, geo, band, u_edges, warnings)
+    samp_f = sample_family(tables, box, rec, geo, band, u_edges, warnings,
+                           has_outlet=has_outlet)
     lag_f = lag_family(tables, coll_f, rec, geo, lag_edges, duration_edges, warnings)
-    families = [rec_f, coll_f, exit_f, samp_f, lag_f, derived_family(geo, coll_f, samp_f, lag_f),
+    families = [rec_f, coll_f, exit_f, samp_f, lag_f, derived_family(size, coll_f, samp_f, lag_f),
                 janssen_family(tables, geo, janssen_bin, warnings)]
     run_coords = {
         "outlet_width": var(geo.outlet_width, (), "m", "outlet width D"),
@@ -275,6 +288,7 @@ def analyze_tables_plain(
         "parameters": json.dumps(parameters, sort_keys=True),
         "window": json.dumps(box.to_dict(), sort_keys=True),
         "window_rule": box.rule,
+        "outlet": "yes" if has_outlet else "none",
         "flagged_events_counted": int(include_flagged),
         "vc_band": band,
         "dt": geo.dt,

@@ -44,8 +44,9 @@ from collisio.observables.kinematics import (
 )
 from collisio.observables.window import RunGeometry, WindowBox
 
-__all__ = ["Family", "Record", "collision_family", "derived_family", "exit_family",
-           "janssen_family", "lag_family", "record_family", "sample_family"]
+__all__ = ["Family", "Record", "WindowSize", "collision_family", "derived_family",
+           "exit_family", "janssen_family", "lag_family", "record_family", "sample_family",
+           "window_size"]
 
 MM = 1e-3  # m per mm
 
@@ -233,13 +234,14 @@ def record_family(tables: dict[str, pd.DataFrame], attrs: dict[str, Any], geo: R
 
 def collision_family(tables: dict[str, pd.DataFrame], attrs: dict[str, Any], box: WindowBox,
                      rec: Record, geo: RunGeometry, include_flagged: bool,
-                     warnings: list[str], selection: CollisionSelection | None = None
-                     ) -> Family:
+                     warnings: list[str], selection: CollisionSelection | None = None,
+                     size: WindowSize | None = None) -> Family:
     """Collisions counted in the window (``contact_begin``) and their rate Γ.
 
     ``values``: ``gamma``, ``gamma_err`` (s^-1), ``events`` (the counted rows)
     and ``steps`` (their steps).  ``selection``: the counted collisions already
     selected (segment by segment), instead of ``tables["contact_begin"]``.
+    ``size``: the window's normalization (default D², D in mm).
     """
     if selection is not None:
         sel = selection
@@ -271,15 +273,21 @@ def collision_family(tables: dict[str, pd.DataFrame], attrs: dict[str, Any], box
     gamma, gamma_err = _blocked_mean_rate(coll_per_frame[rec.frame_flowing], rec.t_flow)
     if n_coll == 0:
         warnings.append("no counted collisions in the window")
-    d_mm2 = (geo.outlet_width / MM) ** 2
+    if size is None:
+        size = WindowSize((geo.outlet_width / MM) ** 2, "mm-2", "D^2")
+    d_mm2 = size.value
+    if size.is_d2:
+        name, err_name = "Gamma / D^2 (D in mm)", "standard error of Gamma / D^2"
+    else:
+        name, err_name = f"Gamma / {size.label}", "standard error of gamma_over_d2_per_s_mm2"
     return Family(data={
         "collisions_in_window": var(n_coll, (), "1", "counted collisions in the window"),
         "gamma_per_s": var(gamma, (), "s-1", "collision frequency in the window per second "
                            "of flow"),
         "gamma_per_s_stderr": var(gamma_err, (), "s-1", "standard error of gamma_per_s"),
-        "gamma_over_d2_per_s_mm2": var(gamma / d_mm2, (), "s-1 mm-2", "Gamma / D^2 (D in mm)"),
-        "gamma_over_d2_per_s_mm2_stderr": var(gamma_err / d_mm2, (), "s-1 mm-2",
-                                              "standard error of Gamma / D^2"),
+        "gamma_over_d2_per_s_mm2": var(gamma / d_mm2, (), f"s-1 {size.unit}", name),
+        "gamma_over_d2_per_s_mm2_stderr": var(gamma_err / d_mm2, (), f"s-1 {size.unit}",
+                                              err_name),
         "collisions_per_frame": var(coll_per_frame, ("frame",), "1",
                                     "counted collisions in the window at the frame"),
     }, attrs={"n_clogged_collisions": sel.n_clogged,
@@ -364,11 +372,51 @@ def exit_family(tables: dict[str, pd.DataFrame], rec: Record, geo: RunGeometry, 
         values={"exit_bins": nb})
 
 
+@dataclass(frozen=True)
+class WindowSize:
+    """The size that Γ/size, Γ* and T_L* are normalized by.
+
+    Attributes
+    ----------
+    value : float
+        D² in mm² for the paper's window on the outlet; the area of a quasi-2D
+        ``--window-box`` in mm², or the volume of a 3D one in mm³.
+    unit : {"mm-2", "mm-3"}
+        The CF unit of its inverse.
+    label : str
+        What it is, for the variables' ``long_name``.
+    """
+
+    value: float
+    unit: str
+    label: str
+
+    @property
+    def is_d2(self) -> bool:
+        """True for the paper's D² normalization."""
+        return self.label == "D^2"
+
+
+def window_size(window: Any, box: WindowBox, geo: RunGeometry) -> WindowSize:
+    """The normalization of `window` (a :class:`~collisio.observables.window.Window`).
+
+    D² (D in mm) for a window on the outlet, as the paper; for an absolute
+    ``box`` (a run without an outlet) its area (mm², quasi-2D) or volume (mm³, 3D).
+    """
+    if window.box is None:
+        return WindowSize((geo.outlet_width / MM) ** 2, "mm-2", "D^2")
+    if box.is_3d:
+        return WindowSize(box.volume / MM**3, "mm-3", "the box volume V (mm^3)")
+    return WindowSize(box.area / MM**2, "mm-2", "the window area A (mm^2)")
+
+
 def sample_family(tables: dict[str, pd.DataFrame], box: WindowBox, rec: Record,
                   geo: RunGeometry, band: float, u_edges: np.ndarray,
-                  warnings: list[str]) -> Family:
+                  warnings: list[str], has_outlet: bool = True) -> Family:
     """Particle samples (``samples`` table): φ, temperature, velocity PDFs, the cell V_c.
 
+    φ is an area fraction in quasi-2D and a volume fraction in a 3D ``box``.
+    Without an outlet (``has_outlet=False``) the cell V_c is NaN.
     ``values``: ``phi``, ``phi_err``.
     """
     intervals = rec.intervals
@@ -393,10 +441,13 @@ def sample_family(tables: dict[str, pd.DataFrame], box: WindowBox, rec: Record,
             phi, phi_err = res.mean, res.stderr
         temps, temp, temp_err, temp_series = _temperature(ss, sample_flowing)
         pdfs = velocity_pdfs(ss, sample_flowing, u_edges)
-        cell_steps, cell_speed = outlet_cell_speeds(
-            samples, geo.outlet_center_x, geo.base_z, band
-        )
-        cell_speed = cell_speed[intervals.is_flowing(cell_steps)]
+        if has_outlet:
+            cell_steps, cell_speed = outlet_cell_speeds(
+                samples, geo.outlet_center_x, geo.base_z, band
+            )
+            cell_speed = cell_speed[intervals.is_flowing(cell_steps)]
+        else:
+            cell_speed = np.empty(0)
         n_cell = int(cell_speed.size)
         if n_cell:
             res = block_average(cell_speed)
@@ -404,7 +455,8 @@ def sample_family(tables: dict[str, pd.DataFrame], box: WindowBox, rec: Record,
     elif samples is not None:
         warnings.append("table 'samples' is empty: phi, temperature and PDFs are NaN")
     data: dict[str, Any] = {
-        "phi": var(phi, (), "1", "mean area packing fraction in the window"),
+        "phi": var(phi, (), "1", "mean volume packing fraction in the box" if box.is_3d
+                   else "mean area packing fraction in the window"),
         "phi_stderr": var(phi_err, (), "1", "standard error of phi"),
         "v_c_cell_m_per_s": var(v_cell, (), "m s-1", "mean downward speed of the sampled "
                                 "particles in the cell at the outlet centre (volume-weighted "
@@ -512,24 +564,33 @@ def lag_family(tables: dict[str, pd.DataFrame], collisions: Family, rec: Record,
         values={"tl": tl, "tl_err": tl_err})
 
 
-def derived_family(geo: RunGeometry, collisions: Family, samples: Family,
+def derived_family(size: WindowSize, collisions: Family, samples: Family,
                    lags: Family) -> Family:
-    """Γ* = Γ / (D² φ) and T_L* = T_L D² φ (D in mm), with stderrs in quadrature."""
+    """Γ* = Γ / (D² φ) and T_L* = T_L D² φ (D in mm), with stderrs in quadrature.
+
+    For a ``--window-box`` the box's area (mm²) or volume (mm³) replaces D².
+    """
     gamma, gamma_err = collisions.values["gamma"], collisions.values["gamma_err"]
     phi, phi_err = samples.values["phi"], samples.values["phi_err"]
     tl, tl_err = lags.values["tl"], lags.values["tl_err"]
-    d_mm2 = (geo.outlet_width / MM) ** 2
+    d_mm2 = size.value
     gamma_star = gamma / (d_mm2 * phi) if phi > 0 else np.nan
     gamma_star_err = _ratio_stderr(gamma_star, [(gamma, gamma_err), (phi, phi_err)])
     t_l_star = tl * d_mm2 * phi
     t_l_star_err = _ratio_stderr(t_l_star, [(tl, tl_err), (phi, phi_err)])
+    if size.is_d2:
+        g_name = "normalized collision frequency Gamma / (D^2 phi), D in mm"
+        t_name = "normalized mean time lag T_L D^2 phi, D in mm"
+    else:
+        g_name = f"normalized collision frequency Gamma / (phi {size.label})"
+        t_name = f"normalized mean time lag T_L phi {size.label}"
+    t_unit = "s " + size.unit.replace("-", "")
     return Family(data={
-        "gamma_star_per_s_mm2": var(gamma_star, (), "s-1 mm-2",
-                                    "normalized collision frequency Gamma / (D^2 phi), D in mm"),
-        "gamma_star_per_s_mm2_stderr": var(gamma_star_err, (), "s-1 mm-2",
+        "gamma_star_per_s_mm2": var(gamma_star, (), f"s-1 {size.unit}", g_name),
+        "gamma_star_per_s_mm2_stderr": var(gamma_star_err, (), f"s-1 {size.unit}",
                                            "standard error of gamma_star_per_s_mm2"),
-        "t_l_star": var(t_l_star, (), "s mm2", "normalized mean time lag T_L D^2 phi, D in mm"),
-        "t_l_star_stderr": var(t_l_star_err, (), "s mm2", "standard error of t_l_star"),
+        "t_l_star": var(t_l_star, (), t_unit, t_name),
+        "t_l_star_stderr": var(t_l_star_err, (), t_unit, "standard error of t_l_star"),
     })
 
 

@@ -7,16 +7,18 @@ from dataclasses import dataclass
 import numpy as np
 
 from collisio.readers import _kernels as K
-from collisio.readers._header import FrameHeader
+from collisio.readers._header import FrameHeader, count_error
 
 __all__ = [
     "BodyError",
     "ParsedTable",
     "digits_of",
+    "min_bytes",
     "new_buffers",
     "parse_body",
     "raise_body",
     "resolve_fallbacks",
+    "text_mask",
 ]
 
 
@@ -94,10 +96,13 @@ def parse_body(data: bytes | memoryview, header: FrameHeader) -> ParsedTable:
     ncols = len(header.columns)
     if len(data) == 0 or data[-1] != 10:  # bytes or memoryview: an int either way
         raise BodyError(len(data), "the frame does not end with a newline", truncated=True)
+    if min_bytes(header) > len(data) - header.body:
+        raise BodyError(header.count_pos, count_error(header))
     buf = np.frombuffer(data, dtype=np.uint8)
     out, maxmant, fb_start, fb_end, fb_flat = new_buffers(nrows, ncols)
     status, rows, pos, nfb = K.parse_table(
-        buf, header.body, 0, nrows, ncols, out, maxmant, fb_start, fb_end, fb_flat, 0
+        buf, header.body, 0, nrows, ncols, out, maxmant, fb_start, fb_end, fb_flat, 0,
+        text_mask(header),
     )
     if status != K.OK:
         raise_body(status, rows, pos, data, header)
@@ -151,6 +156,20 @@ def resolve_fallbacks(
         out[k] = v
         c = k // nrows
         digits[c] = max(digits[c], _significant(tok))
+
+
+def min_bytes(header: FrameHeader) -> int:
+    """Fewest bytes that can hold the data lines of `header` (a token and a
+    separator per column): a count the file cannot hold is refused before any
+    allocation."""
+    return 2 * header.count * len(header.columns)
+
+
+def text_mask(header: FrameHeader) -> np.ndarray:
+    """The ``text`` argument of :func:`~collisio.readers._kernels.parse_table`."""
+    mask = np.zeros(len(header.columns), dtype=np.uint8)
+    mask[list(header.text)] = 1
+    return mask
 
 
 def new_buffers(nrows: int, ncols: int) -> tuple[np.ndarray, ...]:

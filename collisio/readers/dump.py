@@ -21,6 +21,7 @@ Policies for damaged input (each is tested):
 
 from __future__ import annotations
 
+import os
 import warnings
 from collections import deque
 from collections.abc import Iterable, Iterator, Sequence
@@ -32,13 +33,21 @@ import numpy as np
 
 from collisio.errors import DumpFormatError
 from collisio.readers._build import build_frame, check_columns
-from collisio.readers._header import FrameHeader, HeaderError, parse_header
-from collisio.readers._io import DumpWarning, iter_raw_frames, line_of, open_bytes, read_span
+from collisio.readers._header import FrameHeader, HeaderError, count_error, parse_header
+from collisio.readers._io import (
+    DumpWarning,
+    compression_of,
+    iter_raw_frames,
+    line_of,
+    open_bytes,
+    read_span,
+)
 from collisio.readers._parallel import parallel_items
-from collisio.readers._parse import BodyError, ParsedTable, parse_body
+from collisio.readers._parse import BodyError, ParsedTable, min_bytes, parse_body
 from collisio.readers._stream import HeaderAt, stream_parsed
 from collisio.readers.frame import Frame
 from collisio.readers.paths import PathArg, expand_paths
+from collisio.readers.units import DIMENSIONS, STYLES, UnitStyle, refusal
 
 __all__ = ["DumpTrajectory", "DumpWarning", "expand_paths", "open_dump"]
 
@@ -93,6 +102,8 @@ class DumpTrajectory(Sequence[Frame]):
         *,
         require: Iterable[str] = (),
         threads: int = 1,
+        units: str | None = None,
+        to_si: bool = True,
         _parent: DumpTrajectory | None = None,
         _selection: np.ndarray | None = None,
     ) -> None:
@@ -101,10 +112,14 @@ class DumpTrajectory(Sequence[Frame]):
         if _parent is not None:
             self.files = _parent.files
             self._first = _parent._first
+            self.units = _parent.units
+            self.to_si = _parent.to_si
+            self._scale = _parent._scale
             self._index = _parent._index_arrays()
             self._sel = _selection
             self._warned = _parent._warned
             return
+        self._warned: set[tuple[str, object]] = set()  # warnings given once
         firsts = []
         for k, p in enumerate(files):
             firsts.append((self._first_header(p), k, p))
@@ -113,8 +128,61 @@ class DumpTrajectory(Sequence[Frame]):
         self._first = tuple(h for h, _, _ in firsts)
         self._index: dict[str, np.ndarray] | None = None
         self._sel = None
-        self._warned: set[tuple[str, object]] = set()  # warnings given once
         self._first_frame: Frame | None = None
+        self._setup_units(units, to_si)
+
+    # -------------------------------------------------------------------- units
+    def _setup_units(self, assumed: str | None, to_si: bool) -> None:
+        """Set ``units`` (the LAMMPS style) and the SI factors of the frames.
+
+        Raises
+        ------
+        DumpFormatError
+            When files declare different styles, the declared style differs
+            from `assumed`, or the style cannot be converted to SI.
+        """
+        declared = {h.units: p for h, p in zip(self._first, self.files, strict=True) if h.units}
+        if len(declared) > 1:
+            (a, pa), (b, pb) = list(declared.items())[:2]
+            raise DumpFormatError(
+                pb, 1, f"ITEM: UNITS is {b!r} here but {a!r} in {pa}: one run has one style"
+            )
+        for h, p in zip(self._first, self.files, strict=True):
+            if h.text:
+                names = ", ".join(repr(h.columns[k]) for k in h.text)
+                warnings.warn(
+                    f"{p}: column(s) {names} hold text (LAMMPS element or type labels); "
+                    "they are skipped",
+                    DumpWarning,
+                    stacklevel=4,
+                )
+        style = next(iter(declared), None)
+        where = declared.get(style, self.files[0]) if style else self.files[0]
+        if style and assumed and assumed != style:
+            raise DumpFormatError(
+                where, 2, f"the dump says 'units {style}' but 'units {assumed}' was given "
+                "(from the log or the caller); the dump's own ITEM: UNITS wins only when "
+                "they agree: check which run these files come from"
+            )
+        style = style or assumed
+        self.units: str | None = style
+        self.to_si = bool(to_si)
+        self._scale: UnitStyle | None = None
+        if style is None:
+            return
+        why = refusal(style)
+        if why is not None and to_si:
+            raise DumpFormatError(where, 2 if declared else None, why)
+        if to_si and not STYLES[style].is_si:
+            self._scale = STYLES[style]
+            kept = [c for c in self._first[0].columns if c not in DIMENSIONS]
+            if kept:
+                warnings.warn(
+                    f"{where}: 'units {style}' converted to SI for the known columns; "
+                    f"{', '.join(kept)} kept in the dump's own units",
+                    DumpWarning,
+                    stacklevel=4,
+                )
 
     # ------------------------------------------------------------------ headers
     def _first_header(self, path: str) -> FrameHeader:
@@ -154,7 +222,7 @@ class DumpTrajectory(Sequence[Frame]):
         check_columns(header, self.require)
 
     def _make(self, header: FrameHeader, parsed: ParsedTable, path: str) -> Frame:
-        return build_frame(header, parsed, path)
+        return build_frame(header, parsed, path, self._scale)
 
     def _warn_truncated(self, path: str, off: int, step: int | None) -> None:
         key = ("truncated", path)
@@ -165,6 +233,27 @@ class DumpTrajectory(Sequence[Frame]):
         warnings.warn(
             f"{path}:{line_of(path, off)}: the last frame {at}is truncated (the file ends "
             "inside it); it is skipped and the complete frames before it are kept",
+            DumpWarning,
+            stacklevel=4,
+        )
+
+    def _warn_unterminated(self, path: str) -> None:
+        """Warn (once) when a plain file's last line, read, has no newline (LAMMPS
+        always writes one; compressed files are not checked)."""
+        key = ("unterminated", path)
+        if key in self._warned or compression_of(path) is not None:
+            return
+        self._warned.add(key)
+        if os.path.getsize(path) == 0:
+            return
+        with open(path, "rb") as f:
+            f.seek(max(0, os.path.getsize(path) - 256))
+            if f.read().rstrip(b" \t\r").endswith(b"\n"):
+                return
+        warnings.warn(
+            f"{path}: the file does not end with a newline; its last line is read as "
+            "complete (had the file been cut inside that line's last number, that number "
+            "would be short)",
             DumpWarning,
             stacklevel=4,
         )
@@ -195,12 +284,20 @@ class DumpTrajectory(Sequence[Frame]):
                     yield off, None, None, True
                     return
                 raise DumpFormatError(path, line_of(path, off) + e.rel_line, e.message) from None
+            if not last and min_bytes(header) > len(data) - header.body:
+                line = line_of(path, off + header.count_pos)
+                raise DumpFormatError(path, line, count_error(header))
             if last:
                 # blanks after the final newline are not a truncated line
                 tail = bytes(data[-256:])
                 blank = len(tail) - len(tail.rstrip(b" \t\r"))
                 if blank and tail[: len(tail) - blank].endswith(b"\n"):
                     data = data[: len(data) - blank]
+                elif not tail.endswith(b"\n"):
+                    if len(tail.rsplit(b"\n", 1)[-1].split()) != len(header.columns):
+                        yield off, header, None, True  # its last line is cut short
+                        return
+                    data = bytes(data) + b"\n"  # a last line without its newline
                 if not self._complete(data, header):
                     yield off, header, None, True
                     return
@@ -208,7 +305,8 @@ class DumpTrajectory(Sequence[Frame]):
 
     def _parsed_items(self, f: BinaryIO, path: str) -> Iterator[tuple]:
         """(offset, header, ParsedTable, truncated) from the single-pass parser."""
-        for item in _with_dump_errors(stream_parsed(f), path):
+        size = os.path.getsize(path) if compression_of(path) is None else None
+        for item in _with_dump_errors(stream_parsed(f, size=size), path):
             yield item.offset, item.header, item.table, item.truncated
 
     def _parallel_items(self, k: int, threads: int) -> Iterator[tuple]:
@@ -274,6 +372,8 @@ class DumpTrajectory(Sequence[Frame]):
                 dropped.append(header.step)
                 continue
             yield off, header, payload
+        else:
+            self._warn_unterminated(path)
         self._warn_superseded(k, dropped)
 
     @staticmethod
@@ -365,7 +465,12 @@ class DumpTrajectory(Sequence[Frame]):
         if self._sel is not None:
             return self[0]
         if getattr(self, "_first_frame", None) is None:
-            self._first_frame = next(iter(self._stream(1)))
+            frame = next(iter(self._stream(1)), None)
+            if frame is None:
+                raise DumpFormatError(
+                    self.files[0], None, "the dump holds no complete frame (truncated?)"
+                )
+            self._first_frame = frame
         return self._first_frame
 
     @overload
@@ -381,7 +486,7 @@ class DumpTrajectory(Sequence[Frame]):
                 threads=self.threads,
                 _parent=self,
                 _selection=pos[i],
-            )
+            )  # units come from the parent
         if isinstance(i, int | np.integer):
             n = pos.shape[0]
             j = int(i) + n if i < 0 else int(i)
@@ -456,6 +561,8 @@ class DumpTrajectory(Sequence[Frame]):
                     handle = open_bytes(self.files[k])
                     hfile = k
                 data = read_span(self.files[k], off, length, handle)
+                if not data.endswith(b"\n"):
+                    data += b"\n"  # the file's last line, without its newline
                 hpos = off + length
                 yield _Raw(k, off, data, parse_header(data), False)
         finally:
@@ -477,7 +584,14 @@ class DumpTrajectory(Sequence[Frame]):
                 yield pending.popleft().result()
 
 
-def open_dump(paths: PathArg, *, require: Iterable[str] = (), threads: int = 1) -> DumpTrajectory:
+def open_dump(
+    paths: PathArg,
+    *,
+    require: Iterable[str] = (),
+    threads: int = 1,
+    units: str | None = None,
+    to_si: bool = True,
+) -> DumpTrajectory:
     """Open one or many LIGGGHTS/LAMMPS ``dump custom`` text files as one trajectory.
 
     Parameters
@@ -498,6 +612,15 @@ def open_dump(paths: PathArg, *, require: Iterable[str] = (), threads: int = 1) 
         blocks of whole frames that each worker decompresses (one at a time)
         and then parses, so decompression overlaps parsing.  ``threads=1``
         reads and parses in the calling thread only.
+    units : str, optional
+        The LAMMPS ``units`` style to assume when the dump has no ``ITEM:
+        UNITS`` (e.g. read from the run's log); a dump that declares another
+        style is an error.  None with no ``ITEM: UNITS``: the numbers are taken
+        as they are (SI for LIGGGHTS ``units si``).
+    to_si : bool
+        Convert a non-SI style to SI (see :mod:`collisio.readers.units`): box,
+        tilt, positions, radii, velocities, forces, masses, angular velocities,
+        torques and ``ITEM: TIME``.  False keeps the dump's own units.
 
     Returns
     -------
@@ -510,6 +633,9 @@ def open_dump(paths: PathArg, *, require: Iterable[str] = (), threads: int = 1) 
     ------
     DumpFormatError
         For a missing file, a malformed dump, a missing required column, NaN or
-        inf, or steps going backwards within a file.
+        inf, steps going backwards within a file, or units that cannot be
+        converted (``lj``, ``electron``) or disagree.
     """
-    return DumpTrajectory(expand_paths(paths), require=require, threads=threads)
+    return DumpTrajectory(
+        expand_paths(paths), require=require, threads=threads, units=units, to_si=to_si
+    )
