@@ -65,7 +65,7 @@ extraction_options = _stack(
     click.option("--sample-every", type=click.IntRange(min=0), default=None,
                  help="Store all particle states every this many frames (for φ, temperature "
                       "and PDFs; the events layer's default is 100)."),
-    click.option("--correction", type=click.Choice(["auto", "hysteresis", "none"]),
+    click.option("--correction", type=click.Choice(["auto", "kinematic", "hysteresis", "none"]),
                  default="auto", show_default=True,
                  help="Precision correction of contacts (auto: below 10 digits)."),
     click.option("--rebuild", is_flag=True,

@@ -15,6 +15,10 @@ Definitions
   periodic axes).  With ``correction="hysteresis"`` the threshold is
   ``+k tol`` to begin and ``-k tol`` to continue, ``tol`` being the rounding
   bound of the pair's printed distance (:mod:`collisio.events.precision`).
+  With ``correction="kinematic"`` the positions are first narrowed by the
+  motion (each coordinate's interval carried forward by the velocity-Verlet
+  step and intersected with the printed one), ``tol`` is the bound left, and a
+  begin moves back one frame when the gap most probably closed before it.
 * An **exit** is a particle present in two consecutive frames, at or above the
   outlet plane (``z >= base_z``) in the first and below it in the second.
 * ``duration`` of a contact is ``(end step - begin step) * dt`` where the end
@@ -42,6 +46,11 @@ from collisio.events.kernels import (
     update_contacts,
 )
 from collisio.events.precision import DEFAULT_WIDTH, max_quantum
+from collisio.events.precision_kernels import (
+    begin_backdate,
+    kinematic_bounds,
+    kinematic_tolerance,
+)
 from collisio.events.schema import (
     FLAG_GAP,
     FLAG_MEMBERSHIP,
@@ -68,7 +77,7 @@ class ExtractorConfig:
     base_z : float or None
         Height of the outlet plane, m (None: no exits).
     correction : str
-        ``"hysteresis"`` or ``"none"`` (already resolved from ``"auto"``).
+        ``"kinematic"``, ``"hysteresis"`` or ``"none"`` (already resolved from ``"auto"``).
     precision : int or None
         Significant digits of the printed positions.
     width : float
@@ -107,10 +116,10 @@ class ExtractorConfig:
             raise ParameterError(f"dump_interval must be >= 1 step, got {self.dump_interval}")
         if self.sample_every < 0:
             raise ParameterError(f"sample_every must be >= 0, got {self.sample_every}")
-        if self.correction not in ("none", "hysteresis"):
+        if self.correction not in ("none", "hysteresis", "kinematic"):
             raise ParameterError(f"correction must be resolved, got {self.correction!r}")
-        if self.correction == "hysteresis" and self.precision is None:
-            raise ParameterError("hysteresis needs the printed precision (digits)")
+        if self.correction != "none" and self.precision is None:
+            raise ParameterError(f"{self.correction} needs the printed precision (digits)")
         if not (self.width >= 1.0):
             raise ParameterError(
                 f"hysteresis width must be >= 1 rounding bound, got {self.width}")
@@ -157,6 +166,10 @@ class EventExtractor:
         self._workspace = ContactWorkspace(views=True)
         self._tol = np.zeros(0)  # hysteresis half-widths, reused across frames
         self._mass: tuple[np.ndarray, np.ndarray] | None = None  # (radius, mass) cache
+        # kinematic correction: previous frame's coordinate intervals, velocities and
+        # accelerations (rows of prev_ids), and the keys of the contacts it ended
+        self.kin_lo = self.kin_hi = self.kin_v = self.kin_a = np.empty((0, 3))
+        self.kin_ended = _empty_i8()
         self._reset_buffers()
 
     # ---------------------------------------------------------------- state
@@ -170,7 +183,10 @@ class EventExtractor:
             "prev_ids": self.prev_ids, "prev_z": self.prev_z,
             "open_keys": self.open_keys, "open_begin": self.open_begin,
             "open_peak": self.open_peak, "open_flags": self.open_flags,
-        }
+        } | ({} if self.config.correction != "kinematic" else {
+            "kin_lo": self.kin_lo.ravel(), "kin_hi": self.kin_hi.ravel(),
+            "kin_v": self.kin_v.ravel(), "kin_a": self.kin_a.ravel(),
+            "kin_ended": self.kin_ended})
 
     @classmethod
     def from_state(cls, config: ExtractorConfig, state: dict[str, Any]) -> EventExtractor:
@@ -187,6 +203,13 @@ class EventExtractor:
         ex.open_begin = np.asarray(state["open_begin"], dtype=np.int64)
         ex.open_peak = np.asarray(state["open_peak"], dtype=np.float64)
         ex.open_flags = np.asarray(state["open_flags"], dtype=np.int8)
+        if config.correction == "kinematic" and "kin_lo" in state:
+            for k in ("kin_lo", "kin_hi", "kin_v", "kin_a"):
+                setattr(ex, k, np.asarray(state[k], dtype=np.float64).reshape(-1, 3))
+            ex.kin_ended = np.asarray(state["kin_ended"], dtype=np.int64)
+        elif config.correction == "kinematic":  # checkpoint of another correction: restart
+            ex.kin_v = ex.kin_a = np.full((ex.prev_ids.shape[0], 3), np.nan)
+            ex.kin_lo = ex.kin_hi = np.zeros((ex.prev_ids.shape[0], 3))
         return ex
 
     # -------------------------------------------------------------- buffers
@@ -243,17 +266,31 @@ class EventExtractor:
         nan = np.full(frame.natoms, np.nan)
         return nan, nan, nan
 
-    def _kinetic_energy(self, frame, rad: np.ndarray, vel) -> float:
+    def _masses(self, frame, rad: np.ndarray) -> np.ndarray | None:
+        """Masses, kg, shape (N,) (None without a mass column or a density)."""
         if "mass" in frame.columns:
-            m = np.asarray(frame.columns["mass"], dtype=np.float64)
-        elif self.config.density is not None:
+            return np.asarray(frame.columns["mass"], dtype=np.float64)
+        if self.config.density is not None:
             c = self._mass
             if c is not None and c[0].shape == rad.shape and np.array_equal(c[0], rad):
-                m = c[1]  # same radii as the last frame (rad**3 is slow)
-            else:
-                m = self.config.density * (4.0 / 3.0) * np.pi * rad**3
-                self._mass = (rad.copy(), m)
-        else:
+                return c[1]  # same radii as the last frame (rad**3 is slow)
+            m = self.config.density * (4.0 / 3.0) * np.pi * rad**3
+            self._mass = (rad.copy(), m)
+            return m
+        return None
+
+    def _accelerations(self, frame, rad: np.ndarray) -> np.ndarray:
+        """``f / m``, shape (N, 3), m/s^2 (NaN without forces or masses)."""
+        m = self._masses(frame, rad)
+        if m is None or not all(c in frame.columns for c in ("fx", "fy", "fz")):
+            return np.full((frame.natoms, 3), np.nan)
+        f = np.column_stack([np.asarray(frame.columns[c], dtype=np.float64)
+                             for c in ("fx", "fy", "fz")])
+        return f / m[:, None]
+
+    def _kinetic_energy(self, frame, rad: np.ndarray, vel) -> float:
+        m = self._masses(frame, rad)
+        if m is None:
             return float("nan")
         vx, vy, vz = vel
         return float(0.5 * (np.dot(m, vx * vx) + np.dot(m, vy * vy) + np.dot(m, vz * vz)))
@@ -297,7 +334,7 @@ class EventExtractor:
         gap_flag = np.int8(FLAG_GAP if gap else 0)
 
         digits = cfg.precision
-        if cfg.correction == "hysteresis":
+        if cfg.correction != "none":
             fp = frame.precision
             if fp is not None and fp < digits and not self._warned_precision:
                 self._warned_precision = True
@@ -306,11 +343,22 @@ class EventExtractor:
                     f"digits, fewer than the {digits} the precision correction assumes; "
                     "re-run with precision set to the lowest precision of the dumps",
                     DataQualityWarning, stacklevel=3)
+        if cfg.correction == "kinematic":
+            dstep = 0 if first else step - self.last_step
+            v3 = np.column_stack(vel)
+            kin_lo, kin_hi, cpos, half, _ = kinematic_bounds(
+                self.prev_ids, self.kin_lo, self.kin_hi, self.kin_v, self.kin_a, ids, pos, v3,
+                dstep * cfg.dt, dstep == 1 and not gap, digits)
+            # tol <= width * sqrt(3) * 2 max(half) < width * 3.5 max(half)
+            margin = cfg.width * 3.5 * (float(half.max()) if half.size else 0.0)
+        elif cfg.correction == "hysteresis":
+            cpos = pos
             margin = cfg.width * 2.0 * max_quantum(pos, frame.box, digits)
         else:
+            cpos = pos
             margin = 0.0
         try:
-            ci, cj, ov, _, _ = find_contacts(pos, rad, frame.box, frame.periodic, margin,
+            ci, cj, ov, _, _ = find_contacts(cpos, rad, frame.box, frame.periodic, margin,
                                              geometry=False, workspace=self._workspace)
             keys = row_pair_keys(ids, ci, cj)
         except ParameterError as exc:
@@ -322,6 +370,8 @@ class EventExtractor:
             # only pairs within the margin can be decided by the tolerance: |ov| > margin
             # >= width * tol means ov > tol <=> ov > -tol <=> ov > 0
             tol = near_tolerance(pos, ci, cj, ov, margin, cfg.width, digits, out=self._tol)
+        elif cfg.correction == "kinematic":
+            tol = kinematic_tolerance(half, ci, cj, ov, margin, cfg.width, out=self._tol)
         else:
             tol = self._tol[:m]  # stays all zeros
         sel, n_begin, n_peak, n_flags, b, e = update_contacts(
@@ -338,9 +388,18 @@ class EventExtractor:
             entered = ~_isin_sorted(ids, self.prev_ids)
         # -- begins (b: rows of the open contacts that began at this frame)
         if not first and b.size:
-            self._emit("contact_begin", step=step, time=time,
-                       **begin_columns(pos, rad, frame.box, frame.periodic, ids, ci, cj, ov, b,
-                                       vel, entered, int(gap_flag), FLAG_MEMBERSHIP))
+            cols = begin_columns(cpos, rad, frame.box, frame.periodic, ids, ci, cj, ov, b,
+                                 vel, entered, int(gap_flag), FLAG_MEMBERSHIP)
+            if cfg.correction == "kinematic" and step - self.last_step == 1:
+                # the step at which the gap most probably closed (one step back at most)
+                back = begin_backdate(cpos, rad, ids, ci[b], cj[b], keys[b], self.prev_ids,
+                                      self.kin_v, self.kin_a, v3, frame.box, frame.periodic,
+                                      cfg.dt, self.kin_ended)
+                bstep = step - back
+                n_begin[b] = bstep
+                self._emit("contact_begin", step=bstep, time=bstep * cfg.dt, **cols)
+            else:
+                self._emit("contact_begin", step=step, time=time, **cols)
         # -- ends (e: rows of the previous open contacts that ended)
         if e.size:
             ek = self.open_keys[e]
@@ -358,6 +417,10 @@ class EventExtractor:
         # -- open contacts after this frame ("open at start" travels from begin to end)
         self.open_begin, self.open_peak, self.open_flags = n_begin, n_peak, n_flags
         self.open_keys = keys
+        if cfg.correction == "kinematic":
+            self.kin_lo, self.kin_hi, self.kin_v = kin_lo, kin_hi, v3
+            self.kin_a = self._accelerations(frame, rad)
+            self.kin_ended = ek if e.size else _empty_i8()
 
         # -- exits
         n_exits = 0

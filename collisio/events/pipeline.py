@@ -79,9 +79,11 @@ def extract(
         ``poisson_ratio``); default: the sidecar's.
     sidecar : dict, optional
         A loaded ``run.json`` (:func:`collisio.sidecar.load_sidecar`).
-    correction : {"auto", "hysteresis", "none"}
-        Precision correction; ``"auto"`` applies the hysteresis when the
-        positions have fewer than 10 significant digits.
+    correction : {"auto", "kinematic", "hysteresis", "none"}
+        Precision correction; ``"auto"`` applies the kinematic correction
+        (positions narrowed by the dumped motion, then the hysteresis on the
+        bound left; :mod:`collisio.events.precision`) when the positions have
+        fewer than 10 significant digits.
     precision : int, optional
         Significant digits of the positions (default: from the frames).
     width : float
@@ -212,8 +214,8 @@ def _extract(frames, st, *, dt, geometry, material, sidecar, correction, precisi
     guard = check_dump_interval(dump_interval, float(dt), material)
     if precision is not None and precision < FULL_PRECISION_DIGITS:
         ref = float(coordinate_quantum(np.array([0.025]), precision)[0])
-        if method == "hysteresis":
-            what = (f"applying the hysteresis correction (width {width:g} rounding bounds; "
+        if method in ("hysteresis", "kinematic"):
+            what = (f"applying the {method} correction (width {width:g} rounding bounds; "
                     "pass correction='none' to count raw flips)")
         else:
             what = "no correction applied: collision counts are inflated by flips"

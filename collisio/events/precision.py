@@ -45,6 +45,7 @@ from __future__ import annotations
 import numpy as np
 
 __all__ = [
+    "CORRECTIONS",
     "DEFAULT_WIDTH",
     "FULL_PRECISION_DIGITS",
     "coordinate_quantum",
@@ -52,6 +53,9 @@ __all__ = [
     "pair_tolerance",
     "resolve_correction",
 ]
+
+#: Accepted values of ``correction`` (``"auto"`` resolves to one of the others).
+CORRECTIONS = ("auto", "kinematic", "hysteresis", "none")
 
 #: Hysteresis half-width in units of the pair's rounding bound ``tol``.
 DEFAULT_WIDTH = 1.0
@@ -134,15 +138,16 @@ def resolve_correction(correction: str | None, digits: int | None) -> str:
     from collisio.errors import ParameterError
 
     c = "none" if correction is None else str(correction)
-    if c not in ("auto", "hysteresis", "none"):
+    if c not in CORRECTIONS:
         raise ParameterError(
-            f"correction must be 'auto', 'hysteresis' or 'none', got {correction!r}"
+            "correction must be 'auto', 'kinematic', 'hysteresis' or 'none', "
+            f"got {correction!r}"
         )
-    if c == "hysteresis" and digits is None:
+    if c in ("hysteresis", "kinematic") and digits is None:
         raise ParameterError(
-            "correction='hysteresis' needs the printed precision of the positions, which the "
+            f"correction={c!r} needs the printed precision of the positions, which the "
             "frames do not report; pass precision=<significant digits> (6 for %g)"
         )
     if c == "auto":
-        return "hysteresis" if digits is not None and digits < FULL_PRECISION_DIGITS else "none"
+        return "kinematic" if digits is not None and digits < FULL_PRECISION_DIGITS else "none"
     return c

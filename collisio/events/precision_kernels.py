@@ -1,0 +1,301 @@
+"""Compiled kernels of the kinematic ``%g`` correction (:mod:`collisio.events.precision`).
+
+Arrays in, arrays out; brute-force NumPy twins live in ``tests/events/precision_twins.py``.
+
+* :func:`kinematic_bounds` keeps, for every particle and axis, an interval that
+  certainly holds its true coordinate: the printed value +- half a rounding
+  quantum, intersected with the previous frame's interval carried forward by
+  the exact velocity-Verlet step ``dt v + dt**2 f / (2 m)`` of the dumped
+  velocities and forces.  The interval's midpoint is the position used for the
+  contacts, its half-width the rounding bound left.
+* :func:`kinematic_tolerance` turns the half-widths into each pair's bound of
+  the overlap error, for the pairs within the search margin.
+* :func:`begin_backdate` gives each begin the step at which its gap most
+  probably closed: the estimated separation carried one step back by the
+  dumped motion tells whether the pair already overlapped there.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from collisio.events.kernels import _POW10, _quantum
+
+__all__ = ["begin_backdate", "kinematic_bounds", "kinematic_tolerance"]
+
+#: Relative widening of half a rounding quantum: the printed decimal parsed to
+#: the nearest double is off by at most 1 ulp (~1e-16 relative).
+_HALF = 0.5 * (1.0 + 1e-9)
+
+
+@njit(cache=True, nogil=True)
+def _bounds_kernel(prev_ids, prev_lo, prev_hi, prev_v, prev_a, ids, pos, v, dt, carry,
+                   digits, pow10, lo, hi, est, half):  # pragma: no cover - compiled
+    """Fill ``lo, hi, est, half`` (N, 3); returns the number of particles carried forward."""
+    n = ids.shape[0]
+    m = prev_ids.shape[0]
+    rel = 10.0 ** (1 - digits)  # bound of the relative rounding error of v and a
+    k = 0
+    carried = 0
+    for r in range(n):
+        for ax in range(3):
+            h = _HALF * _quantum(pos[r, ax], digits, pow10)
+            lo[r, ax] = pos[r, ax] - h
+            hi[r, ax] = pos[r, ax] + h
+        if not carry:
+            continue
+        idr = ids[r]
+        while k < m and prev_ids[k] < idr:
+            k += 1
+        if k >= m or prev_ids[k] != idr:
+            continue
+        nl0 = 0.0
+        nl1 = 0.0
+        nl2 = 0.0
+        nh0 = 0.0
+        nh1 = 0.0
+        nh2 = 0.0
+        ok = True
+        for ax in range(3):
+            pv = prev_v[k, ax]
+            pa = prev_a[k, ax]
+            if np.isfinite(pa):  # exact velocity-Verlet drift
+                inc = dt * pv + 0.5 * dt * dt * pa
+                slack = rel * (abs(dt * pv) + abs(0.5 * dt * dt * pa))
+            else:  # no forces: trapezoid, its error bounded by the velocity change
+                inc = 0.5 * dt * (pv + v[r, ax])
+                slack = rel * 0.5 * dt * (abs(pv) + abs(v[r, ax])) + 0.5 * dt * abs(v[r, ax] - pv)
+            if not np.isfinite(inc):
+                ok = False
+                break
+            slack += 4e-16 * abs(pos[r, ax])
+            cl = max(lo[r, ax], prev_lo[k, ax] + inc - slack)
+            ch = min(hi[r, ax], prev_hi[k, ax] + inc + slack)
+            if cl > ch:  # the motion does not fit the dump (moved by hand, wrapped): restart
+                ok = False
+                break
+            if ax == 0:
+                nl0, nh0 = cl, ch
+            elif ax == 1:
+                nl1, nh1 = cl, ch
+            else:
+                nl2, nh2 = cl, ch
+        if ok:
+            lo[r, 0], hi[r, 0] = nl0, nh0
+            lo[r, 1], hi[r, 1] = nl1, nh1
+            lo[r, 2], hi[r, 2] = nl2, nh2
+            carried += 1
+    for r in range(n):
+        for ax in range(3):
+            est[r, ax] = 0.5 * (lo[r, ax] + hi[r, ax])
+            half[r, ax] = 0.5 * (hi[r, ax] - lo[r, ax])
+    return carried
+
+
+def kinematic_bounds(prev_ids: np.ndarray, prev_lo: np.ndarray, prev_hi: np.ndarray,
+                     prev_v: np.ndarray, prev_a: np.ndarray, ids: np.ndarray,
+                     positions: np.ndarray, velocities: np.ndarray, dt: float, carry: bool,
+                     digits: int):
+    """Interval of each true coordinate from the printed ones and the motion.
+
+    Parameters
+    ----------
+    prev_ids : ndarray, shape (M,), int64
+        Ids of the previous frame, strictly increasing.
+    prev_lo, prev_hi : ndarray, shape (M, 3), float64
+        Their intervals, m.
+    prev_v : ndarray, shape (M, 3), float64
+        Their velocities, m/s (NaN: unknown, the particle restarts).
+    prev_a : ndarray, shape (M, 3), float64
+        Their accelerations ``f / m``, m/s^2 (NaN: unknown, the trapezoid rule of
+        the two frames' velocities is used, with its error bound).
+    ids : ndarray, shape (N,), int64
+        Ids of this frame, strictly increasing.
+    positions : ndarray, shape (N, 3), float64
+        Printed positions, m.
+    velocities : ndarray, shape (N, 3), float64
+        Velocities, m/s.
+    dt : float
+        Time from the previous frame, s (one integration step).
+    carry : bool
+        False: no previous frame to carry from (first frame, gap, interval of more
+        than one step); every interval is the printed value +- half a quantum.
+    digits : int
+        Significant digits of the printed positions.
+
+    Returns
+    -------
+    lo, hi, est, half : ndarray, shape (N, 3), float64
+        Interval bounds, midpoint (the estimate) and half-width, m.
+    carried : int
+        Particles whose interval was narrowed by the previous frame's.
+    """
+    pos = np.ascontiguousarray(positions, dtype=np.float64)
+    n = pos.shape[0]
+    lo = np.empty((n, 3))
+    hi = np.empty((n, 3))
+    est = np.empty((n, 3))
+    half = np.empty((n, 3))
+    carried = _bounds_kernel(
+        np.ascontiguousarray(prev_ids, dtype=np.int64),
+        np.ascontiguousarray(prev_lo, dtype=np.float64).reshape(-1, 3),
+        np.ascontiguousarray(prev_hi, dtype=np.float64).reshape(-1, 3),
+        np.ascontiguousarray(prev_v, dtype=np.float64).reshape(-1, 3),
+        np.ascontiguousarray(prev_a, dtype=np.float64).reshape(-1, 3),
+        np.ascontiguousarray(ids, dtype=np.int64), pos,
+        np.ascontiguousarray(velocities, dtype=np.float64).reshape(-1, 3),
+        float(dt), bool(carry), int(digits), _POW10, lo, hi, est, half)
+    return lo, hi, est, half, int(carried)
+
+
+@njit(cache=True, nogil=True)
+def _kin_tol_kernel(half, ii, jj, ov, margin, width, out):  # pragma: no cover - compiled
+    for p in range(ii.shape[0]):
+        if abs(ov[p]) <= margin:
+            i = ii[p]
+            j = jj[p]
+            h0 = half[i, 0] + half[j, 0]
+            h1 = half[i, 1] + half[j, 1]
+            h2 = half[i, 2] + half[j, 2]
+            out[p] = width * np.sqrt(h0 * h0 + h1 * h1 + h2 * h2)
+        else:
+            out[p] = 0.0
+
+
+def kinematic_tolerance(half: np.ndarray, ii: np.ndarray, jj: np.ndarray, overlap: np.ndarray,
+                        margin: float, width: float, out: np.ndarray | None = None) -> np.ndarray:
+    """Hysteresis half-width of each pair from the coordinate half-widths.
+
+    ``width * sqrt(sum_a (half[i, a] + half[j, a])**2)`` for the pairs with
+    ``|overlap| <= margin``, 0 for the others (decided by their sign alone).
+
+    Parameters
+    ----------
+    half : ndarray, shape (N, 3), float64
+        Half-widths of the coordinate intervals, m.
+    ii, jj : ndarray, shape (M,), int64
+        Row indices of the pairs.
+    overlap : ndarray, shape (M,), float64
+        Overlaps from the estimated positions, m.
+    margin : float
+        Search margin, m (at least ``width`` times the largest pair bound).
+    width : float
+        Half-width in bounds.
+    out : ndarray, shape (>= M,), optional
+        Buffer for the result.
+
+    Returns
+    -------
+    ndarray, shape (M,), float64
+        Half-widths, m.
+    """
+    m = ii.shape[0]
+    res = np.empty(m) if out is None or out.shape[0] < m else out[:m]
+    _kin_tol_kernel(np.ascontiguousarray(half, dtype=np.float64),
+                    np.ascontiguousarray(ii, dtype=np.int64),
+                    np.ascontiguousarray(jj, dtype=np.int64),
+                    np.ascontiguousarray(overlap, dtype=np.float64), float(margin),
+                    float(width), res)
+    return res
+
+
+@njit(cache=True, nogil=True)
+def _backdate_kernel(est, radius, ids, ci, cj, keys, prev_ids, prev_v, prev_a, v, lo, length,
+                     periodic, dt, ended_prev, out):  # pragma: no cover - compiled
+    m = prev_ids.shape[0]
+    ne = ended_prev.shape[0]
+    for t in range(ci.shape[0]):
+        out[t] = 0
+        i = ci[t]
+        j = cj[t]
+        pi = np.searchsorted(prev_ids, ids[i])
+        pj = np.searchsorted(prev_ids, ids[j])
+        if pi >= m or pj >= m or prev_ids[pi] != ids[i] or prev_ids[pj] != ids[j]:
+            continue  # a particle was not dumped at the previous frame
+        e = np.searchsorted(ended_prev, keys[t])
+        if e < ne and ended_prev[e] == keys[t]:
+            continue  # its previous contact ended there: the pair was apart
+        d2 = 0.0
+        ok = True
+        for ax in range(3):
+            dx = est[j, ax] - est[i, ax]
+            if periodic[ax]:
+                dx -= length[ax] * np.floor(dx / length[ax] + 0.5)
+            # the step back: x(t - dt) = x(t) - dt v(t - dt) - dt**2 a(t - dt) / 2
+            ai = prev_a[pi, ax]
+            aj = prev_a[pj, ax]
+            if np.isfinite(ai) and np.isfinite(aj):
+                dv = prev_v[pj, ax] - prev_v[pi, ax]
+                dx -= dt * dv + 0.5 * dt * dt * (aj - ai)
+            else:
+                dx -= 0.5 * dt * ((prev_v[pj, ax] + v[j, ax]) - (prev_v[pi, ax] + v[i, ax]))
+            if not np.isfinite(dx):
+                ok = False
+            d2 += dx * dx
+        if ok and radius[i] + radius[j] - np.sqrt(d2) > 0.0:
+            out[t] = 1
+
+
+def begin_backdate(est: np.ndarray, radius: np.ndarray, ids: np.ndarray, i: np.ndarray,
+                   j: np.ndarray, keys: np.ndarray, prev_ids: np.ndarray, prev_v: np.ndarray,
+                   prev_a: np.ndarray, velocities: np.ndarray, box: np.ndarray,
+                   periodic, dt: float, ended_prev: np.ndarray) -> np.ndarray:
+    """Whether each begin most probably began one step earlier.
+
+    The pair's separation is carried one step back by the previous frame's
+    velocity-Verlet step (the trapezoid of the two frames' velocities without
+    accelerations); when the overlap there is positive, the gap had most
+    probably closed already, and the begin moves to the previous frame.  Not for
+    a pair with a particle absent from the previous frame, nor for one whose
+    previous contact ended at the previous frame (it was apart there).
+
+    Parameters
+    ----------
+    est : ndarray, shape (N, 3), float64
+        Estimated positions of this frame, m.
+    radius : ndarray, shape (N,), float64
+        Radii, m.
+    ids : ndarray, shape (N,), int64
+        Ids of this frame.
+    i, j : ndarray, shape (B,), int64
+        Rows of the begins' particles.
+    keys : ndarray, shape (B,), int64
+        Their pair keys.
+    prev_ids : ndarray, shape (M,), int64
+        Ids of the previous frame (one step earlier), strictly increasing.
+    prev_v, prev_a : ndarray, shape (M, 3), float64
+        Its velocities (m/s) and accelerations (m/s^2, NaN: unknown).
+    velocities : ndarray, shape (N, 3), float64
+        This frame's velocities, m/s.
+    box : ndarray, shape (3, 2)
+        Box bounds, m.
+    periodic : sequence of 3 bool
+        Periodic axes.
+    dt : float
+        The step, s.
+    ended_prev : ndarray, shape (E,), int64
+        Sorted keys of the contacts that ended at the previous frame.
+
+    Returns
+    -------
+    ndarray, shape (B,), int64
+        1: begin one step earlier, 0: at this frame.
+    """
+    b = np.asarray(box, dtype=np.float64)
+    lo = np.ascontiguousarray(b[:, 0])
+    out = np.empty(np.asarray(i).shape[0], dtype=np.int64)
+    _backdate_kernel(np.ascontiguousarray(est, dtype=np.float64),
+                     np.ascontiguousarray(radius, dtype=np.float64),
+                     np.ascontiguousarray(ids, dtype=np.int64),
+                     np.ascontiguousarray(i, dtype=np.int64),
+                     np.ascontiguousarray(j, dtype=np.int64),
+                     np.ascontiguousarray(keys, dtype=np.int64),
+                     np.ascontiguousarray(prev_ids, dtype=np.int64),
+                     np.ascontiguousarray(prev_v, dtype=np.float64).reshape(-1, 3),
+                     np.ascontiguousarray(prev_a, dtype=np.float64).reshape(-1, 3),
+                     np.ascontiguousarray(velocities, dtype=np.float64).reshape(-1, 3),
+                     lo, np.ascontiguousarray(b[:, 1]) - lo,
+                     np.ascontiguousarray(np.asarray(periodic, dtype=np.bool_)), float(dt),
+                     np.ascontiguousarray(ended_prev, dtype=np.int64), out)
+    return out
