@@ -45,12 +45,12 @@ from collisio.events.kernels import (
     take_pairs,
     update_contacts,
 )
-from collisio.events.precision import DEFAULT_WIDTH, max_quantum
-from collisio.events.precision_kernels import (
+from collisio.events.kernels.kinematic import (
     begin_backdate,
     kinematic_bounds,
     kinematic_tolerance,
 )
+from collisio.events.precision import DEFAULT_WIDTH, max_quantum
 from collisio.events.schema import (
     FLAG_GAP,
     FLAG_MEMBERSHIP,

@@ -1,4 +1,4 @@
-"""Compiled kernels of the kinematic ``%g`` correction (:mod:`collisio.events.precision`).
+"""Kinematic ``%g`` correction kernels (:mod:`collisio.events.precision`).
 
 Arrays in, arrays out; brute-force NumPy twins live in ``tests/events/precision_twins.py``.
 
@@ -20,7 +20,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from collisio.events.kernels import _POW10, _quantum
+from collisio.events.kernels.tolerances import _POW10, _quantum
 
 __all__ = ["begin_backdate", "kinematic_bounds", "kinematic_tolerance"]
 
