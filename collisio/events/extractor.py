@@ -371,7 +371,11 @@ class EventExtractor:
             # >= width * tol means ov > tol <=> ov > -tol <=> ov > 0
             tol = near_tolerance(pos, ci, cj, ov, margin, cfg.width, digits, out=self._tol)
         elif cfg.correction == "kinematic":
-            tol = kinematic_tolerance(half, ci, cj, ov, margin, cfg.width, out=self._tol)
+            # at the first frame the open contacts are the most probable ones (they are no
+            # collisions, and one missed there would begin, as a collision, later)
+            tol = kinematic_tolerance(half, cpos, v3, frame.box, frame.periodic, ci, cj, keys, ov,
+                                      self.open_keys, margin, 0.0 if first else cfg.width,
+                                      out=self._tol)
         else:
             tol = self._tol[:m]  # stays all zeros
         sel, n_begin, n_peak, n_flags, b, e = update_contacts(

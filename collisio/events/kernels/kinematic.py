@@ -9,7 +9,8 @@ Arrays in, arrays out; brute-force NumPy twins live in ``tests/events/precision_
   velocities and forces.  The interval's midpoint is the position used for the
   contacts, its half-width the rounding bound left.
 * :func:`kinematic_tolerance` turns the half-widths into each pair's bound of
-  the overlap error, for the pairs within the search margin.
+  the overlap error, and decides the pairs the bound leaves open by the most
+  probable state when the motion agrees (threshold 0), by the bound otherwise.
 * :func:`begin_backdate` gives each begin the step at which its gap most
   probably closed: the estimated separation carried one step back by the
   dumped motion tells whether the pair already overlapped there.
@@ -150,36 +151,77 @@ def kinematic_bounds(prev_ids: np.ndarray, prev_lo: np.ndarray, prev_hi: np.ndar
 
 
 @njit(cache=True, nogil=True)
-def _kin_tol_kernel(half, ii, jj, ov, margin, width, out):  # pragma: no cover - compiled
+def _kin_tol_kernel(half, est, vel, lo, length, periodic, ii, jj, keys, ov, open_keys, margin,
+                    width, out):  # pragma: no cover - compiled
+    n = open_keys.shape[0]
+    a = 0
     for p in range(ii.shape[0]):
-        if abs(ov[p]) <= margin:
-            i = ii[p]
-            j = jj[p]
-            h0 = half[i, 0] + half[j, 0]
-            h1 = half[i, 1] + half[j, 1]
-            h2 = half[i, 2] + half[j, 2]
+        kp = keys[p]
+        while a < n and open_keys[a] < kp:
+            a += 1
+        if abs(ov[p]) > margin:
+            out[p] = 0.0
+            continue
+        was_open = a < n and open_keys[a] == kp
+        i = ii[p]
+        j = jj[p]
+        h0 = half[i, 0] + half[j, 0]
+        h1 = half[i, 1] + half[j, 1]
+        h2 = half[i, 2] + half[j, 2]
+        # approach speed (v_i - v_j) . (x_j - x_i), up to the positive |x_j - x_i|
+        vn = 0.0
+        for ax in range(3):
+            d = est[j, ax] - est[i, ax]
+            if periodic[ax]:
+                d -= length[ax] * np.floor(d / length[ax] + 0.5)
+            vn += (vel[i, ax] - vel[j, ax]) * d
+        # undecided pairs (|ov| <= bound) follow the sign of the overlap when the motion
+        # agrees (approaching: begin at ov > 0; receding: end at ov <= 0), else keep
+        # their state (hysteresis: begin at ov > bound, end at ov <= -bound)
+        if (was_open and vn > 0.0) or (not was_open and vn < 0.0) or vn == 0.0 \
+                or not np.isfinite(vn):
             out[p] = width * np.sqrt(h0 * h0 + h1 * h1 + h2 * h2)
         else:
             out[p] = 0.0
 
 
-def kinematic_tolerance(half: np.ndarray, ii: np.ndarray, jj: np.ndarray, overlap: np.ndarray,
+def kinematic_tolerance(half: np.ndarray, est: np.ndarray, velocities: np.ndarray,
+                        box: np.ndarray, periodic, ii: np.ndarray, jj: np.ndarray,
+                        keys: np.ndarray, overlap: np.ndarray, open_keys: np.ndarray,
                         margin: float, width: float, out: np.ndarray | None = None) -> np.ndarray:
-    """Hysteresis half-width of each pair from the coordinate half-widths.
+    """Threshold of each pair for :func:`~collisio.events.kernels.update_contacts`.
 
-    ``width * sqrt(sum_a (half[i, a] + half[j, a])**2)`` for the pairs with
-    ``|overlap| <= margin``, 0 for the others (decided by their sign alone).
+    The pair's bound of the overlap error is ``B = width * sqrt(sum_a (half[i, a] +
+    half[j, a])**2)``.  A pair farther than ``margin`` from contact is decided by
+    its sign (0).  Within it, a pair is decided by the most probable state, the
+    sign of the estimated overlap, when its motion agrees with the change (a new
+    pair approaching may begin at ``overlap > 0``, an open pair receding ends at
+    ``overlap <= 0``): threshold 0.  Otherwise (a new pair receding or at rest, an
+    open pair approaching or at rest) only a certain change counts: threshold
+    ``B`` (begin above ``+B``, end at or below ``-B``).
 
     Parameters
     ----------
     half : ndarray, shape (N, 3), float64
         Half-widths of the coordinate intervals, m.
+    est : ndarray, shape (N, 3), float64
+        Estimated positions, m.
+    velocities : ndarray, shape (N, 3), float64
+        Velocities, m/s (NaN: the pair keeps its state within ``B``).
+    box : ndarray, shape (3, 2)
+        Box bounds, m.
+    periodic : sequence of 3 bool
+        Periodic axes.
     ii, jj : ndarray, shape (M,), int64
         Row indices of the pairs.
+    keys : ndarray, shape (M,), int64
+        Their keys, strictly increasing.
     overlap : ndarray, shape (M,), float64
         Overlaps from the estimated positions, m.
+    open_keys : ndarray, shape (K,), int64
+        Keys of the contacts open after the previous frame, strictly increasing.
     margin : float
-        Search margin, m (at least ``width`` times the largest pair bound).
+        Search margin, m (at least the largest ``B``).
     width : float
         Half-width in bounds.
     out : ndarray, shape (>= M,), optional
@@ -188,14 +230,22 @@ def kinematic_tolerance(half: np.ndarray, ii: np.ndarray, jj: np.ndarray, overla
     Returns
     -------
     ndarray, shape (M,), float64
-        Half-widths, m.
+        Thresholds, m.
     """
     m = ii.shape[0]
     res = np.empty(m) if out is None or out.shape[0] < m else out[:m]
+    b = np.asarray(box, dtype=np.float64)
+    lo = np.ascontiguousarray(b[:, 0])
     _kin_tol_kernel(np.ascontiguousarray(half, dtype=np.float64),
+                    np.ascontiguousarray(est, dtype=np.float64),
+                    np.ascontiguousarray(velocities, dtype=np.float64).reshape(-1, 3),
+                    lo, np.ascontiguousarray(b[:, 1]) - lo,
+                    np.ascontiguousarray(np.asarray(periodic, dtype=np.bool_)),
                     np.ascontiguousarray(ii, dtype=np.int64),
                     np.ascontiguousarray(jj, dtype=np.int64),
-                    np.ascontiguousarray(overlap, dtype=np.float64), float(margin),
+                    np.ascontiguousarray(keys, dtype=np.int64),
+                    np.ascontiguousarray(overlap, dtype=np.float64),
+                    np.ascontiguousarray(open_keys, dtype=np.int64), float(margin),
                     float(width), res)
     return res
 
