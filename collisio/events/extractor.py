@@ -279,15 +279,6 @@ class EventExtractor:
             return m
         return None
 
-    def _accelerations(self, frame, rad: np.ndarray) -> np.ndarray:
-        """``f / m``, shape (N, 3), m/s^2 (NaN without forces or masses)."""
-        m = self._masses(frame, rad)
-        if m is None or not all(c in frame.columns for c in ("fx", "fy", "fz")):
-            return np.full((frame.natoms, 3), np.nan)
-        f = np.column_stack([np.asarray(frame.columns[c], dtype=np.float64)
-                             for c in ("fx", "fy", "fz")])
-        return f / m[:, None]
-
     def _kinetic_energy(self, frame, rad: np.ndarray, vel) -> float:
         m = self._masses(frame, rad)
         if m is None:
@@ -345,10 +336,13 @@ class EventExtractor:
                     DataQualityWarning, stacklevel=3)
         if cfg.correction == "kinematic":
             dstep = 0 if first else step - self.last_step
-            v3 = np.column_stack(vel)
-            kin_lo, kin_hi, cpos, half, _ = kinematic_bounds(
-                self.prev_ids, self.kin_lo, self.kin_hi, self.kin_v, self.kin_a, ids, pos, v3,
-                dstep * cfg.dt, dstep == 1 and not gap, digits)
+            fc = frame.columns
+            forces = (tuple(fc[c] for c in ("fx", "fy", "fz"))
+                      if all(c in fc for c in ("fx", "fy", "fz")) else None)
+            kin_lo, kin_hi, cpos, half, v3, a3, _ = kinematic_bounds(
+                self.prev_ids, self.kin_lo, self.kin_hi, self.kin_v, self.kin_a, ids, pos, vel,
+                forces, None if forces is None else self._masses(frame, rad), dstep * cfg.dt,
+                dstep == 1 and not gap, digits)
             # tol <= width * sqrt(3) * 2 max(half) < width * 3.5 max(half)
             margin = cfg.width * 3.5 * (float(half.max()) if half.size else 0.0)
         elif cfg.correction == "hysteresis":
@@ -422,8 +416,7 @@ class EventExtractor:
         self.open_begin, self.open_peak, self.open_flags = n_begin, n_peak, n_flags
         self.open_keys = keys
         if cfg.correction == "kinematic":
-            self.kin_lo, self.kin_hi, self.kin_v = kin_lo, kin_hi, v3
-            self.kin_a = self._accelerations(frame, rad)
+            self.kin_lo, self.kin_hi, self.kin_v, self.kin_a = kin_lo, kin_hi, v3, a3
             self.kin_ended = ek if e.size else _empty_i8()
 
         # -- exits

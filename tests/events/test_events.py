@@ -181,7 +181,10 @@ def test_precision_hysteresis_removes_flips(tmp_path):
     raw = len(EventStore.open(tmp_path / "raw").table("contact_begin"))
     assert raw == 10  # each %g rounding flip counts as a collision
     with pytest.warns(DataQualityWarning, match="hysteresis"):
-        extract(fr, tmp_path / "hys", dt=1e-5, geometry={}, material={})
+        # (these frames' velocities are 0 and contradict the drift: the kinematic
+        # correction, "auto", needs real ones; tests/events/test_kinematic.py)
+        extract(fr, tmp_path / "hys", dt=1e-5, geometry={}, material={},
+                correction="hysteresis")
     st = EventStore.open(tmp_path / "hys")
     assert st.attrs["correction"] == "hysteresis" and st.attrs["precision"] == 6
     assert len(st.table("contact_begin")) == 0

@@ -101,13 +101,21 @@ def test_bounds_equal_the_numpy_twin(seed):
             if rng.random() < 0.1:
                 true[r, 0] += 1e-3  # moved by hand: restarts
     pos = _g(true, 6)
+    force = rng.normal(0, 1e-4, (len(ids), 3))
+    mass = rng.uniform(1e-6, 2e-6, len(ids))
     for carry in (True, False):
-        lo, hi, est, half, carried = kinematic_bounds(prev_ids, plo, phi, pv, pa, ids, pos, vel,
-                                                      DT, carry, 6)
+        lo, hi, est, half, v, acc, carried = kinematic_bounds(
+            prev_ids, plo, phi, pv, pa, ids, pos, tuple(vel.T), tuple(force.T), mass, DT, carry,
+            6)
         tl, th, te, tw = bounds(prev_ids, plo, phi, pv, pa, ids, pos, vel, DT, carry, 6)
         for a, b in ((lo, tl), (hi, th), (est, te), (half, tw)):
             np.testing.assert_allclose(a, b, rtol=0, atol=1e-18)
         assert (carried > 0) == carry
+        np.testing.assert_array_equal(v, vel)
+        np.testing.assert_allclose(acc, force / mass[:, None], rtol=1e-15)
+        *_, acc, _ = kinematic_bounds(prev_ids, plo, phi, pv, pa, ids, pos, tuple(vel.T), None,
+                                      None, DT, carry, 6)
+        assert np.isnan(acc).all()
         inside = (true >= lo - 1e-15) & (true <= hi + 1e-15)
         assert inside.all()  # the true coordinate is always kept
 

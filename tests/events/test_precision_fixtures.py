@@ -1,67 +1,74 @@
-"""The %g precision correction measured on a real LIGGGHTS run re-printed with %g.
+"""The %g precision corrections measured on real LIGGGHTS runs re-printed with %g.
 
-The D = 6 d fixture is printed at %.15g (the reference count); re-printing the
-same frames with LIGGGHTS's default %g (6 digits) inflates the collision count
-by rounding flips, and the default hysteresis correction brings it back.
-Measured here: full 397, raw %g 469 (+18.1 %), corrected 390 (-1.8 %); event by
-event (same pair, begin within 3 frames) the corrected collisions recover 97.5 % of
-the full-precision ones and 99.2 % of them are real.
+The fixtures are printed at %.15g (the reference); re-printing the same frames
+with LIGGGHTS's default %g (6 digits) inflates the collision count by rounding
+flips.  Measured (benchmarks/bench_precision.py, docs/precision.md):
+
+=========  ====  ==============  ===========================  ==========================
+fixture    full  raw %g          hysteresis (begins <= 1 st)  kinematic (begins <= 1 st)
+=========  ====  ==============  ===========================  ==========================
+D = 6 d    397   469 (+18.1 %)   390 (-1.8 %, 91.2 %)         396 (-0.3 %, 99.7 %)
+D = 3 d    243   322 (+32.5 %)   237 (-2.5 %, 88.5 %)         243 (0.0 %, 100 %)
+=========  ====  ==============  ===========================  ==========================
 """
 
 from __future__ import annotations
 
 import warnings
 
+import numpy as np
 import pytest
-from datafiles import D6_FLOW_SIDECAR, D6_FLOW_TRAJ
+from datafiles import D3_CLOG_SIDECAR, D3_CLOG_TRAJ, D6_FLOW_SIDECAR, D6_FLOW_TRAJ
 
 from collisio.events import DataQualityWarning, extract
 from collisio.store import EventStore
 
+CASES = [(D6_FLOW_TRAJ, D6_FLOW_SIDECAR, 300), (D3_CLOG_TRAJ, D3_CLOG_SIDECAR, 200)]
 
-def _matched(full, other, frames: int = 3) -> int:
-    """Collisions of ``other`` that match one of ``full`` (same pair, begin within frames)."""
+
+def within(full, other, steps: int) -> int:
+    """Begins of ``full`` with a begin of the same pair in ``other`` within ``steps``."""
     by_pair: dict[tuple[int, int], list[int]] = {}
-    for r in full.itertuples():
-        by_pair.setdefault((r.i, r.j), []).append(r.step)
-    used, n = set(), 0
     for r in other.itertuples():
-        for s in by_pair.get((r.i, r.j), []):
-            if abs(s - r.step) <= frames and (r.i, r.j, s) not in used:
-                used.add((r.i, r.j, s))
-                n += 1
-                break
-    return n
+        by_pair.setdefault((r.i, r.j), []).append(r.step)
+    return sum(any(abs(s - r.step) <= steps for s in by_pair.get((r.i, r.j), []))
+               for r in full.itertuples())
 
 
-def _count(frames, path, sidecar, **kw) -> int:
+def _begins(frames, path, sidecar, **kw):
     extract(frames, path, sidecar=sidecar, sample_every=0, **kw)
-    return len(EventStore.open(path).table("contact_begin"))
+    return EventStore.open(path).table("contact_begin")
 
 
 @pytest.mark.slow
-def test_g_reprint_inflation_and_correction(tmp_path):
-    if not D6_FLOW_TRAJ.exists():
-        pytest.skip("fixture silo_D6_flow is not built")
+@pytest.mark.parametrize(("traj", "side", "least"), CASES, ids=["D6_flow", "D3_clog"])
+def test_g_reprint_inflation_and_corrections(tmp_path, traj, side, least):
+    if not traj.exists():
+        pytest.skip(f"fixture {traj.parent.name} is not built")
     from collisio.readers import open_dump, write_dump
     from collisio.sidecar import load_sidecar
 
-    sc = load_sidecar(D6_FLOW_SIDECAR)
+    sc = load_sidecar(side)
     g = tmp_path / "traj_g.dump"
-    write_dump(g, open_dump(D6_FLOW_TRAJ), fmt="%g")
+    write_dump(g, open_dump(traj), fmt="%g")
     assert open_dump(g).precision == 6
     with warnings.catch_warnings():
         warnings.simplefilter("error", DataQualityWarning)
-        full = _count(open_dump(D6_FLOW_TRAJ), tmp_path / "full", sc)
-    with pytest.warns(DataQualityWarning, match="precision"):
-        raw = _count(open_dump(g), tmp_path / "raw", sc, correction="none")
-    with pytest.warns(DataQualityWarning, match="precision"):
-        fixed = _count(open_dump(g), tmp_path / "fixed", sc)  # correction="auto"
-    assert EventStore.open(tmp_path / "fixed").attrs["correction"] == "hysteresis"
-    assert full > 300  # 397 on the fixture as built
-    assert raw / full - 1 > 0.10  # measured +18.1 %
-    assert abs(fixed / full - 1) < 0.05  # measured -1.8 %
-    f = EventStore.open(tmp_path / "full").table("contact_begin")
-    c = EventStore.open(tmp_path / "fixed").table("contact_begin")
-    m = _matched(f, c)
-    assert m / full > 0.95 and m / fixed > 0.95  # measured recall 0.975, precision 0.992
+        full = _begins(open_dump(traj), tmp_path / "full", sc)
+    res = {}
+    for c in ("none", "hysteresis", "auto"):
+        with pytest.warns(DataQualityWarning, match="precision"):
+            res[c] = _begins(open_dump(g), tmp_path / c, sc, correction=c)
+    assert EventStore.open(tmp_path / "auto").attrs["correction"] == "kinematic"
+    n = len(full)
+    assert n > least
+    assert len(res["none"]) / n - 1 > 0.10  # measured +18 % and +32 %
+    assert abs(len(res["hysteresis"]) / n - 1) < 0.05  # measured -1.8 % and -2.5 %
+    kin = res["auto"]
+    assert abs(len(kin) / n - 1) < 0.02  # measured -0.3 % and 0.0 %
+    assert within(full, kin, 1) / n >= 0.95  # measured 99.7 % and 100 %
+    assert within(full, kin, 0) / n >= 0.90  # measured 99.2 % and 100 %
+    assert within(full, res["hysteresis"], 0) / n < 0.8  # the late begins: 67 % and 66 %
+    # every kinematic begin is a real one (a full-precision begin of the pair within 1 step)
+    assert within(kin, full, 1) / len(kin) >= 0.98
+    assert np.all(np.diff(kin["step"].to_numpy()) >= -1)  # moved back one step at most

@@ -31,11 +31,23 @@ _HALF = 0.5 * (1.0 + 1e-9)
 
 
 @njit(cache=True, nogil=True)
-def _bounds_kernel(prev_ids, prev_lo, prev_hi, prev_v, prev_a, ids, pos, v, dt, carry,
-                   digits, pow10, lo, hi, est, half):  # pragma: no cover - compiled
-    """Fill ``lo, hi, est, half`` (N, 3); returns the number of particles carried forward."""
+def _bounds_kernel(prev_ids, prev_lo, prev_hi, prev_v, prev_a, ids, pos, vx, vy, vz, fx, fy,
+                   fz, mass, dt, carry, digits, pow10, lo, hi, est, half, v,
+                   a):  # pragma: no cover - compiled
+    """Fill ``lo, hi, est, half, v, a`` (N, 3); returns the particles carried forward."""
     n = ids.shape[0]
     m = prev_ids.shape[0]
+    forces = fx.shape[0] == n and mass.shape[0] == n
+    for r in range(n):
+        v[r, 0] = vx[r]
+        v[r, 1] = vy[r]
+        v[r, 2] = vz[r]
+        if forces:
+            a[r, 0] = fx[r] / mass[r]
+            a[r, 1] = fy[r] / mass[r]
+            a[r, 2] = fz[r] / mass[r]
+        else:
+            a[r, 0] = a[r, 1] = a[r, 2] = np.nan
     rel = 10.0 ** (1 - digits)  # bound of the relative rounding error of v and a
     k = 0
     carried = 0
@@ -61,12 +73,13 @@ def _bounds_kernel(prev_ids, prev_lo, prev_hi, prev_v, prev_a, ids, pos, v, dt, 
         for ax in range(3):
             pv = prev_v[k, ax]
             pa = prev_a[k, ax]
+            vr = v[r, ax]
             if np.isfinite(pa):  # exact velocity-Verlet drift
                 inc = dt * pv + 0.5 * dt * dt * pa
                 slack = rel * (abs(dt * pv) + abs(0.5 * dt * dt * pa))
             else:  # no forces: trapezoid, its error bounded by the velocity change
-                inc = 0.5 * dt * (pv + v[r, ax])
-                slack = rel * 0.5 * dt * (abs(pv) + abs(v[r, ax])) + 0.5 * dt * abs(v[r, ax] - pv)
+                inc = 0.5 * dt * (pv + vr)
+                slack = rel * 0.5 * dt * (abs(pv) + abs(vr)) + 0.5 * dt * abs(vr - pv)
             if not np.isfinite(inc):
                 ok = False
                 break
@@ -96,8 +109,8 @@ def _bounds_kernel(prev_ids, prev_lo, prev_hi, prev_v, prev_a, ids, pos, v, dt, 
 
 def kinematic_bounds(prev_ids: np.ndarray, prev_lo: np.ndarray, prev_hi: np.ndarray,
                      prev_v: np.ndarray, prev_a: np.ndarray, ids: np.ndarray,
-                     positions: np.ndarray, velocities: np.ndarray, dt: float, carry: bool,
-                     digits: int):
+                     positions: np.ndarray, velocities, forces, mass: np.ndarray | None,
+                     dt: float, carry: bool, digits: int):
     """Interval of each true coordinate from the printed ones and the motion.
 
     Parameters
@@ -115,8 +128,12 @@ def kinematic_bounds(prev_ids: np.ndarray, prev_lo: np.ndarray, prev_hi: np.ndar
         Ids of this frame, strictly increasing.
     positions : ndarray, shape (N, 3), float64
         Printed positions, m.
-    velocities : ndarray, shape (N, 3), float64
-        Velocities, m/s.
+    velocities : tuple of 3 ndarray, shape (N,), float64
+        ``(vx, vy, vz)``, m/s.
+    forces : tuple of 3 ndarray, shape (N,), float64, or None
+        ``(fx, fy, fz)``, N (None: unknown).
+    mass : ndarray, shape (N,), float64, or None
+        Masses, kg (None: unknown).
     dt : float
         Time from the previous frame, s (one integration step).
     carry : bool
@@ -129,25 +146,30 @@ def kinematic_bounds(prev_ids: np.ndarray, prev_lo: np.ndarray, prev_hi: np.ndar
     -------
     lo, hi, est, half : ndarray, shape (N, 3), float64
         Interval bounds, midpoint (the estimate) and half-width, m.
+    v, a : ndarray, shape (N, 3), float64
+        Velocities (m/s) and accelerations ``f / m`` (m/s^2, NaN when the forces or
+        masses are unknown): the next frame's ``prev_v`` and ``prev_a``.
     carried : int
         Particles whose interval was narrowed by the previous frame's.
     """
     pos = np.ascontiguousarray(positions, dtype=np.float64)
     n = pos.shape[0]
-    lo = np.empty((n, 3))
-    hi = np.empty((n, 3))
-    est = np.empty((n, 3))
-    half = np.empty((n, 3))
+    lo, hi, est, half, v, a = (np.empty((n, 3)) for _ in range(6))
+    f64 = np.ascontiguousarray
+    vx, vy, vz = (f64(c, dtype=np.float64) for c in velocities)
+    if forces is None or mass is None:
+        fx = fy = fz = m = np.empty(0)
+    else:
+        fx, fy, fz = (f64(c, dtype=np.float64) for c in forces)
+        m = f64(mass, dtype=np.float64)
     carried = _bounds_kernel(
-        np.ascontiguousarray(prev_ids, dtype=np.int64),
-        np.ascontiguousarray(prev_lo, dtype=np.float64).reshape(-1, 3),
-        np.ascontiguousarray(prev_hi, dtype=np.float64).reshape(-1, 3),
-        np.ascontiguousarray(prev_v, dtype=np.float64).reshape(-1, 3),
-        np.ascontiguousarray(prev_a, dtype=np.float64).reshape(-1, 3),
-        np.ascontiguousarray(ids, dtype=np.int64), pos,
-        np.ascontiguousarray(velocities, dtype=np.float64).reshape(-1, 3),
-        float(dt), bool(carry), int(digits), _POW10, lo, hi, est, half)
-    return lo, hi, est, half, int(carried)
+        f64(prev_ids, dtype=np.int64), f64(prev_lo, dtype=np.float64).reshape(-1, 3),
+        f64(prev_hi, dtype=np.float64).reshape(-1, 3),
+        f64(prev_v, dtype=np.float64).reshape(-1, 3),
+        f64(prev_a, dtype=np.float64).reshape(-1, 3), f64(ids, dtype=np.int64), pos,
+        vx, vy, vz, fx, fy, fz, m, float(dt), bool(carry), int(digits), _POW10, lo, hi, est,
+        half, v, a)
+    return lo, hi, est, half, v, a, int(carried)
 
 
 @njit(cache=True, nogil=True)

@@ -1,0 +1,168 @@
+"""The ``%g`` corrections against full precision, on real every-step LIGGGHTS dumps.
+
+For each run folder (``collisio simulate`` output: ``traj.dump.gz`` printed at
+``%.15g``, every step, and ``run.json``), the trajectory is re-printed with
+LIGGGHTS's default ``%g`` (6 significant digits) through
+``collisio.readers.write_dump`` and the collisions are extracted four ways:
+full precision (the reference), raw ``%g`` (no correction), the hysteresis on
+the printed rounding bound, and the kinematic correction (the default,
+``correction="auto"``).  Printed per run:
+
+* the collision counts and their deviation from full precision;
+* the fraction of the full-precision begins with a begin of the same pair
+  within 0 and within 1 step (and the same for the ends);
+* the cost of each correction: the time of ``EventExtractor.process`` over the
+  ``%g`` frames (parsed beforehand, in memory) against the full-precision path
+  on the same frames (``correction="none"``), best of ``--repeat``.
+
+The bundled fixtures are the runs the correction was designed on ("tuning");
+other folders given with ``--runs`` are reported as held out.
+
+Usage::
+
+    python benchmarks/bench_precision.py [--runs DIR ...] [--repeat 3] [--no-fixtures]
+"""
+
+from __future__ import annotations
+
+import argparse
+import shutil
+import tempfile
+import time
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+FIXTURES = [ROOT / "fixtures" / "silo_D3_clog", ROOT / "fixtures" / "silo_D6_flow"]
+
+
+def _within(ref, other, steps: int) -> float:
+    """Fraction of ``ref`` events with an event of the same pair in ``other`` within steps."""
+    if len(ref) == 0:
+        return float("nan")
+    by_pair: dict[tuple[int, int], list[int]] = {}
+    for i, j, s in zip(other["i"], other["j"], other["step"], strict=True):
+        by_pair.setdefault((int(i), int(j)), []).append(int(s))
+    hit = 0
+    for i, j, s in zip(ref["i"], ref["j"], ref["step"], strict=True):
+        if any(abs(t - int(s)) <= steps for t in by_pair.get((int(i), int(j)), [])):
+            hit += 1
+    return hit / len(ref)
+
+
+def _events(frames, store: Path, sidecar, correction: str):
+    from collisio.events import extract
+    from collisio.store import EventStore
+
+    shutil.rmtree(store, ignore_errors=True)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        extract(frames, store, sidecar=sidecar, sample_every=0, correction=correction)
+    st = EventStore.open(store)
+    return st.table("contact_begin"), st.table("contact_end")
+
+
+def _time_process(frames: list, sidecar, correction: str, repeat: int) -> float:
+    """Best time of EventExtractor.process over in-memory frames, s."""
+    from collisio.events.extractor import EventExtractor, ExtractorConfig
+
+    cfg = ExtractorConfig(dt=float(sidecar["dt"]), dump_interval=1,
+                          base_z=float(sidecar["geometry"]["base_z"]),
+                          correction=correction, precision=6, sample_every=0,
+                          density=float(sidecar["material"]["density"]),
+                          n_particles=int(sidecar["n_particles"]))
+    best = float("inf")
+    for _ in range(repeat):
+        ex = EventExtractor(cfg)
+        t0 = time.perf_counter()
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            for k, f in enumerate(frames):
+                ex.process(f)
+                if k % 500 == 499:
+                    ex.flush()
+        best = min(best, time.perf_counter() - t0)
+    return best
+
+
+def bench_run(run: Path, tmp: Path, repeat: int) -> dict:
+    from collisio.readers import open_dump, write_dump
+    from collisio.sidecar import load_sidecar
+
+    sc = load_sidecar(run / "run.json")
+    traj = run / "traj.dump.gz"
+    g = tmp / f"{run.name}_g.dump"
+    write_dump(g, open_dump(traj), fmt="%g")
+    out: dict = {"run": run.name}
+    fb, fe = _events(open_dump(traj), tmp / "full", sc, "none")
+    out["frames"] = len(open_dump(g).steps)
+    out["natoms"] = float(np.mean(open_dump(g).natoms)) if hasattr(open_dump(g), "natoms") \
+        else float("nan")
+    out["full"] = len(fb)
+    for c in ("none", "hysteresis", "kinematic"):
+        b, e = _events(open_dump(g), tmp / c, sc, c)
+        out[c] = len(b)
+        out[f"{c}_b0"], out[f"{c}_b1"] = _within(fb, b, 0), _within(fb, b, 1)
+        out[f"{c}_e0"], out[f"{c}_e1"] = _within(fe, e, 0), _within(fe, e, 1)
+        out[f"{c}_real"] = _within(b, fb, 1)  # begins that are real (within 1 step)
+    frames = list(open_dump(g))
+    _time_process(frames[:50], sc, "kinematic", 1)  # compile / load the caches
+    _time_process(frames[:50], sc, "hysteresis", 1)
+    t_full = _time_process(frames, sc, "none", repeat)
+    for c in ("hysteresis", "kinematic"):
+        out[f"{c}_cost"] = _time_process(frames, sc, c, repeat) / t_full - 1.0
+    out["t_full_ms_per_frame"] = 1e3 * t_full / len(frames)
+    return out
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--runs", nargs="*", type=Path, default=[],
+                    help="held-out run folders (collisio simulate output)")
+    ap.add_argument("--no-fixtures", action="store_true", help="skip the bundled fixtures")
+    ap.add_argument("--repeat", type=int, default=3)
+    a = ap.parse_args()
+    runs = [] if a.no_fixtures else [(r, "tuning") for r in FIXTURES]
+    runs += [(r, "held out") for r in a.runs]
+    rows = []
+    with tempfile.TemporaryDirectory() as td:
+        for run, role in runs:
+            r = bench_run(run, Path(td), a.repeat)
+            r["role"] = role
+            rows.append(r)
+            print(f"done {run}", flush=True)
+
+    def pct(x, ref):
+        return f"{x} ({100 * (x / ref - 1):+.1f} %)"
+
+    print("\n| run | role | frames | full | raw %g | hysteresis | kinematic |")
+    print("| --- | --- | --- | --- | --- | --- | --- |")
+    for r in rows:
+        print(f"| {r['run']} | {r['role']} | {r['frames']} | {r['full']} | "
+              f"{pct(r['none'], r['full'])} | {pct(r['hysteresis'], r['full'])} | "
+              f"{pct(r['kinematic'], r['full'])} |")
+    print("\nBegins (ends) of full precision matched by pair, within 0 / 1 step; "
+          "'real': the correction's begins that match a full-precision one within 1 step")
+    print("\n| run | hysteresis begins 0 / 1 | kinematic begins 0 / 1 | hysteresis ends 0 / 1 "
+          "| kinematic ends 0 / 1 | real begins hyst / kin |")
+    print("| --- | --- | --- | --- | --- | --- |")
+    def f(r, c, k):
+        return f"{100 * r[f'{c}_{k}0']:.1f} / {100 * r[f'{c}_{k}1']:.1f} %"
+
+    for r in rows:
+        print(f"| {r['run']} | {f(r, 'hysteresis', 'b')} | {f(r, 'kinematic', 'b')} | "
+              f"{f(r, 'hysteresis', 'e')} | {f(r, 'kinematic', 'e')} | "
+              f"{100 * r['hysteresis_real']:.1f} / {100 * r['kinematic_real']:.1f} % |")
+    print("\nCost over the full-precision path on the same %g frames "
+          "(EventExtractor.process, best of repeats)")
+    print("\n| run | full precision, ms/frame | hysteresis | kinematic |")
+    print("| --- | --- | --- | --- |")
+    for r in rows:
+        print(f"| {r['run']} | {r['t_full_ms_per_frame']:.3f} | "
+              f"{100 * r['hysteresis_cost']:+.0f} % | {100 * r['kinematic_cost']:+.0f} % |")
+
+
+if __name__ == "__main__":
+    main()
