@@ -7,7 +7,9 @@ Layers (each module small, named for what it owns):
   :func:`find_contacts` (cell list, periodic axes), :func:`match_sorted`
   (sorted-merge diff of int64 pair keys), :func:`contact_geometry`.
 * :mod:`~collisio.events.precision` -- printed-precision bound and the
-  hysteresis correction of ``%g`` contact flips (measured figures in its docstring).
+  corrections of ``%g`` contact flips: the kinematic one (the default; its
+  kernels in :mod:`~collisio.events.kernels.kinematic`) and the hysteresis
+  (definitions and measured figures in its docstring, ``docs/precision.md``).
 * :mod:`~collisio.events.guards` -- Hertz contact time against the dump
   interval, :class:`DataQualityWarning`.
 * :mod:`~collisio.events.clogs` -- clog / arch-removal detection from the

@@ -46,6 +46,7 @@ from collisio.events.kernels import (
     update_contacts,
 )
 from collisio.events.kernels.kinematic import (
+    STATE_COLUMNS,
     begin_backdate,
     kinematic_bounds,
     kinematic_tolerance,
@@ -166,9 +167,9 @@ class EventExtractor:
         self._workspace = ContactWorkspace(views=True)
         self._tol = np.zeros(0)  # hysteresis half-widths, reused across frames
         self._mass: tuple[np.ndarray, np.ndarray] | None = None  # (radius, mass) cache
-        # kinematic correction: previous frame's coordinate intervals, velocities and
-        # accelerations (rows of prev_ids), and the keys of the contacts it ended
-        self.kin_lo = self.kin_hi = self.kin_v = self.kin_a = np.empty((0, 3))
+        # kinematic correction: previous frame's state rows (coordinate intervals,
+        # velocities, accelerations; rows of prev_ids) and the keys of the contacts it ended
+        self.kin_state = np.empty((0, STATE_COLUMNS))
         self.kin_ended = _empty_i8()
         self._reset_buffers()
 
@@ -184,9 +185,7 @@ class EventExtractor:
             "open_keys": self.open_keys, "open_begin": self.open_begin,
             "open_peak": self.open_peak, "open_flags": self.open_flags,
         } | ({} if self.config.correction != "kinematic" else {
-            "kin_lo": self.kin_lo.ravel(), "kin_hi": self.kin_hi.ravel(),
-            "kin_v": self.kin_v.ravel(), "kin_a": self.kin_a.ravel(),
-            "kin_ended": self.kin_ended})
+            "kin_state": self.kin_state.ravel(), "kin_ended": self.kin_ended})
 
     @classmethod
     def from_state(cls, config: ExtractorConfig, state: dict[str, Any]) -> EventExtractor:
@@ -203,13 +202,12 @@ class EventExtractor:
         ex.open_begin = np.asarray(state["open_begin"], dtype=np.int64)
         ex.open_peak = np.asarray(state["open_peak"], dtype=np.float64)
         ex.open_flags = np.asarray(state["open_flags"], dtype=np.int8)
-        if config.correction == "kinematic" and "kin_lo" in state:
-            for k in ("kin_lo", "kin_hi", "kin_v", "kin_a"):
-                setattr(ex, k, np.asarray(state[k], dtype=np.float64).reshape(-1, 3))
+        if config.correction == "kinematic" and "kin_state" in state:
+            ex.kin_state = np.asarray(state["kin_state"],
+                                      dtype=np.float64).reshape(-1, STATE_COLUMNS)
             ex.kin_ended = np.asarray(state["kin_ended"], dtype=np.int64)
         elif config.correction == "kinematic":  # checkpoint of another correction: restart
-            ex.kin_v = ex.kin_a = np.full((ex.prev_ids.shape[0], 3), np.nan)
-            ex.kin_lo = ex.kin_hi = np.zeros((ex.prev_ids.shape[0], 3))
+            ex.kin_state = np.full((ex.prev_ids.shape[0], STATE_COLUMNS), np.nan)
         return ex
 
     # -------------------------------------------------------------- buffers
@@ -339,9 +337,9 @@ class EventExtractor:
             fc = frame.columns
             forces = (tuple(fc[c] for c in ("fx", "fy", "fz"))
                       if all(c in fc for c in ("fx", "fy", "fz")) else None)
-            kin_lo, kin_hi, cpos, half, v3, a3, _ = kinematic_bounds(
-                self.prev_ids, self.kin_lo, self.kin_hi, self.kin_v, self.kin_a, ids, pos, vel,
-                forces, None if forces is None else self._masses(frame, rad), dstep * cfg.dt,
+            kin_state, cpos, half, _ = kinematic_bounds(
+                self.prev_ids, self.kin_state, ids, pos, vel, forces,
+                None if forces is None else self._masses(frame, rad), dstep * cfg.dt,
                 dstep == 1 and not gap, digits)
             # tol <= width * sqrt(3) * 2 max(half) < width * 3.5 max(half)
             margin = cfg.width * 3.5 * (float(half.max()) if half.size else 0.0)
@@ -367,9 +365,9 @@ class EventExtractor:
         elif cfg.correction == "kinematic":
             # at the first frame the open contacts are the most probable ones (they are no
             # collisions, and one missed there would begin, as a collision, later)
-            tol = kinematic_tolerance(half, cpos, v3, frame.box, frame.periodic, ci, cj, keys, ov,
-                                      self.open_keys, margin, 0.0 if first else cfg.width,
-                                      out=self._tol)
+            tol = kinematic_tolerance(half, cpos, kin_state, frame.box, frame.periodic, ci, cj,
+                                      keys, ov, self.open_keys, margin,
+                                      0.0 if first else cfg.width, out=self._tol)
         else:
             tol = self._tol[:m]  # stays all zeros
         sel, n_begin, n_peak, n_flags, b, e = update_contacts(
@@ -391,7 +389,7 @@ class EventExtractor:
             if cfg.correction == "kinematic" and step - self.last_step == 1:
                 # the step at which the gap most probably closed (one step back at most)
                 back = begin_backdate(cpos, rad, ids, ci[b], cj[b], keys[b], self.prev_ids,
-                                      self.kin_v, self.kin_a, v3, frame.box, frame.periodic,
+                                      self.kin_state, kin_state, frame.box, frame.periodic,
                                       cfg.dt, self.kin_ended)
                 bstep = step - back
                 n_begin[b] = bstep
@@ -416,7 +414,7 @@ class EventExtractor:
         self.open_begin, self.open_peak, self.open_flags = n_begin, n_peak, n_flags
         self.open_keys = keys
         if cfg.correction == "kinematic":
-            self.kin_lo, self.kin_hi, self.kin_v, self.kin_a = kin_lo, kin_hi, v3, a3
+            self.kin_state = kin_state
             self.kin_ended = ek if e.size else _empty_i8()
 
         # -- exits

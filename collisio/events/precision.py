@@ -1,43 +1,60 @@
-"""Printed position precision and the hysteresis correction of contact flips.
+"""Printed position precision and the corrections of contact flips.
 
 A dump written with ``%g`` keeps 6 significant digits: a coordinate near
 0.025 m is known to about 1e-7 m, the size of a fresh contact's overlap.
 Rounding noise then switches near-touching pairs on and off from frame to
-frame, and every switch-on counts as a collision (+25 to +60 % on real runs).
+frame, and every switch-on counts as a collision (+18 to +60 % on real runs).
+Two corrections are offered (``correction=``); ``"auto"`` applies the
+kinematic one below :data:`FULL_PRECISION_DIGITS` digits and none above, so
+the full-precision path is unchanged.
 
-The correction is a hysteresis on the overlap, scaled to the printed
-precision.  For a pair whose printed coordinates have rounding quanta
-``q_i[a]`` and ``q_j[a]`` (``q = 10**(floor(log10|v|) - p + 1)`` for ``p``
-significant digits), the rounding error of the centre distance is bounded by
+**Hysteresis** (``"hysteresis"``).  For a pair whose printed coordinates have
+rounding quanta ``q_i[a]`` and ``q_j[a]`` (``q = 10**(floor(log10|v|) - p + 1)``
+for ``p`` significant digits), the rounding error of the centre distance is
+bounded by
 
     tol = sqrt(sum_a ((q_i[a] + q_j[a]) / 2)**2)
 
-and the pair state follows
+and a contact **begins** when ``overlap > +k tol`` and **continues** while
+``overlap > -k tol`` (``k = width``, default :data:`DEFAULT_WIDTH`).  Noise
+alone can never switch a contact on and off again; the price is that contacts
+whose overlap stays below ``tol`` are missed and begins and ends come late by
+the frames the overlap takes to cross ``k tol`` (about 1e-7 m: 1-10 steps for a
+slow approach).
 
-* a contact **begins** when ``overlap > +k * tol``;
-* an open contact **continues** while ``overlap > -k * tol``;
+**Kinematic** (``"kinematic"``, the default below full precision).  The dump
+also holds each grain's velocity and force, and LIGGGHTS (and LAMMPS)
+integrate with velocity Verlet, so one step moves a grain by exactly
 
-with ``k = width`` (default :data:`DEFAULT_WIDTH`; at the first frame a pair
-counts as open only above ``+k tol``).  Noise alone can never
-switch a contact on and off again, since that needs a change of the measured
-overlap by more than ``2 k tol >= 2 tol``.  The price: collisions whose true
-peak overlap stays below about ``(k + 1) tol`` are not counted, and begin and
-end times shift by at most the frames the overlap takes to cross ``k tol``.
+    x(t + dt) - x(t) = dt v(t) + dt**2 f(t) / (2 m)
 
-Measured on the two real LIGGGHTS fixtures (``%.15g``) re-printed with ``%g``
-through the readers' writer (collision counts over the recorded frames):
+(measured on the fixtures at full precision: residual below 5e-16 m).  Each
+coordinate is kept as an interval that certainly holds its true value: the
+printed value +- half a quantum, intersected with the previous frame's interval
+carried forward by that step (widened by the rounding of the printed ``v`` and
+``f``, relative ``10**(1 - p)``).  A grain that moves sees its rounding offset
+change from frame to frame, so the interval shrinks: on the fixtures the
+median half-width falls from 5e-8 m to 2e-10 m.  Contacts are searched on the
+intervals' midpoints, and the pair bound ``B`` is ``tol`` with the
+half-widths in place of the half quanta.  A pair with ``|overlap| <= B`` cannot
+be decided by the positions; it takes the most probable state, the sign of its
+estimated overlap, when its motion agrees with the change (approaching: it may
+begin at ``overlap > 0``; receding: it ends at ``overlap <= 0``), and keeps its
+state otherwise (the hysteresis with ``B``).  A begin then moves back one step
+when the pair, carried one step back by its motion, already overlapped (the
+step at which the gap most probably closed).  At the first frame the open
+contacts are the most probable ones.  An interval that the motion cannot carry
+(a grain moved by hand, wrapped through a periodic boundary, absent from the
+previous frame, or frames more than one step apart) restarts from the printed
+value; without velocities the correction is exactly the hysteresis.  Without
+forces (or masses) the step is the trapezoid of the two frames' velocities,
+with its error bounded by half the velocity change.
 
-==============  ==========  ============  =========================
-run             full        raw ``%g``    hysteresis, k = 1 (default)
-==============  ==========  ============  =========================
-D = 3 d, clog   28          34 (+21 %)    27 (-3.6 %)
-D = 6 d, flow   397         469 (+18 %)   390 (-1.8 %)
-==============  ==========  ============  =========================
-
-Event by event (same pair, begin within 3 frames), the corrected D = 6 d
-collisions recover 97.5 % of the full-precision ones and 99.2 % of them are
-real (D = 3 d: 89 % and 93 % of 28).  Wider bands lose more real collisions
-(k = 2: -10.7 % and -3.8 %).
+Measured on real every-step LIGGGHTS dumps re-printed with ``%g``
+(``benchmarks/bench_precision.py``, ``docs/precision.md``): the kinematic count
+is within 0.3 % of full precision and 99-100 % of the begins fall within one
+step of the full-precision ones (hysteresis: -1.8 to -4 %, 47-67 % on the
+step).
 """
 
 from __future__ import annotations

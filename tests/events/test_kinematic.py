@@ -15,6 +15,10 @@ import pytest
 from collisio.events import DataQualityWarning, extract
 from collisio.events.kernels import pair_keys
 from collisio.events.kernels.kinematic import (
+    HI,
+    LO,
+    A,
+    V,
     begin_backdate,
     kinematic_bounds,
     kinematic_tolerance,
@@ -103,19 +107,20 @@ def test_bounds_equal_the_numpy_twin(seed):
     pos = _g(true, 6)
     force = rng.normal(0, 1e-4, (len(ids), 3))
     mass = rng.uniform(1e-6, 2e-6, len(ids))
+    prev = np.hstack([plo, phi, pv, pa])
     for carry in (True, False):
-        lo, hi, est, half, v, acc, carried = kinematic_bounds(
-            prev_ids, plo, phi, pv, pa, ids, pos, tuple(vel.T), tuple(force.T), mass, DT, carry,
-            6)
+        st, est, half, carried = kinematic_bounds(prev_ids, prev, ids, pos, tuple(vel.T),
+                                                  tuple(force.T), mass, DT, carry, 6)
+        lo, hi = st[:, LO:LO + 3], st[:, HI:HI + 3]
         tl, th, te, tw = bounds(prev_ids, plo, phi, pv, pa, ids, pos, vel, DT, carry, 6)
         for a, b in ((lo, tl), (hi, th), (est, te), (half, tw)):
             np.testing.assert_allclose(a, b, rtol=0, atol=1e-18)
         assert (carried > 0) == carry
-        np.testing.assert_array_equal(v, vel)
-        np.testing.assert_allclose(acc, force / mass[:, None], rtol=1e-15)
-        *_, acc, _ = kinematic_bounds(prev_ids, plo, phi, pv, pa, ids, pos, tuple(vel.T), None,
-                                      None, DT, carry, 6)
-        assert np.isnan(acc).all()
+        np.testing.assert_array_equal(st[:, V:V + 3], vel)
+        np.testing.assert_allclose(st[:, A:A + 3], force / mass[:, None], rtol=1e-15)
+        st, *_ = kinematic_bounds(prev_ids, prev, ids, pos, tuple(vel.T), None, None, DT, carry,
+                                  6)
+        assert np.isnan(st[:, A:A + 3]).all()
         inside = (true >= lo - 1e-15) & (true <= hi + 1e-15)
         assert inside.all()  # the true coordinate is always kept
 
@@ -132,12 +137,14 @@ def test_tolerance_and_backdate_equal_the_numpy_twins():
     est[:, 1] = 0.0005
     vel = rng.normal(0, 0.5, (n, 3))
     vel[:3] = 0.0  # pairs at rest keep their state
+    state = np.hstack([np.zeros((n, 6)), vel, np.zeros((n, 3))])
     open_keys = np.sort(rng.choice(keys, 150, replace=False))
     box = np.array([[0.0, 0.013], [0.0, 0.001], [0.0, 0.013]])
     for per in ((False, False, False), (True, False, True)):
-        args = (half, est, vel, box, per, i, j, keys, ov, open_keys, 1.5e-7, 1.0)
-        got = kinematic_tolerance(*args)
-        np.testing.assert_allclose(got, tolerance(*args), rtol=1e-14, atol=0)
+        args = (i, j, keys, ov, open_keys, 1.5e-7, 1.0)
+        got = kinematic_tolerance(half, est, state, box, per, *args)
+        np.testing.assert_allclose(got, tolerance(half, est, vel, box, per, *args), rtol=1e-14,
+                                   atol=0)
         assert (got == 0).any() and (got > 0).any()
 
     rad = np.full(n, R)
@@ -147,7 +154,8 @@ def test_tolerance_and_backdate_equal_the_numpy_twins():
     pa[::4] = np.nan
     ended = np.sort(rng.choice(keys, 20, replace=False))
     for per in ((False, False, False), (True, False, True)):
-        got = begin_backdate(est, rad, ids, i, j, keys, prev_ids, pv, pa, vel, box, per, DT,
+        prev = np.hstack([np.zeros((prev_ids.shape[0], 6)), pv, pa])
+        got = begin_backdate(est, rad, ids, i, j, keys, prev_ids, prev, state, box, per, DT,
                              ended)
         want = backdate(est, rad, ids, i, j, keys, prev_ids, pv, pa, vel, box, per, DT, ended)
         np.testing.assert_array_equal(got, want)
@@ -165,8 +173,9 @@ def test_backdate_exact_cases():
     acc = np.zeros((2, 3))
 
     def back(vv, ended=(), prev=ids):
-        return int(begin_backdate(est, rad, ids, [0], [1], key, prev, vv, acc, vv, box, per,
-                                  DT, np.array(ended, np.int64))[0])
+        st = np.hstack([np.zeros((2, 6)), vv, acc])
+        return int(begin_backdate(est, rad, ids, [0], [1], key, prev, st[prev - 1], st, box,
+                                  per, DT, np.array(ended, np.int64))[0])
 
     assert back(v) == 1  # one step back the overlap was 1e-8 > 0
     assert back(v * 2) == 0  # 4e-8 per step: apart one step back

@@ -23,39 +23,44 @@ from numba import njit
 
 from collisio.events.kernels.tolerances import _POW10, _quantum
 
-__all__ = ["begin_backdate", "kinematic_bounds", "kinematic_tolerance"]
+__all__ = ["A", "HI", "LO", "STATE_COLUMNS", "V", "begin_backdate", "kinematic_bounds",
+           "kinematic_tolerance"]
 
 #: Relative widening of half a rounding quantum: the printed decimal parsed to
 #: the nearest double is off by at most 1 ulp (~1e-16 relative).
 _HALF = 0.5 * (1.0 + 1e-9)
 
+#: Columns of a kinematic state row (shape (N, 12)): the interval's lower and upper
+#: bounds (m), the velocity (m/s) and the acceleration ``f / m`` (m/s^2, NaN: unknown).
+LO, HI, V, A = 0, 3, 6, 9
+STATE_COLUMNS = 12
+
 
 @njit(cache=True, nogil=True)
-def _bounds_kernel(prev_ids, prev_lo, prev_hi, prev_v, prev_a, ids, pos, vx, vy, vz, fx, fy,
-                   fz, mass, dt, carry, digits, pow10, lo, hi, est, half, v,
-                   a):  # pragma: no cover - compiled
-    """Fill ``lo, hi, est, half, v, a`` (N, 3); returns the particles carried forward."""
+def _bounds_kernel(prev_ids, prev, ids, pos, vx, vy, vz, fx, fy, fz, mass, dt, carry, digits,
+                   pow10, st, est, half):  # pragma: no cover - compiled
+    """Fill the state ``st`` (N, 12), ``est`` and ``half`` (N, 3); returns the carried count."""
     n = ids.shape[0]
     m = prev_ids.shape[0]
     forces = fx.shape[0] == n and mass.shape[0] == n
     for r in range(n):
-        v[r, 0] = vx[r]
-        v[r, 1] = vy[r]
-        v[r, 2] = vz[r]
+        st[r, V] = vx[r]
+        st[r, V + 1] = vy[r]
+        st[r, V + 2] = vz[r]
         if forces:
-            a[r, 0] = fx[r] / mass[r]
-            a[r, 1] = fy[r] / mass[r]
-            a[r, 2] = fz[r] / mass[r]
+            st[r, A] = fx[r] / mass[r]
+            st[r, A + 1] = fy[r] / mass[r]
+            st[r, A + 2] = fz[r] / mass[r]
         else:
-            a[r, 0] = a[r, 1] = a[r, 2] = np.nan
+            st[r, A] = st[r, A + 1] = st[r, A + 2] = np.nan
     rel = 10.0 ** (1 - digits)  # bound of the relative rounding error of v and a
     k = 0
     carried = 0
     for r in range(n):
         for ax in range(3):
             h = _HALF * _quantum(pos[r, ax], digits, pow10)
-            lo[r, ax] = pos[r, ax] - h
-            hi[r, ax] = pos[r, ax] + h
+            st[r, LO + ax] = pos[r, ax] - h
+            st[r, HI + ax] = pos[r, ax] + h
         if not carry:
             continue
         idr = ids[r]
@@ -71,9 +76,9 @@ def _bounds_kernel(prev_ids, prev_lo, prev_hi, prev_v, prev_a, ids, pos, vx, vy,
         nh2 = 0.0
         ok = True
         for ax in range(3):
-            pv = prev_v[k, ax]
-            pa = prev_a[k, ax]
-            vr = v[r, ax]
+            pv = prev[k, V + ax]
+            pa = prev[k, A + ax]
+            vr = st[r, V + ax]
             if np.isfinite(pa):  # exact velocity-Verlet drift
                 inc = dt * pv + 0.5 * dt * dt * pa
                 slack = rel * (abs(dt * pv) + abs(0.5 * dt * dt * pa))
@@ -84,8 +89,8 @@ def _bounds_kernel(prev_ids, prev_lo, prev_hi, prev_v, prev_a, ids, pos, vx, vy,
                 ok = False
                 break
             slack += 4e-16 * abs(pos[r, ax])
-            cl = max(lo[r, ax], prev_lo[k, ax] + inc - slack)
-            ch = min(hi[r, ax], prev_hi[k, ax] + inc + slack)
+            cl = max(st[r, LO + ax], prev[k, LO + ax] + inc - slack)
+            ch = min(st[r, HI + ax], prev[k, HI + ax] + inc + slack)
             if cl > ch:  # the motion does not fit the dump (moved by hand, wrapped): restart
                 ok = False
                 break
@@ -96,19 +101,18 @@ def _bounds_kernel(prev_ids, prev_lo, prev_hi, prev_v, prev_a, ids, pos, vx, vy,
             else:
                 nl2, nh2 = cl, ch
         if ok:
-            lo[r, 0], hi[r, 0] = nl0, nh0
-            lo[r, 1], hi[r, 1] = nl1, nh1
-            lo[r, 2], hi[r, 2] = nl2, nh2
+            st[r, LO], st[r, HI] = nl0, nh0
+            st[r, LO + 1], st[r, HI + 1] = nl1, nh1
+            st[r, LO + 2], st[r, HI + 2] = nl2, nh2
             carried += 1
     for r in range(n):
         for ax in range(3):
-            est[r, ax] = 0.5 * (lo[r, ax] + hi[r, ax])
-            half[r, ax] = 0.5 * (hi[r, ax] - lo[r, ax])
+            est[r, ax] = 0.5 * (st[r, LO + ax] + st[r, HI + ax])
+            half[r, ax] = 0.5 * (st[r, HI + ax] - st[r, LO + ax])
     return carried
 
 
-def kinematic_bounds(prev_ids: np.ndarray, prev_lo: np.ndarray, prev_hi: np.ndarray,
-                     prev_v: np.ndarray, prev_a: np.ndarray, ids: np.ndarray,
+def kinematic_bounds(prev_ids: np.ndarray, prev_state: np.ndarray, ids: np.ndarray,
                      positions: np.ndarray, velocities, forces, mass: np.ndarray | None,
                      dt: float, carry: bool, digits: int):
     """Interval of each true coordinate from the printed ones and the motion.
@@ -117,13 +121,11 @@ def kinematic_bounds(prev_ids: np.ndarray, prev_lo: np.ndarray, prev_hi: np.ndar
     ----------
     prev_ids : ndarray, shape (M,), int64
         Ids of the previous frame, strictly increasing.
-    prev_lo, prev_hi : ndarray, shape (M, 3), float64
-        Their intervals, m.
-    prev_v : ndarray, shape (M, 3), float64
-        Their velocities, m/s (NaN: unknown, the particle restarts).
-    prev_a : ndarray, shape (M, 3), float64
-        Their accelerations ``f / m``, m/s^2 (NaN: unknown, the trapezoid rule of
-        the two frames' velocities is used, with its error bound).
+    prev_state : ndarray, shape (M, 12), float64
+        Its state rows: columns :data:`LO`, :data:`HI` (interval, m), :data:`V`
+        (velocity, m/s; NaN restarts the particle) and :data:`A` (acceleration
+        ``f / m``, m/s^2; NaN: the trapezoid rule of the two frames' velocities is
+        used, with its error bound), three each.
     ids : ndarray, shape (N,), int64
         Ids of this frame, strictly increasing.
     positions : ndarray, shape (N, 3), float64
@@ -144,36 +146,37 @@ def kinematic_bounds(prev_ids: np.ndarray, prev_lo: np.ndarray, prev_hi: np.ndar
 
     Returns
     -------
-    lo, hi, est, half : ndarray, shape (N, 3), float64
-        Interval bounds, midpoint (the estimate) and half-width, m.
-    v, a : ndarray, shape (N, 3), float64
-        Velocities (m/s) and accelerations ``f / m`` (m/s^2, NaN when the forces or
-        masses are unknown): the next frame's ``prev_v`` and ``prev_a``.
+    state : ndarray, shape (N, 12), float64
+        This frame's state rows (the next frame's ``prev_state``).
+    est, half : ndarray, shape (N, 3), float64
+        Midpoint (the estimated position) and half-width of each interval, m.
     carried : int
         Particles whose interval was narrowed by the previous frame's.
     """
-    pos = np.ascontiguousarray(positions, dtype=np.float64)
-    n = pos.shape[0]
-    lo, hi, est, half, v, a = (np.empty((n, 3)) for _ in range(6))
     f64 = np.ascontiguousarray
+    pos = f64(positions, dtype=np.float64)
+    n = pos.shape[0]
+    st = np.empty((n, STATE_COLUMNS))
+    est = np.empty((n, 3))
+    half = np.empty((n, 3))
     vx, vy, vz = (f64(c, dtype=np.float64) for c in velocities)
     if forces is None or mass is None:
-        fx = fy = fz = m = np.empty(0)
+        fx = fy = fz = m = _NONE
     else:
         fx, fy, fz = (f64(c, dtype=np.float64) for c in forces)
         m = f64(mass, dtype=np.float64)
-    carried = _bounds_kernel(
-        f64(prev_ids, dtype=np.int64), f64(prev_lo, dtype=np.float64).reshape(-1, 3),
-        f64(prev_hi, dtype=np.float64).reshape(-1, 3),
-        f64(prev_v, dtype=np.float64).reshape(-1, 3),
-        f64(prev_a, dtype=np.float64).reshape(-1, 3), f64(ids, dtype=np.int64), pos,
-        vx, vy, vz, fx, fy, fz, m, float(dt), bool(carry), int(digits), _POW10, lo, hi, est,
-        half, v, a)
-    return lo, hi, est, half, v, a, int(carried)
+    carried = _bounds_kernel(f64(prev_ids, dtype=np.int64),
+                             f64(prev_state, dtype=np.float64).reshape(-1, STATE_COLUMNS),
+                             f64(ids, dtype=np.int64), pos, vx, vy, vz, fx, fy, fz, m, float(dt),
+                             bool(carry), int(digits), _POW10, st, est, half)
+    return st, est, half, int(carried)
+
+
+_NONE = np.empty(0)
 
 
 @njit(cache=True, nogil=True)
-def _kin_tol_kernel(half, est, vel, lo, length, periodic, ii, jj, keys, ov, open_keys, margin,
+def _kin_tol_kernel(half, est, st, lo, length, periodic, ii, jj, keys, ov, open_keys, margin,
                     width, out):  # pragma: no cover - compiled
     n = open_keys.shape[0]
     a = 0
@@ -196,7 +199,7 @@ def _kin_tol_kernel(half, est, vel, lo, length, periodic, ii, jj, keys, ov, open
             d = est[j, ax] - est[i, ax]
             if periodic[ax]:
                 d -= length[ax] * np.floor(d / length[ax] + 0.5)
-            vn += (vel[i, ax] - vel[j, ax]) * d
+            vn += (st[i, V + ax] - st[j, V + ax]) * d
         # undecided pairs (|ov| <= bound) follow the sign of the overlap when the motion
         # agrees (approaching: begin at ov > 0; receding: end at ov <= 0), else keep
         # their state (hysteresis: begin at ov > bound, end at ov <= -bound)
@@ -207,7 +210,7 @@ def _kin_tol_kernel(half, est, vel, lo, length, periodic, ii, jj, keys, ov, open
             out[p] = 0.0
 
 
-def kinematic_tolerance(half: np.ndarray, est: np.ndarray, velocities: np.ndarray,
+def kinematic_tolerance(half: np.ndarray, est: np.ndarray, state: np.ndarray,
                         box: np.ndarray, periodic, ii: np.ndarray, jj: np.ndarray,
                         keys: np.ndarray, overlap: np.ndarray, open_keys: np.ndarray,
                         margin: float, width: float, out: np.ndarray | None = None) -> np.ndarray:
@@ -228,8 +231,9 @@ def kinematic_tolerance(half: np.ndarray, est: np.ndarray, velocities: np.ndarra
         Half-widths of the coordinate intervals, m.
     est : ndarray, shape (N, 3), float64
         Estimated positions, m.
-    velocities : ndarray, shape (N, 3), float64
-        Velocities, m/s (NaN: the pair keeps its state within ``B``).
+    state : ndarray, shape (N, 12), float64
+        State rows of :func:`kinematic_bounds` (the velocities, m/s; NaN: the pair
+        keeps its state within ``B``).
     box : ndarray, shape (3, 2)
         Box bounds, m.
     periodic : sequence of 3 bool
@@ -260,7 +264,7 @@ def kinematic_tolerance(half: np.ndarray, est: np.ndarray, velocities: np.ndarra
     lo = np.ascontiguousarray(b[:, 0])
     _kin_tol_kernel(np.ascontiguousarray(half, dtype=np.float64),
                     np.ascontiguousarray(est, dtype=np.float64),
-                    np.ascontiguousarray(velocities, dtype=np.float64).reshape(-1, 3),
+                    np.ascontiguousarray(state, dtype=np.float64).reshape(-1, STATE_COLUMNS),
                     lo, np.ascontiguousarray(b[:, 1]) - lo,
                     np.ascontiguousarray(np.asarray(periodic, dtype=np.bool_)),
                     np.ascontiguousarray(ii, dtype=np.int64),
@@ -273,7 +277,7 @@ def kinematic_tolerance(half: np.ndarray, est: np.ndarray, velocities: np.ndarra
 
 
 @njit(cache=True, nogil=True)
-def _backdate_kernel(est, radius, ids, ci, cj, keys, prev_ids, prev_v, prev_a, v, lo, length,
+def _backdate_kernel(est, radius, ids, ci, cj, keys, prev_ids, prev, st, lo, length,
                      periodic, dt, ended_prev, out):  # pragma: no cover - compiled
     m = prev_ids.shape[0]
     ne = ended_prev.shape[0]
@@ -295,13 +299,14 @@ def _backdate_kernel(est, radius, ids, ci, cj, keys, prev_ids, prev_v, prev_a, v
             if periodic[ax]:
                 dx -= length[ax] * np.floor(dx / length[ax] + 0.5)
             # the step back: x(t - dt) = x(t) - dt v(t - dt) - dt**2 a(t - dt) / 2
-            ai = prev_a[pi, ax]
-            aj = prev_a[pj, ax]
+            ai = prev[pi, A + ax]
+            aj = prev[pj, A + ax]
             if np.isfinite(ai) and np.isfinite(aj):
-                dv = prev_v[pj, ax] - prev_v[pi, ax]
+                dv = prev[pj, V + ax] - prev[pi, V + ax]
                 dx -= dt * dv + 0.5 * dt * dt * (aj - ai)
             else:
-                dx -= 0.5 * dt * ((prev_v[pj, ax] + v[j, ax]) - (prev_v[pi, ax] + v[i, ax]))
+                dx -= 0.5 * dt * ((prev[pj, V + ax] + st[j, V + ax])
+                                  - (prev[pi, V + ax] + st[i, V + ax]))
             if not np.isfinite(dx):
                 ok = False
             d2 += dx * dx
@@ -310,9 +315,9 @@ def _backdate_kernel(est, radius, ids, ci, cj, keys, prev_ids, prev_v, prev_a, v
 
 
 def begin_backdate(est: np.ndarray, radius: np.ndarray, ids: np.ndarray, i: np.ndarray,
-                   j: np.ndarray, keys: np.ndarray, prev_ids: np.ndarray, prev_v: np.ndarray,
-                   prev_a: np.ndarray, velocities: np.ndarray, box: np.ndarray,
-                   periodic, dt: float, ended_prev: np.ndarray) -> np.ndarray:
+                   j: np.ndarray, keys: np.ndarray, prev_ids: np.ndarray,
+                   prev_state: np.ndarray, state: np.ndarray, box: np.ndarray, periodic,
+                   dt: float, ended_prev: np.ndarray) -> np.ndarray:
     """Whether each begin most probably began one step earlier.
 
     The pair's separation is carried one step back by the previous frame's
@@ -336,10 +341,10 @@ def begin_backdate(est: np.ndarray, radius: np.ndarray, ids: np.ndarray, i: np.n
         Their pair keys.
     prev_ids : ndarray, shape (M,), int64
         Ids of the previous frame (one step earlier), strictly increasing.
-    prev_v, prev_a : ndarray, shape (M, 3), float64
-        Its velocities (m/s) and accelerations (m/s^2, NaN: unknown).
-    velocities : ndarray, shape (N, 3), float64
-        This frame's velocities, m/s.
+    prev_state : ndarray, shape (M, 12), float64
+        Its state rows (:func:`kinematic_bounds`: velocities and accelerations).
+    state : ndarray, shape (N, 12), float64
+        This frame's state rows (its velocities).
     box : ndarray, shape (3, 2)
         Box bounds, m.
     periodic : sequence of 3 bool
@@ -364,9 +369,8 @@ def begin_backdate(est: np.ndarray, radius: np.ndarray, ids: np.ndarray, i: np.n
                      np.ascontiguousarray(j, dtype=np.int64),
                      np.ascontiguousarray(keys, dtype=np.int64),
                      np.ascontiguousarray(prev_ids, dtype=np.int64),
-                     np.ascontiguousarray(prev_v, dtype=np.float64).reshape(-1, 3),
-                     np.ascontiguousarray(prev_a, dtype=np.float64).reshape(-1, 3),
-                     np.ascontiguousarray(velocities, dtype=np.float64).reshape(-1, 3),
+                     np.ascontiguousarray(prev_state, dtype=np.float64).reshape(-1, STATE_COLUMNS),
+                     np.ascontiguousarray(state, dtype=np.float64).reshape(-1, STATE_COLUMNS),
                      lo, np.ascontiguousarray(b[:, 1]) - lo,
                      np.ascontiguousarray(np.asarray(periodic, dtype=np.bool_)), float(dt),
                      np.ascontiguousarray(ended_prev, dtype=np.int64), out)
