@@ -11,16 +11,22 @@ the printed rounding bound, and the kinematic correction (the default,
 * the collision counts and their deviation from full precision;
 * the fraction of the full-precision begins with a begin of the same pair
   within 0 and within 1 step (and the same for the ends);
-* the cost of each correction: the time of ``EventExtractor.process`` over the
-  ``%g`` frames (parsed beforehand, in memory) against the full-precision path
-  on the same frames (``correction="none"``), best of ``--repeat``.
+* the cost of each correction: the CPU time of ``EventExtractor.process`` over
+  the ``%g`` frames (parsed beforehand, in memory) against the full-precision
+  path on the same frames (``correction="none"``), best of ``--repeat``.
 
 The bundled fixtures are the runs the correction was designed on ("tuning");
 other folders given with ``--runs`` are reported as held out.
 
+A last row times the corrections on large frames, the synthetic slab of
+``make_dumps.py`` (10,000 grains, frames one step apart, re-printed at ``%g``;
+its motion is not a real integration, so the carried intervals often restart,
+but the work per frame is the same).
+
 Usage::
 
     python benchmarks/bench_precision.py [--runs DIR ...] [--repeat 3] [--no-fixtures]
+                                         [--large 10000 30]
 """
 
 from __future__ import annotations
@@ -31,8 +37,6 @@ import tempfile
 import time
 import warnings
 from pathlib import Path
-
-import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
 FIXTURES = [ROOT / "fixtures" / "silo_D3_clog", ROOT / "fixtures" / "silo_D6_flow"]
@@ -64,27 +68,63 @@ def _events(frames, store: Path, sidecar, correction: str):
     return st.table("contact_begin"), st.table("contact_end")
 
 
-def _time_process(frames: list, sidecar, correction: str, repeat: int) -> float:
-    """Best time of EventExtractor.process over in-memory frames, s."""
+CORRECTIONS = ("none", "hysteresis", "kinematic")
+
+
+def _time_process(frames: list, dt: float, base_z: float, density: float, repeat: int,
+                  n_particles: int | None = None) -> dict[str, float]:
+    """Best CPU time of EventExtractor.process over in-memory frames per correction, s.
+
+    CPU time of this (single-threaded) process, not wall time: the machine is
+    shared, and waiting for a core is not the correction's cost.  The
+    corrections are timed in turn within each repeat (interleaved), so that
+    cache pressure from other work affects them alike.
+    """
     from collisio.events.extractor import EventExtractor, ExtractorConfig
 
-    cfg = ExtractorConfig(dt=float(sidecar["dt"]), dump_interval=1,
-                          base_z=float(sidecar["geometry"]["base_z"]),
-                          correction=correction, precision=6, sample_every=0,
-                          density=float(sidecar["material"]["density"]),
-                          n_particles=int(sidecar["n_particles"]))
-    best = float("inf")
+    best = dict.fromkeys(CORRECTIONS, float("inf"))
     for _ in range(repeat):
-        ex = EventExtractor(cfg)
-        t0 = time.perf_counter()
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            for k, f in enumerate(frames):
-                ex.process(f)
-                if k % 500 == 499:
-                    ex.flush()
-        best = min(best, time.perf_counter() - t0)
+        for c in CORRECTIONS:
+            cfg = ExtractorConfig(dt=dt, dump_interval=1, base_z=base_z, correction=c,
+                                  precision=6, sample_every=0, density=density,
+                                  n_particles=n_particles)
+            ex = EventExtractor(cfg)
+            t0 = time.process_time()
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                for k, f in enumerate(frames):
+                    ex.process(f)
+                    if k % 500 == 499:
+                        ex.flush()
+            best[c] = min(best[c], time.process_time() - t0)
     return best
+
+
+def _timing(frames: list, sidecar: dict, repeat: int) -> dict[str, float]:
+    args = (float(sidecar["dt"]), float(sidecar["geometry"]["base_z"]),
+            float(sidecar["material"]["density"]))
+    _time_process(frames[:50], *args, 1)  # compile / load the caches
+    return _time_process(frames, *args, repeat, n_particles=int(sidecar["n_particles"]))
+
+
+def bench_large(tmp: Path, natoms: int, nframes: int, repeat: int) -> dict:
+    """Cost on large frames: make_dumps.py's synthetic slab, frames one step apart, at %g."""
+    import sys
+
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    from make_dumps import frames as synthetic
+
+    from collisio.readers import open_dump, write_dump
+
+    g = tmp / "large_g.dump"
+    write_dump(g, synthetic(natoms, nframes, interval=1), fmt="%g")
+    frames = list(open_dump(g))
+    args = (1e-5, 0.0, 2500.0)
+    _time_process(frames[:3], *args, 1)
+    t = _time_process(frames, *args, repeat)
+    return {"natoms": natoms, "frames": nframes,
+            "t_full_ms_per_frame": 1e3 * t["none"] / nframes,
+            **{f"{c}_cost": t[c] / t["none"] - 1.0 for c in CORRECTIONS[1:]}}
 
 
 def bench_run(run: Path, tmp: Path, repeat: int) -> dict:
@@ -98,8 +138,6 @@ def bench_run(run: Path, tmp: Path, repeat: int) -> dict:
     out: dict = {"run": run.name}
     fb, fe = _events(open_dump(traj), tmp / "full", sc, "none")
     out["frames"] = len(open_dump(g).steps)
-    out["natoms"] = float(np.mean(open_dump(g).natoms)) if hasattr(open_dump(g), "natoms") \
-        else float("nan")
     out["full"] = len(fb)
     for c in ("none", "hysteresis", "kinematic"):
         b, e = _events(open_dump(g), tmp / c, sc, c)
@@ -107,13 +145,10 @@ def bench_run(run: Path, tmp: Path, repeat: int) -> dict:
         out[f"{c}_b0"], out[f"{c}_b1"] = _within(fb, b, 0), _within(fb, b, 1)
         out[f"{c}_e0"], out[f"{c}_e1"] = _within(fe, e, 0), _within(fe, e, 1)
         out[f"{c}_real"] = _within(b, fb, 1)  # begins that are real (within 1 step)
-    frames = list(open_dump(g))
-    _time_process(frames[:50], sc, "kinematic", 1)  # compile / load the caches
-    _time_process(frames[:50], sc, "hysteresis", 1)
-    t_full = _time_process(frames, sc, "none", repeat)
-    for c in ("hysteresis", "kinematic"):
-        out[f"{c}_cost"] = _time_process(frames, sc, c, repeat) / t_full - 1.0
-    out["t_full_ms_per_frame"] = 1e3 * t_full / len(frames)
+    t = _timing(list(open_dump(g)), sc, repeat)
+    for c in CORRECTIONS[1:]:
+        out[f"{c}_cost"] = t[c] / t["none"] - 1.0
+    out["t_full_ms_per_frame"] = 1e3 * t["none"] / out["frames"]
     return out
 
 
@@ -123,16 +158,21 @@ def main() -> None:
                     help="held-out run folders (collisio simulate output)")
     ap.add_argument("--no-fixtures", action="store_true", help="skip the bundled fixtures")
     ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--large", type=int, nargs=2, default=(10_000, 30), metavar=("N", "FRAMES"),
+                    help="synthetic large frames for the cost (0 0: skip)")
     a = ap.parse_args()
     runs = [] if a.no_fixtures else [(r, "tuning") for r in FIXTURES]
     runs += [(r, "held out") for r in a.runs]
     rows = []
+    large = None
     with tempfile.TemporaryDirectory() as td:
         for run, role in runs:
             r = bench_run(run, Path(td), a.repeat)
             r["role"] = role
             rows.append(r)
             print(f"done {run}", flush=True)
+        if a.large[0] > 0:
+            large = bench_large(Path(td), a.large[0], a.large[1], a.repeat)
 
     def pct(x, ref):
         return f"{x} ({100 * (x / ref - 1):+.1f} %)"
@@ -159,6 +199,10 @@ def main() -> None:
           "(EventExtractor.process, best of repeats)")
     print("\n| run | full precision, ms/frame | hysteresis | kinematic |")
     print("| --- | --- | --- | --- |")
+    if large is not None:
+        large["run"] = (f"synthetic {large['natoms']} grains x {large['frames']} frames "
+                        "(make_dumps.py, one step apart)")
+        rows = [*rows, large]
     for r in rows:
         print(f"| {r['run']} | {r['t_full_ms_per_frame']:.3f} | "
               f"{100 * r['hysteresis_cost']:+.0f} % | {100 * r['kinematic_cost']:+.0f} % |")

@@ -171,6 +171,7 @@ class EventExtractor:
         # velocities, accelerations; rows of prev_ids) and the keys of the contacts it ended
         self.kin_state = np.empty((0, STATE_COLUMNS))
         self.kin_ended = _empty_i8()
+        self._kin_bufs: list[np.ndarray] = []  # two state buffers (alternating), est, half
         self._reset_buffers()
 
     # ---------------------------------------------------------------- state
@@ -264,6 +265,20 @@ class EventExtractor:
         nan = np.full(frame.natoms, np.nan)
         return nan, nan, nan
 
+    def _kin_buffers(self, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Reused buffers of the kinematic bounds: (state, est, half), rows >= n.
+
+        The state buffer alternates between two, so that the previous frame's
+        state (a view of the other) stays intact.
+        """
+        b = self._kin_bufs
+        if not b or b[0].shape[0] < n:
+            m = int(n * 1.25) + 16
+            b[:] = [np.empty((m, STATE_COLUMNS)), np.empty((m, STATE_COLUMNS)),
+                    np.empty((m, 3)), np.empty((m, 3))]
+        b[0], b[1] = b[1], b[0]
+        return b[0], b[2], b[3]
+
     def _masses(self, frame, rad: np.ndarray) -> np.ndarray | None:
         """Masses, kg, shape (N,) (None without a mass column or a density)."""
         if "mass" in frame.columns:
@@ -340,7 +355,7 @@ class EventExtractor:
             kin_state, cpos, half, _ = kinematic_bounds(
                 self.prev_ids, self.kin_state, ids, pos, vel, forces,
                 None if forces is None else self._masses(frame, rad), dstep * cfg.dt,
-                dstep == 1 and not gap, digits)
+                dstep == 1 and not gap, digits, out=self._kin_buffers(ids.shape[0]))
             # tol <= width * sqrt(3) * 2 max(half) < width * 3.5 max(half)
             margin = cfg.width * 3.5 * (float(half.max()) if half.size else 0.0)
         elif cfg.correction == "hysteresis":

@@ -30,6 +30,43 @@ __all__ = ["A", "HI", "LO", "STATE_COLUMNS", "V", "begin_backdate", "kinematic_b
 #: the nearest double is off by at most 1 ulp (~1e-16 relative).
 _HALF = 0.5 * (1.0 + 1e-9)
 
+def _decade_table(pow10: np.ndarray) -> np.ndarray:
+    """``k0[eb]``: largest ``k`` with ``10**k <= 2**(eb - 1023)``, by ``pow10`` (index k + 330).
+
+    A double with biased exponent ``eb`` lies in ``[2**e2, 2**(e2 + 1))``, whose
+    decimal exponent is ``k0`` or ``k0 + 1``: one comparison decides.
+    """
+    out = np.zeros(2048, dtype=np.int64)
+    for eb in range(1, 2047):
+        lo = 2.0 ** (eb - 1023)
+        k = int(np.floor((eb - 1023) * 0.30102999566398120))
+        while k + 331 < pow10.shape[0] and pow10[k + 331] <= lo:
+            k += 1
+        while k + 330 > 0 and pow10[k + 330] > lo:
+            k -= 1
+        out[eb] = k
+    return out
+
+
+_DECADE = _decade_table(_POW10)
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _fast_quantum(v, bits, digits, pow10, decade):  # pragma: no cover - compiled
+    """:func:`~collisio.events.kernels.tolerances._quantum` from the exponent bits of ``v``.
+
+    Equal to it for every double: the decade comes from a table and one comparison.
+    """
+    eb = (bits >> 52) & 0x7FF
+    if eb == 0 or eb == 0x7FF:  # zero, subnormal, inf, nan
+        return _quantum(v, digits, pow10)
+    k = decade[eb] + 331
+    if abs(v) < pow10[k]:
+        k -= 1
+    k -= digits - 1
+    return pow10[k] if k >= 0 else 0.0
+
+
 #: Columns of a kinematic state row (shape (N, 12)): the interval's lower and upper
 #: bounds (m), the velocity (m/s) and the acceleration ``f / m`` (m/s^2, NaN: unknown).
 LO, HI, V, A = 0, 3, 6, 9
@@ -37,84 +74,91 @@ STATE_COLUMNS = 12
 
 
 @njit(cache=True, nogil=True)
-def _bounds_kernel(prev_ids, prev, ids, pos, vx, vy, vz, fx, fy, fz, mass, dt, carry, digits,
-                   pow10, st, est, half):  # pragma: no cover - compiled
+def _bounds_kernel(prev_ids, prev, ids, pos, bits, vx, vy, vz, fx, fy, fz, mass, dt, carry,
+                   digits, pow10, decade, st, est, half):  # pragma: no cover - compiled
     """Fill the state ``st`` (N, 12), ``est`` and ``half`` (N, 3); returns the carried count."""
     n = ids.shape[0]
     m = prev_ids.shape[0]
     forces = fx.shape[0] == n and mass.shape[0] == n
+    rel = 10.0 ** (1 - digits)  # bound of the relative rounding error of v and a
+    k = 0
+    carried = 0
     for r in range(n):
         st[r, V] = vx[r]
         st[r, V + 1] = vy[r]
         st[r, V + 2] = vz[r]
         if forces:
-            st[r, A] = fx[r] / mass[r]
-            st[r, A + 1] = fy[r] / mass[r]
-            st[r, A + 2] = fz[r] / mass[r]
+            inv = 1.0 / mass[r]
+            st[r, A] = fx[r] * inv
+            st[r, A + 1] = fy[r] * inv
+            st[r, A + 2] = fz[r] * inv
         else:
             st[r, A] = st[r, A + 1] = st[r, A + 2] = np.nan
-    rel = 10.0 ** (1 - digits)  # bound of the relative rounding error of v and a
-    k = 0
-    carried = 0
-    for r in range(n):
+        lo0 = lo1 = lo2 = hi0 = hi1 = hi2 = 0.0
         for ax in range(3):
-            h = _HALF * _quantum(pos[r, ax], digits, pow10)
-            st[r, LO + ax] = pos[r, ax] - h
-            st[r, HI + ax] = pos[r, ax] + h
-        if not carry:
-            continue
-        idr = ids[r]
-        while k < m and prev_ids[k] < idr:
-            k += 1
-        if k >= m or prev_ids[k] != idr:
-            continue
-        nl0 = 0.0
-        nl1 = 0.0
-        nl2 = 0.0
-        nh0 = 0.0
-        nh1 = 0.0
-        nh2 = 0.0
-        ok = True
-        for ax in range(3):
-            pv = prev[k, V + ax]
-            pa = prev[k, A + ax]
-            vr = st[r, V + ax]
-            if np.isfinite(pa):  # exact velocity-Verlet drift
-                inc = dt * pv + 0.5 * dt * dt * pa
-                slack = rel * (abs(dt * pv) + abs(0.5 * dt * dt * pa))
-            else:  # no forces: trapezoid, its error bounded by the velocity change
-                inc = 0.5 * dt * (pv + vr)
-                slack = rel * 0.5 * dt * (abs(pv) + abs(vr)) + 0.5 * dt * abs(vr - pv)
-            if not np.isfinite(inc):
-                ok = False
-                break
-            slack += 4e-16 * abs(pos[r, ax])
-            cl = max(st[r, LO + ax], prev[k, LO + ax] + inc - slack)
-            ch = min(st[r, HI + ax], prev[k, HI + ax] + inc + slack)
-            if cl > ch:  # the motion does not fit the dump (moved by hand, wrapped): restart
-                ok = False
-                break
+            x = pos[r, ax]
+            h = _HALF * _fast_quantum(x, bits[r, ax], digits, pow10, decade)
             if ax == 0:
-                nl0, nh0 = cl, ch
+                lo0, hi0 = x - h, x + h
             elif ax == 1:
-                nl1, nh1 = cl, ch
+                lo1, hi1 = x - h, x + h
             else:
-                nl2, nh2 = cl, ch
-        if ok:
-            st[r, LO], st[r, HI] = nl0, nh0
-            st[r, LO + 1], st[r, HI + 1] = nl1, nh1
-            st[r, LO + 2], st[r, HI + 2] = nl2, nh2
-            carried += 1
-    for r in range(n):
-        for ax in range(3):
-            est[r, ax] = 0.5 * (st[r, LO + ax] + st[r, HI + ax])
-            half[r, ax] = 0.5 * (st[r, HI + ax] - st[r, LO + ax])
+                lo2, hi2 = x - h, x + h
+        if carry:
+            idr = ids[r]
+            while k < m and prev_ids[k] < idr:
+                k += 1
+            if k < m and prev_ids[k] == idr:
+                ok = True
+                c0 = c1 = c2 = d0 = d1 = d2 = 0.0
+                for ax in range(3):
+                    pv = prev[k, V + ax]
+                    pa = prev[k, A + ax]
+                    if np.isfinite(pa):  # exact velocity-Verlet drift
+                        inc = dt * pv + 0.5 * dt * dt * pa
+                        slack = rel * (abs(dt * pv) + abs(0.5 * dt * dt * pa))
+                    else:  # no forces: trapezoid, its error bounded by the velocity change
+                        vr = st[r, V + ax]
+                        inc = 0.5 * dt * (pv + vr)
+                        slack = rel * 0.5 * dt * (abs(pv) + abs(vr)) + 0.5 * dt * abs(vr - pv)
+                    if not np.isfinite(inc):
+                        ok = False
+                        break
+                    slack += 4e-16 * abs(pos[r, ax])
+                    plo = prev[k, LO + ax] + inc - slack
+                    phi = prev[k, HI + ax] + inc + slack
+                    if ax == 0:
+                        c0, d0 = max(lo0, plo), min(hi0, phi)
+                        ok = c0 <= d0
+                    elif ax == 1:
+                        c1, d1 = max(lo1, plo), min(hi1, phi)
+                        ok = c1 <= d1
+                    else:
+                        c2, d2 = max(lo2, plo), min(hi2, phi)
+                        ok = c2 <= d2
+                    if not ok:  # the motion does not fit the dump (moved by hand, wrapped)
+                        break
+                if ok:
+                    lo0, lo1, lo2, hi0, hi1, hi2 = c0, c1, c2, d0, d1, d2
+                    carried += 1
+        st[r, LO] = lo0
+        st[r, LO + 1] = lo1
+        st[r, LO + 2] = lo2
+        st[r, HI] = hi0
+        st[r, HI + 1] = hi1
+        st[r, HI + 2] = hi2
+        est[r, 0] = 0.5 * (lo0 + hi0)
+        est[r, 1] = 0.5 * (lo1 + hi1)
+        est[r, 2] = 0.5 * (lo2 + hi2)
+        half[r, 0] = 0.5 * (hi0 - lo0)
+        half[r, 1] = 0.5 * (hi1 - lo1)
+        half[r, 2] = 0.5 * (hi2 - lo2)
     return carried
 
 
 def kinematic_bounds(prev_ids: np.ndarray, prev_state: np.ndarray, ids: np.ndarray,
                      positions: np.ndarray, velocities, forces, mass: np.ndarray | None,
-                     dt: float, carry: bool, digits: int):
+                     dt: float, carry: bool, digits: int, out=None):
     """Interval of each true coordinate from the printed ones and the motion.
 
     Parameters
@@ -143,6 +187,10 @@ def kinematic_bounds(prev_ids: np.ndarray, prev_state: np.ndarray, ids: np.ndarr
         than one step); every interval is the printed value +- half a quantum.
     digits : int
         Significant digits of the printed positions.
+    out : tuple of 3 ndarray, optional
+        Buffers ``(state, est, half)`` of shapes ``(>= N, 12)``, ``(>= N, 3)``,
+        ``(>= N, 3)`` (fresh arrays cost page faults on large frames); the results
+        are their first N rows.  ``state`` must not be ``prev_state``'s buffer.
 
     Returns
     -------
@@ -156,9 +204,13 @@ def kinematic_bounds(prev_ids: np.ndarray, prev_state: np.ndarray, ids: np.ndarr
     f64 = np.ascontiguousarray
     pos = f64(positions, dtype=np.float64)
     n = pos.shape[0]
-    st = np.empty((n, STATE_COLUMNS))
-    est = np.empty((n, 3))
-    half = np.empty((n, 3))
+    if out is not None and out[0].shape[0] >= n and out[1].shape[0] >= n \
+            and out[2].shape[0] >= n:
+        st, est, half = out[0][:n], out[1][:n], out[2][:n]
+    else:
+        st = np.empty((n, STATE_COLUMNS))
+        est = np.empty((n, 3))
+        half = np.empty((n, 3))
     vx, vy, vz = (f64(c, dtype=np.float64) for c in velocities)
     if forces is None or mass is None:
         fx = fy = fz = m = _NONE
@@ -167,8 +219,9 @@ def kinematic_bounds(prev_ids: np.ndarray, prev_state: np.ndarray, ids: np.ndarr
         m = f64(mass, dtype=np.float64)
     carried = _bounds_kernel(f64(prev_ids, dtype=np.int64),
                              f64(prev_state, dtype=np.float64).reshape(-1, STATE_COLUMNS),
-                             f64(ids, dtype=np.int64), pos, vx, vy, vz, fx, fy, fz, m, float(dt),
-                             bool(carry), int(digits), _POW10, st, est, half)
+                             f64(ids, dtype=np.int64), pos, pos.view(np.int64), vx, vy, vz, fx,
+                             fy, fz, m, float(dt), bool(carry), int(digits), _POW10, _DECADE, st,
+                             est, half)
     return st, est, half, int(carried)
 
 
@@ -179,14 +232,12 @@ _NONE = np.empty(0)
 def _kin_tol_kernel(half, est, st, lo, length, periodic, ii, jj, keys, ov, open_keys, margin,
                     width, out):  # pragma: no cover - compiled
     n = open_keys.shape[0]
-    a = 0
     for p in range(ii.shape[0]):
-        kp = keys[p]
-        while a < n and open_keys[a] < kp:
-            a += 1
         if abs(ov[p]) > margin:
             out[p] = 0.0
             continue
+        kp = keys[p]  # few pairs are within the margin: a binary search each
+        a = np.searchsorted(open_keys, kp)
         was_open = a < n and open_keys[a] == kp
         i = ii[p]
         j = jj[p]
