@@ -258,3 +258,21 @@ def test_full_precision_path_ignores_the_correction(tmp_path):
     st = _store(fr, tmp_path / "s")
     assert st.attrs["correction"] == "none"
     assert coordinate_quantum(np.array([0.0203]), 6)[0] == pytest.approx(1e-7)
+
+
+def test_interval_half_width_is_half_the_printed_quantum_at_every_decade():
+    """The exponent-bit quantum of the bounds kernel against decimal formatting."""
+    rng = np.random.default_rng(3)
+    p10 = 10.0 ** np.arange(-12, 6)
+    vals = np.concatenate([p10, np.nextafter(p10, 0), np.nextafter(p10, 1),
+                           rng.uniform(-1, 1, 3000) * 10.0 ** rng.integers(-12, 6, 3000)])
+    pos = np.resize(vals, (vals.size // 3, 3))
+    n = pos.shape[0]
+    zero = (np.zeros(n),) * 3
+    for digits in (6, 8):
+        _, est, half, _ = kinematic_bounds(np.empty(0, np.int64), np.empty((0, 12)),
+                                           np.arange(n), pos, zero, None, None, DT, False,
+                                           digits)
+        # (hi - lo) / 2 of x +- h loses ulp(x) / h, up to 2e-8 relative; a wrong decade is 10x
+        np.testing.assert_allclose(half, 0.5 * quantum(pos, digits), rtol=1e-6)
+        np.testing.assert_allclose(est, pos, rtol=1e-15)
