@@ -13,7 +13,10 @@ the printed rounding bound, and the kinematic correction (the default,
   within 0 and within 1 step (and the same for the ends);
 * the cost of each correction: the CPU time of ``EventExtractor.process`` over
   the ``%g`` frames (parsed beforehand, in memory) against the full-precision
-  path on the same frames (``correction="none"``), best of ``--repeat``.
+  path on the same frames (``correction="none"``), best of ``--repeat``; and
+  "end to end": ``extract()`` of the ``%g`` text with the kinematic correction
+  (parse, events, store) against ``extract()`` of the same frames printed at
+  ``%.15g`` (both plain text), as a user with either dump would see it.
 
 The bundled fixtures are the runs the correction was designed on ("tuning");
 other folders given with ``--runs`` are reported as held out.
@@ -57,8 +60,8 @@ def _within(ref, other, steps: int) -> float:
 
 
 def _events(frames, store: Path, sidecar, correction: str):
-    from collisio.events import extract
     from collisio.store import EventStore
+    from collisio.workflows.extraction import extract
 
     shutil.rmtree(store, ignore_errors=True)
     with warnings.catch_warnings():
@@ -107,6 +110,19 @@ def _timing(frames: list, sidecar: dict, repeat: int) -> dict[str, float]:
     return _time_process(frames, *args, repeat, n_particles=int(sidecar["n_particles"]))
 
 
+def _end_to_end(full_txt: Path, g_txt: Path, tmp: Path, sidecar, repeat: int) -> float:
+    """CPU time of extract() of the %g text (kinematic) over that of the %.15g text (none)."""
+    from collisio.readers import open_dump
+
+    best = {"full": float("inf"), "g": float("inf")}
+    for _ in range(repeat):
+        for key, path, c in (("full", full_txt, "none"), ("g", g_txt, "kinematic")):
+            t0 = time.process_time()
+            _events(open_dump(path), tmp / f"e2e_{key}", sidecar, c)
+            best[key] = min(best[key], time.process_time() - t0)
+    return best["g"] / best["full"] - 1.0
+
+
 def bench_large(tmp: Path, natoms: int, nframes: int, repeat: int) -> dict:
     """Cost on large frames: make_dumps.py's synthetic slab, frames one step apart, at %g."""
     import sys
@@ -149,6 +165,9 @@ def bench_run(run: Path, tmp: Path, repeat: int) -> dict:
     for c in CORRECTIONS[1:]:
         out[f"{c}_cost"] = t[c] / t["none"] - 1.0
     out["t_full_ms_per_frame"] = 1e3 * t["none"] / out["frames"]
+    full_txt = tmp / f"{run.name}_15g.dump"
+    write_dump(full_txt, open_dump(traj), fmt="%.15g")
+    out["e2e_cost"] = _end_to_end(full_txt, g, tmp, sc, repeat)
     return out
 
 
@@ -197,15 +216,16 @@ def main() -> None:
               f"{100 * r['hysteresis_real']:.1f} / {100 * r['kinematic_real']:.1f} % |")
     print("\nCost over the full-precision path on the same %g frames "
           "(EventExtractor.process, best of repeats)")
-    print("\n| run | full precision, ms/frame | hysteresis | kinematic |")
-    print("| --- | --- | --- | --- |")
+    print("\n| run | full precision, ms/frame | hysteresis | kinematic | end to end |")
+    print("| --- | --- | --- | --- | --- |")
     if large is not None:
         large["run"] = (f"synthetic {large['natoms']} grains x {large['frames']} frames "
                         "(make_dumps.py, one step apart)")
         rows = [*rows, large]
     for r in rows:
+        e2e = f"{100 * r['e2e_cost']:+.0f} %" if "e2e_cost" in r else ""
         print(f"| {r['run']} | {r['t_full_ms_per_frame']:.3f} | "
-              f"{100 * r['hysteresis_cost']:+.0f} % | {100 * r['kinematic_cost']:+.0f} % |")
+              f"{100 * r['hysteresis_cost']:+.0f} % | {100 * r['kinematic_cost']:+.0f} % | {e2e} |")
 
 
 if __name__ == "__main__":

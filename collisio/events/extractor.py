@@ -52,17 +52,18 @@ from collisio.events.kernels.kinematic import (
     kinematic_tolerance,
 )
 from collisio.events.precision import DEFAULT_WIDTH, max_quantum
-from collisio.events.schema import (
+from collisio.schema import (
     FLAG_GAP,
     FLAG_MEMBERSHIP,
     FLAG_OPEN_AT_START,
+    SOURCE_SIDECAR,
+    SOURCE_TRAJECTORY,
     TABLES,
     empty_table,
 )
 
 __all__ = ["EventExtractor", "ExtractorConfig"]
 
-_SOURCE_TRAJ, _SOURCE_SIDECAR = 0, 1
 
 
 @dataclass(frozen=True)
@@ -218,13 +219,7 @@ class EventExtractor:
         self.buffered_frames = 0
 
     def _emit(self, table: str, **cols: Any) -> None:
-        n = None
-        out = {}
-        for col, dt, _, _ in TABLES[table]:
-            a = np.asarray(cols[col], dtype=dt)
-            if n is None:
-                n = a.shape[0] if a.ndim else None
-            out[col] = a
+        out = {col: np.asarray(cols[col], dtype=dt) for col, dt, _, _ in TABLES[table]}
         n = max((a.shape[0] for a in out.values() if a.ndim), default=1)
         for col in out:
             if out[col].ndim == 0:
@@ -302,12 +297,24 @@ class EventExtractor:
     def process(self, frame) -> None:
         """Consume one frame; its events go to the buffers (see :meth:`flush`).
 
+        The frame is checked, then goes through the contact step (begins and
+        ends), the exit step, the flow step (clogs from the trajectory and from
+        the sidecar's log) and the record step (the frames row, the samples).
+
         Raises
         ------
         DumpFormatError
             If the frame's step is not above the previous one, or its ids are
             not strictly increasing.
         """
+        f = self._frame_view(frame)
+        keys = self._contact_step(frame, f)
+        n_exits = self._exit_step(f)
+        ke = self._flow_step(frame, f, n_exits)
+        self._record_step(f, keys, ke)
+
+    def _frame_view(self, frame) -> _FrameView:
+        """Check the frame against the previous one and read its columns."""
         cfg = self.config
         step = int(frame.step)
         where = frame.source or "<memory>"
@@ -330,32 +337,31 @@ class EventExtractor:
             pos = frame.positions
         except KeyError as exc:
             raise DumpFormatError(where, None, str(exc.args[0])) from None
-        rad = self._radius(frame)
-        vel = self._velocities(frame)
-        time = step * cfg.dt
         first = self.last_step is None
         gap = (not first) and (step - self.last_step) > cfg.dump_interval
-        gap_flag = np.int8(FLAG_GAP if gap else 0)
+        same_set = ids.shape == self.prev_ids.shape and np.array_equal(ids, self.prev_ids)
+        return _FrameView(step=step, time=step * cfg.dt, where=where, ids=ids, pos=pos,
+                          rad=self._radius(frame), vel=self._velocities(frame), first=first,
+                          gap=gap, gap_flag=np.int8(FLAG_GAP if gap else 0), same_set=same_set)
 
+    def _contact_step(self, frame, f: _FrameView) -> np.ndarray:
+        """Contacts of the frame against the open ones: begins and ends; returns the open keys."""
+        cfg = self.config
+        step, pos, ids = f.step, f.pos, f.ids
         digits = cfg.precision
         if cfg.correction != "none":
             fp = frame.precision
             if fp is not None and fp < digits and not self._warned_precision:
                 self._warned_precision = True
                 warnings.warn(
-                    f"{where}: frame at step {step} has positions printed with {fp} significant "
-                    f"digits, fewer than the {digits} the precision correction assumes; "
-                    "re-run with precision set to the lowest precision of the dumps",
-                    DataQualityWarning, stacklevel=3)
+                    f"{f.where}: frame at step {step} has positions printed with {fp} "
+                    f"significant digits, fewer than the {digits} the precision correction "
+                    "assumes; re-run with precision set to the lowest precision of the dumps",
+                    DataQualityWarning, stacklevel=4)
+        kin = None
         if cfg.correction == "kinematic":
-            dstep = 0 if first else step - self.last_step
-            fc = frame.columns
-            forces = (tuple(fc[c] for c in ("fx", "fy", "fz"))
-                      if all(c in fc for c in ("fx", "fy", "fz")) else None)
-            kin_state, cpos, half, _ = kinematic_bounds(
-                self.prev_ids, self.kin_state, ids, pos, vel, forces,
-                None if forces is None else self._masses(frame, rad), dstep * cfg.dt,
-                dstep == 1 and not gap, digits, out=self._kin_buffers(ids.shape[0]))
+            kin = self._kinematic_positions(frame, f)
+            cpos, half, kin_state = kin
             # tol <= width * sqrt(3) * 2 max(half) < width * 3.5 max(half)
             margin = cfg.width * 3.5 * (float(half.max()) if half.size else 0.0)
         elif cfg.correction == "hysteresis":
@@ -365,11 +371,11 @@ class EventExtractor:
             cpos = pos
             margin = 0.0
         try:
-            ci, cj, ov, _, _ = find_contacts(cpos, rad, frame.box, frame.periodic, margin,
+            ci, cj, ov, _, _ = find_contacts(cpos, f.rad, frame.box, frame.periodic, margin,
                                              geometry=False, workspace=self._workspace)
             keys = row_pair_keys(ids, ci, cj)
         except ParameterError as exc:
-            raise DumpFormatError(where, None, f"frame at step {step}: {exc}") from None
+            raise DumpFormatError(f.where, None, f"frame at step {step}: {exc}") from None
         m = ov.shape[0]
         if self._tol.shape[0] < m:  # reused across frames: fresh arrays cost page faults
             self._tol = np.zeros(int(m * 1.25) + 16)
@@ -377,106 +383,150 @@ class EventExtractor:
             # only pairs within the margin can be decided by the tolerance: |ov| > margin
             # >= width * tol means ov > tol <=> ov > -tol <=> ov > 0
             tol = near_tolerance(pos, ci, cj, ov, margin, cfg.width, digits, out=self._tol)
-        elif cfg.correction == "kinematic":
+        elif kin is not None:
             # at the first frame the open contacts are the most probable ones (they are no
             # collisions, and one missed there would begin, as a collision, later)
             tol = kinematic_tolerance(half, cpos, kin_state, frame.box, frame.periodic, ci, cj,
                                       keys, ov, self.open_keys, margin,
-                                      0.0 if first else cfg.width, out=self._tol)
+                                      0.0 if f.first else cfg.width, out=self._tol)
         else:
             tol = self._tol[:m]  # stays all zeros
         sel, n_begin, n_peak, n_flags, b, e = update_contacts(
             self.open_keys, self.open_begin, self.open_peak, self.open_flags, keys, ov, tol,
-            step, first, FLAG_OPEN_AT_START, workspace=self._workspace)
+            step, f.first, FLAG_OPEN_AT_START, workspace=self._workspace)
         if sel.shape[0] != keys.shape[0]:
             ci, cj, ov, keys = take_pairs(sel, ci, cj, ov, keys, workspace=self._workspace)
 
         # Membership changes against the previous frame.
-        same_set = ids.shape == self.prev_ids.shape and np.array_equal(ids, self.prev_ids)
-        if first or same_set:
+        if f.first or f.same_set:
             entered = np.zeros(ids.shape[0], dtype=bool)
         else:
             entered = ~_isin_sorted(ids, self.prev_ids)
         # -- begins (b: rows of the open contacts that began at this frame)
-        if not first and b.size:
-            cols = begin_columns(cpos, rad, frame.box, frame.periodic, ids, ci, cj, ov, b,
-                                 vel, entered, int(gap_flag), FLAG_MEMBERSHIP)
-            if cfg.correction == "kinematic" and step - self.last_step == 1:
+        if not f.first and b.size:
+            cols = begin_columns(cpos, f.rad, frame.box, frame.periodic, ids, ci, cj, ov, b,
+                                 f.vel, entered, int(f.gap_flag), FLAG_MEMBERSHIP)
+            if kin is not None and step - self.last_step == 1:
                 # the step at which the gap most probably closed (one step back at most)
-                back = begin_backdate(cpos, rad, ids, ci[b], cj[b], keys[b], self.prev_ids,
+                back = begin_backdate(cpos, f.rad, ids, ci[b], cj[b], keys[b], self.prev_ids,
                                       self.kin_state, kin_state, frame.box, frame.periodic,
                                       cfg.dt, self.kin_ended)
                 bstep = step - back
                 n_begin[b] = bstep
                 self._emit("contact_begin", step=bstep, time=bstep * cfg.dt, **cols)
             else:
-                self._emit("contact_begin", step=step, time=time, **cols)
+                self._emit("contact_begin", step=step, time=f.time, **cols)
         # -- ends (e: rows of the previous open contacts that ended)
         if e.size:
             ek = self.open_keys[e]
             ei, ej = ek >> 32, ek & 0xFFFFFFFF
-            if same_set:
+            if f.same_set:
                 left = np.zeros(e.size, dtype=bool)
             else:
                 left = ~(_isin_sorted(ei, ids) & _isin_sorted(ej, ids))
-            eflags = self.open_flags[e] | gap_flag
+            eflags = self.open_flags[e] | f.gap_flag
             eflags = eflags | np.where(left, FLAG_MEMBERSHIP, 0).astype(np.int8)
             eb = self.open_begin[e]
             dur = np.where(eb >= 0, (step - eb) * cfg.dt, np.nan)
-            self._emit("contact_end", step=step, time=time, i=ei, j=ej, begin_step=eb,
+            self._emit("contact_end", step=step, time=f.time, i=ei, j=ej, begin_step=eb,
                        duration=dur, peak_overlap=self.open_peak[e], flags=eflags)
         # -- open contacts after this frame ("open at start" travels from begin to end)
         self.open_begin, self.open_peak, self.open_flags = n_begin, n_peak, n_flags
         self.open_keys = keys
-        if cfg.correction == "kinematic":
+        if kin is not None:
             self.kin_state = kin_state
             self.kin_ended = ek if e.size else _empty_i8()
+        return keys
 
-        # -- exits
-        n_exits = 0
+    def _kinematic_positions(self, frame, f: _FrameView):
+        """Estimated positions, their half-widths (N, 3) and state rows (N, 12), m.
+
+        See :func:`~collisio.events.kernels.kinematic.kinematic_bounds`: the motion
+        is carried from the previous frame only when it is one step earlier.
+        """
+        dstep = 0 if f.first else f.step - self.last_step
+        fc = frame.columns
+        forces = (tuple(fc[c] for c in ("fx", "fy", "fz"))
+                  if all(c in fc for c in ("fx", "fy", "fz")) else None)
+        kin_state, cpos, half, _ = kinematic_bounds(
+            self.prev_ids, self.kin_state, f.ids, f.pos, f.vel, forces,
+            None if forces is None else self._masses(frame, f.rad), dstep * self.config.dt,
+            dstep == 1 and not f.gap, self.config.precision,
+            out=self._kin_buffers(f.ids.shape[0]))
+        return cpos, half, kin_state
+
+    def _exit_step(self, f: _FrameView) -> int:
+        """Particles that crossed the base since the previous frame; returns their number."""
+        base_z = self.config.base_z
+        ids, pos = f.ids, f.pos
+        if base_z is None or f.first or not ids.size or not self.prev_ids.size:
+            return 0
         z = pos[:, 2]
-        if cfg.base_z is not None and not first and ids.size and self.prev_ids.size:
-            if same_set:
-                crossed = (self.prev_z >= cfg.base_z) & (z < cfg.base_z)
-            else:
-                loc = np.searchsorted(self.prev_ids, ids)
-                loc = np.minimum(loc, self.prev_ids.shape[0] - 1)
-                both = self.prev_ids[loc] == ids
-                crossed = both & (self.prev_z[loc] >= cfg.base_z) & (z < cfg.base_z)
-            x = np.flatnonzero(crossed)
-            n_exits = int(x.size)
-            if n_exits:
-                self._emit("exit", step=step, time=time, id=ids[x], x=pos[x, 0], y=pos[x, 1],
-                           z=pos[x, 2], vx=vel[0][x], vy=vel[1][x], vz=vel[2][x])
-        # -- flow
-        ke = self._kinetic_energy(frame, rad, vel)
-        kinds = self.clogs.update(ke, n_exits, ids.shape[0])
+        if f.same_set:
+            crossed = (self.prev_z >= base_z) & (z < base_z)
+        else:
+            loc = np.searchsorted(self.prev_ids, ids)
+            loc = np.minimum(loc, self.prev_ids.shape[0] - 1)
+            both = self.prev_ids[loc] == ids
+            crossed = both & (self.prev_z[loc] >= base_z) & (z < base_z)
+        x = np.flatnonzero(crossed)
+        if x.size:
+            vel = f.vel
+            self._emit("exit", step=f.step, time=f.time, id=ids[x], x=pos[x, 0], y=pos[x, 1],
+                       z=pos[x, 2], vx=vel[0][x], vy=vel[1][x], vz=vel[2][x])
+        return int(x.size)
+
+    def _flow_step(self, frame, f: _FrameView, n_exits: int) -> float:
+        """Clog starts/ends from the trajectory and from the sidecar's log; returns the KE (J)."""
+        ke = self._kinetic_energy(frame, f.rad, f.vel)
+        kinds = self.clogs.update(ke, n_exits, f.ids.shape[0])
         if kinds:
-            self._emit("flow", step=step, time=time, kind=np.array(kinds),
-                       source=_SOURCE_TRAJ)
+            self._emit("flow", step=f.step, time=f.time, kind=np.array(kinds),
+                       source=SOURCE_TRAJECTORY)
         sc = self._sidecar
-        if first:  # clogs logged before the record are outside it
-            while self.sidecar_next < sc.shape[0] and sc[self.sidecar_next, 0] < step:
+        if f.first:  # clogs logged before the record are outside it
+            while self.sidecar_next < sc.shape[0] and sc[self.sidecar_next, 0] < f.step:
                 self.sidecar_next += 1
         k0 = self.sidecar_next
         k1 = k0
-        while k1 < sc.shape[0] and sc[k1, 0] <= step:
+        while k1 < sc.shape[0] and sc[k1, 0] <= f.step:
             k1 += 1
         if k1 > k0:
-            self._emit("flow", step=sc[k0:k1, 0], time=sc[k0:k1, 0] * cfg.dt,
-                       kind=sc[k0:k1, 1], source=_SOURCE_SIDECAR)
+            self._emit("flow", step=sc[k0:k1, 0], time=sc[k0:k1, 0] * self.config.dt,
+                       kind=sc[k0:k1, 1], source=SOURCE_SIDECAR)
             self.sidecar_next = k1
-        # -- frames and samples
-        self._frame_rows.append((step, time, ids.shape[0], keys.shape[0], ke, int(gap)))
+        return ke
+
+    def _record_step(self, f: _FrameView, keys: np.ndarray, ke: float) -> None:
+        """The frames row and (every ``sample_every`` frames) the particle samples."""
+        cfg = self.config
+        ids, pos, vel = f.ids, f.pos, f.vel
+        self._frame_rows.append((f.step, f.time, ids.shape[0], keys.shape[0], ke, int(f.gap)))
         if cfg.sample_every and self.n_frames % cfg.sample_every == 0:
-            self._emit("samples", step=step, time=time, id=ids, x=pos[:, 0], y=pos[:, 1],
-                       z=pos[:, 2], vx=vel[0], vy=vel[1], vz=vel[2], radius=rad)
+            self._emit("samples", step=f.step, time=f.time, id=ids, x=pos[:, 0], y=pos[:, 1],
+                       z=pos[:, 2], vx=vel[0], vy=vel[1], vz=vel[2], radius=f.rad)
         self.prev_ids = ids
-        self.prev_z = np.ascontiguousarray(z)
-        self.last_step = step
+        self.prev_z = np.ascontiguousarray(pos[:, 2])
+        self.last_step = f.step
         self.n_frames += 1
         self.buffered_frames += 1
 
+
+@dataclass(frozen=True)
+class _FrameView:
+    """One checked frame as the steps of :meth:`EventExtractor.process` read it."""
+
+    step: int
+    time: float
+    where: str
+    ids: np.ndarray
+    pos: np.ndarray
+    rad: np.ndarray
+    vel: tuple[np.ndarray, np.ndarray, np.ndarray]
+    first: bool
+    gap: bool
+    gap_flag: np.int8
+    same_set: bool
 
 def _isin_sorted(values: np.ndarray, sorted_ref: np.ndarray) -> np.ndarray:
     """``np.isin(values, sorted_ref)`` for a sorted reference, shape of ``values``."""

@@ -12,7 +12,7 @@ import warnings
 import numpy as np
 import pytest
 
-from collisio.events import DataQualityWarning, extract
+from collisio.events import DataQualityWarning
 from collisio.events.kernels import pair_keys
 from collisio.events.kernels.kinematic import (
     HI,
@@ -26,6 +26,7 @@ from collisio.events.kernels.kinematic import (
 from collisio.events.precision import coordinate_quantum
 from collisio.readers.frame import Frame
 from collisio.store import EventStore
+from collisio.workflows.extraction import extract
 
 from .precision_twins import backdate, bounds, quantum, tolerance
 

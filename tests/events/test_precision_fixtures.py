@@ -20,8 +20,9 @@ import numpy as np
 import pytest
 from datafiles import D3_CLOG_SIDECAR, D3_CLOG_TRAJ, D6_FLOW_SIDECAR, D6_FLOW_TRAJ
 
-from collisio.events import DataQualityWarning, extract
+from collisio.events import DataQualityWarning
 from collisio.store import EventStore
+from collisio.workflows.extraction import extract
 
 CASES = [(D6_FLOW_TRAJ, D6_FLOW_SIDECAR, 300), (D3_CLOG_TRAJ, D3_CLOG_SIDECAR, 200)]
 
