@@ -361,9 +361,9 @@ class EventExtractor:
         kin = None
         if cfg.correction == "kinematic":
             kin = self._kinematic_positions(frame, f)
-            cpos, half, kin_state = kin
+            cpos, half, kin_state, hmax = kin
             # tol <= width * sqrt(3) * 2 max(half) < width * 3.5 max(half)
-            margin = cfg.width * 3.5 * (float(half.max()) if half.size else 0.0)
+            margin = cfg.width * 3.5 * hmax
         elif cfg.correction == "hysteresis":
             cpos = pos
             margin = cfg.width * 2.0 * max_quantum(pos, frame.box, digits)
@@ -439,7 +439,7 @@ class EventExtractor:
         return keys
 
     def _kinematic_positions(self, frame, f: _FrameView):
-        """Estimated positions, their half-widths (N, 3) and state rows (N, 12), m.
+        """Estimated positions and their half-widths (N, 3), state rows (N, 12), max half, m.
 
         See :func:`~collisio.events.kernels.kinematic.kinematic_bounds`: the motion
         is carried from the previous frame only when it is one step earlier.
@@ -448,12 +448,12 @@ class EventExtractor:
         fc = frame.columns
         forces = (tuple(fc[c] for c in ("fx", "fy", "fz"))
                   if all(c in fc for c in ("fx", "fy", "fz")) else None)
-        kin_state, cpos, half, _ = kinematic_bounds(
+        kin_state, cpos, half, _, hmax = kinematic_bounds(
             self.prev_ids, self.kin_state, f.ids, f.pos, f.vel, forces,
             None if forces is None else self._masses(frame, f.rad), dstep * self.config.dt,
             dstep == 1 and not f.gap, self.config.precision,
             out=self._kin_buffers(f.ids.shape[0]))
-        return cpos, half, kin_state
+        return cpos, half, kin_state, hmax
 
     def _exit_step(self, f: _FrameView) -> int:
         """Particles that crossed the base since the previous frame; returns their number."""

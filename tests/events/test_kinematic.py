@@ -110,8 +110,9 @@ def test_bounds_equal_the_numpy_twin(seed):
     mass = rng.uniform(1e-6, 2e-6, len(ids))
     prev = np.hstack([plo, phi, pv, pa])
     for carry in (True, False):
-        st, est, half, carried = kinematic_bounds(prev_ids, prev, ids, pos, tuple(vel.T),
-                                                  tuple(force.T), mass, DT, carry, 6)
+        st, est, half, carried, hmax = kinematic_bounds(prev_ids, prev, ids, pos, tuple(vel.T),
+                                                        tuple(force.T), mass, DT, carry, 6)
+        assert hmax == half.max()
         lo, hi = st[:, LO:LO + 3], st[:, HI:HI + 3]
         tl, th, te, tw = bounds(prev_ids, plo, phi, pv, pa, ids, pos, vel, DT, carry, 6)
         for a, b in ((lo, tl), (hi, th), (est, te), (half, tw)):
@@ -271,7 +272,7 @@ def test_interval_half_width_is_half_the_printed_quantum_at_every_decade():
     n = pos.shape[0]
     zero = (np.zeros(n),) * 3
     for digits in (6, 8):
-        _, est, half, _ = kinematic_bounds(np.empty(0, np.int64), np.empty((0, 12)),
+        _, est, half, _, _ = kinematic_bounds(np.empty(0, np.int64), np.empty((0, 12)),
                                            np.arange(n), pos, zero, None, None, DT, False,
                                            digits)
         # (hi - lo) / 2 of x +- h loses ulp(x) / h, up to 2e-8 relative; a wrong decade is 10x

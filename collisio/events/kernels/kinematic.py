@@ -76,13 +76,17 @@ STATE_COLUMNS = 12
 @njit(cache=True, nogil=True)
 def _bounds_kernel(prev_ids, prev, ids, pos, bits, vx, vy, vz, fx, fy, fz, mass, dt, carry,
                    digits, pow10, decade, st, est, half):  # pragma: no cover - compiled
-    """Fill the state ``st`` (N, 12), ``est`` and ``half`` (N, 3); returns the carried count."""
+    """Fill the state ``st`` (N, 12), ``est`` and ``half`` (N, 3).
+
+    Returns the number of particles carried and the largest half-width (m).
+    """
     n = ids.shape[0]
     m = prev_ids.shape[0]
     forces = fx.shape[0] == n and mass.shape[0] == n
     rel = 10.0 ** (1 - digits)  # bound of the relative rounding error of v and a
     k = 0
     carried = 0
+    hmax = 0.0
     for r in range(n):
         st[r, V] = vx[r]
         st[r, V + 1] = vy[r]
@@ -153,7 +157,8 @@ def _bounds_kernel(prev_ids, prev, ids, pos, bits, vx, vy, vz, fx, fy, fz, mass,
         half[r, 0] = 0.5 * (hi0 - lo0)
         half[r, 1] = 0.5 * (hi1 - lo1)
         half[r, 2] = 0.5 * (hi2 - lo2)
-    return carried
+        hmax = max(hmax, half[r, 0], half[r, 1], half[r, 2])
+    return carried, hmax
 
 
 def kinematic_bounds(prev_ids: np.ndarray, prev_state: np.ndarray, ids: np.ndarray,
@@ -200,6 +205,8 @@ def kinematic_bounds(prev_ids: np.ndarray, prev_state: np.ndarray, ids: np.ndarr
         Midpoint (the estimated position) and half-width of each interval, m.
     carried : int
         Particles whose interval was narrowed by the previous frame's.
+    hmax : float
+        Largest half-width, m (0 for no particles).
     """
     f64 = np.ascontiguousarray
     pos = f64(positions, dtype=np.float64)
@@ -217,12 +224,12 @@ def kinematic_bounds(prev_ids: np.ndarray, prev_state: np.ndarray, ids: np.ndarr
     else:
         fx, fy, fz = (f64(c, dtype=np.float64) for c in forces)
         m = f64(mass, dtype=np.float64)
-    carried = _bounds_kernel(f64(prev_ids, dtype=np.int64),
+    carried, hmax = _bounds_kernel(f64(prev_ids, dtype=np.int64),
                              f64(prev_state, dtype=np.float64).reshape(-1, STATE_COLUMNS),
                              f64(ids, dtype=np.int64), pos, pos.view(np.int64), vx, vy, vz, fx,
                              fy, fz, m, float(dt), bool(carry), int(digits), _POW10, _DECADE, st,
                              est, half)
-    return st, est, half, int(carried)
+    return st, est, half, int(carried), float(hmax)
 
 
 _NONE = np.empty(0)
