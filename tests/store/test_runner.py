@@ -83,7 +83,7 @@ def test_changed_inputs_refused_unless_rebuild(tmp_path, frames):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", DataQualityWarning)
         r = run([dump], tmp_path / "s", rebuild=True, **opts)
-    assert r["frames"] == 40 and EventStore.open(tmp_path / "s").attrs["correction"] == "hysteresis"
+    assert r["frames"] == 40 and EventStore.open(tmp_path / "s").attrs["correction"] == "kinematic"
 
 
 def test_second_writer_refused_through_run(tmp_path, frames):
