@@ -167,7 +167,8 @@ class EventExtractor:
         # the frame's pairs live in the workspace until the next frame (no fresh arrays)
         self._workspace = ContactWorkspace(views=True)
         self._tol = np.zeros(0)  # hysteresis half-widths, reused across frames
-        self._mass: tuple[np.ndarray, np.ndarray] | None = None  # (radius, mass) cache
+        # mass cache: (radius copy, mass, the radius array last asked for, at which frame)
+        self._mass: tuple[np.ndarray, np.ndarray, np.ndarray, int] | None = None
         # kinematic correction: previous frame's state rows (coordinate intervals,
         # velocities, accelerations; rows of prev_ids) and the keys of the contacts it ended
         self.kin_state = np.empty((0, STATE_COLUMNS))
@@ -280,10 +281,12 @@ class EventExtractor:
             return np.asarray(frame.columns["mass"], dtype=np.float64)
         if self.config.density is not None:
             c = self._mass
-            if c is not None and c[0].shape == rad.shape and np.array_equal(c[0], rad):
+            if c is not None and ((c[2] is rad and c[3] == self.n_frames)  # this frame again
+                                  or (c[0].shape == rad.shape and np.array_equal(c[0], rad))):
+                self._mass = (c[0], c[1], rad, self.n_frames)
                 return c[1]  # same radii as the last frame (rad**3 is slow)
             m = self.config.density * (4.0 / 3.0) * np.pi * rad**3
-            self._mass = (rad.copy(), m)
+            self._mass = (rad.copy(), m, rad, self.n_frames)
             return m
         return None
 
