@@ -36,16 +36,14 @@ def _decade_table(pow10: np.ndarray) -> np.ndarray:
     A double with biased exponent ``eb`` lies in ``[2**e2, 2**(e2 + 1))``, whose
     decimal exponent is ``k0`` or ``k0 + 1``: one comparison decides.
     """
-    out = np.zeros(2048, dtype=np.int64)
-    for eb in range(1, 2047):
-        lo = 2.0 ** (eb - 1023)
-        k = int(np.floor((eb - 1023) * 0.30102999566398120))
-        while k + 331 < pow10.shape[0] and pow10[k + 331] <= lo:
-            k += 1
-        while k + 330 > 0 and pow10[k + 330] > lo:
-            k -= 1
-        out[eb] = k
-    return out
+    eb = np.arange(2048)
+    low = np.ldexp(1.0, np.clip(eb, 1, 2046) - 1023)  # 2**e2
+    k = np.floor((np.clip(eb, 1, 2046) - 1023) * 0.30102999566398120).astype(np.int64)
+    for _ in range(2):  # the product's rounding is off by one at most
+        k = np.where(pow10[np.minimum(k + 331, pow10.shape[0] - 1)] <= low, k + 1, k)
+        k = np.where(pow10[np.maximum(k + 330, 0)] > low, k - 1, k)
+    k[0] = k[2047] = 0
+    return k
 
 
 _DECADE = _decade_table(_POW10)
