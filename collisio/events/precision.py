@@ -51,10 +51,10 @@ forces (or masses) the step is the trapezoid of the two frames' velocities,
 with its error bounded by half the velocity change.
 
 Measured on real every-step LIGGGHTS dumps re-printed with ``%g``
-(``benchmarks/bench_precision.py``, ``docs/precision.md``): the kinematic count
-is within 0.3 % of full precision and 99-100 % of the begins fall within one
-step of the full-precision ones (hysteresis: -1.8 to -4 %, 47-67 % on the
-step).
+(``benchmarks/bench_precision.py``, ``docs/precision.md``; two fixtures and five
+held-out paper-size runs): the kinematic count is within 0.3 % of full
+precision, and 98.9-100 % of the begins fall within one step of the
+full-precision ones (hysteresis: -1.8 to -10.2 %, 9-67 % on the step).
 """
 
 from __future__ import annotations
