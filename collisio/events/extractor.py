@@ -15,6 +15,10 @@ Definitions
   periodic axes).  With ``correction="hysteresis"`` the threshold is
   ``+k tol`` to begin and ``-k tol`` to continue, ``tol`` being the rounding
   bound of the pair's printed distance (:mod:`collisio.events.precision`).
+  With ``correction="kinematic"`` the positions are first narrowed by the
+  motion (each coordinate's interval carried forward by the velocity-Verlet
+  step and intersected with the printed one), ``tol`` is the bound left, and a
+  begin moves back one frame when the gap most probably closed before it.
 * An **exit** is a particle present in two consecutive frames, at or above the
   outlet plane (``z >= base_z``) in the first and below it in the second.
 * ``duration`` of a contact is ``(end step - begin step) * dt`` where the end
@@ -40,6 +44,12 @@ from collisio.events.kernels import (
     row_pair_keys,
     take_pairs,
     update_contacts,
+)
+from collisio.events.kernels.kinematic import (
+    STATE_COLUMNS,
+    begin_backdate,
+    kinematic_bounds,
+    kinematic_tolerance,
 )
 from collisio.events.precision import DEFAULT_WIDTH, max_quantum
 from collisio.schema import (
@@ -69,7 +79,7 @@ class ExtractorConfig:
     base_z : float or None
         Height of the outlet plane, m (None: no exits).
     correction : str
-        ``"hysteresis"`` or ``"none"`` (already resolved from ``"auto"``).
+        ``"kinematic"``, ``"hysteresis"`` or ``"none"`` (already resolved from ``"auto"``).
     precision : int or None
         Significant digits of the printed positions.
     width : float
@@ -108,10 +118,10 @@ class ExtractorConfig:
             raise ParameterError(f"dump_interval must be >= 1 step, got {self.dump_interval}")
         if self.sample_every < 0:
             raise ParameterError(f"sample_every must be >= 0, got {self.sample_every}")
-        if self.correction not in ("none", "hysteresis"):
+        if self.correction not in ("none", "hysteresis", "kinematic"):
             raise ParameterError(f"correction must be resolved, got {self.correction!r}")
-        if self.correction == "hysteresis" and self.precision is None:
-            raise ParameterError("hysteresis needs the printed precision (digits)")
+        if self.correction != "none" and self.precision is None:
+            raise ParameterError(f"{self.correction} needs the printed precision (digits)")
         if not (self.width >= 1.0):
             raise ParameterError(
                 f"hysteresis width must be >= 1 rounding bound, got {self.width}")
@@ -157,7 +167,13 @@ class EventExtractor:
         # the frame's pairs live in the workspace until the next frame (no fresh arrays)
         self._workspace = ContactWorkspace(views=True)
         self._tol = np.zeros(0)  # hysteresis half-widths, reused across frames
-        self._mass: tuple[np.ndarray, np.ndarray] | None = None  # (radius, mass) cache
+        # mass cache: (radius copy, mass, the radius array last asked for, at which frame)
+        self._mass: tuple[np.ndarray, np.ndarray, np.ndarray, int] | None = None
+        # kinematic correction: previous frame's state rows (coordinate intervals,
+        # velocities, accelerations; rows of prev_ids) and the keys of the contacts it ended
+        self.kin_state = np.empty((0, STATE_COLUMNS))
+        self.kin_ended = _empty_i8()
+        self._kin_bufs: list[np.ndarray] = []  # two state buffers (alternating), est, half
         self._reset_buffers()
 
     # ---------------------------------------------------------------- state
@@ -171,7 +187,8 @@ class EventExtractor:
             "prev_ids": self.prev_ids, "prev_z": self.prev_z,
             "open_keys": self.open_keys, "open_begin": self.open_begin,
             "open_peak": self.open_peak, "open_flags": self.open_flags,
-        }
+        } | ({} if self.config.correction != "kinematic" else {
+            "kin_state": self.kin_state.ravel(), "kin_ended": self.kin_ended})
 
     @classmethod
     def from_state(cls, config: ExtractorConfig, state: dict[str, Any]) -> EventExtractor:
@@ -188,6 +205,12 @@ class EventExtractor:
         ex.open_begin = np.asarray(state["open_begin"], dtype=np.int64)
         ex.open_peak = np.asarray(state["open_peak"], dtype=np.float64)
         ex.open_flags = np.asarray(state["open_flags"], dtype=np.int8)
+        if config.correction == "kinematic" and "kin_state" in state:
+            ex.kin_state = np.asarray(state["kin_state"],
+                                      dtype=np.float64).reshape(-1, STATE_COLUMNS)
+            ex.kin_ended = np.asarray(state["kin_ended"], dtype=np.int64)
+        elif config.correction == "kinematic":  # checkpoint of another correction: restart
+            ex.kin_state = np.full((ex.prev_ids.shape[0], STATE_COLUMNS), np.nan)
         return ex
 
     # -------------------------------------------------------------- buffers
@@ -241,17 +264,38 @@ class EventExtractor:
         nan = np.full(frame.natoms, np.nan)
         return nan, nan, nan
 
-    def _kinetic_energy(self, frame, rad: np.ndarray, vel) -> float:
+    def _kin_buffers(self, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Reused buffers of the kinematic bounds: (state, est, half), rows >= n.
+
+        The state buffer alternates between two, so that the previous frame's
+        state (a view of the other) stays intact.
+        """
+        b = self._kin_bufs
+        if not b or b[0].shape[0] < n:
+            m = int(n * 1.25) + 16
+            b[:] = [np.empty((m, STATE_COLUMNS)), np.empty((m, STATE_COLUMNS)),
+                    np.empty((m, 3)), np.empty((m, 3))]
+        b[0], b[1] = b[1], b[0]
+        return b[0], b[2], b[3]
+
+    def _masses(self, frame, rad: np.ndarray) -> np.ndarray | None:
+        """Masses, kg, shape (N,) (None without a mass column or a density)."""
         if "mass" in frame.columns:
-            m = np.asarray(frame.columns["mass"], dtype=np.float64)
-        elif self.config.density is not None:
+            return np.asarray(frame.columns["mass"], dtype=np.float64)
+        if self.config.density is not None:
             c = self._mass
-            if c is not None and c[0].shape == rad.shape and np.array_equal(c[0], rad):
-                m = c[1]  # same radii as the last frame (rad**3 is slow)
-            else:
-                m = self.config.density * (4.0 / 3.0) * np.pi * rad**3
-                self._mass = (rad.copy(), m)
-        else:
+            if c is not None and ((c[2] is rad and c[3] == self.n_frames)  # this frame again
+                                  or (c[0].shape == rad.shape and np.array_equal(c[0], rad))):
+                self._mass = (c[0], c[1], rad, self.n_frames)
+                return c[1]  # same radii as the last frame (rad**3 is slow)
+            m = self.config.density * (4.0 / 3.0) * np.pi * rad**3
+            self._mass = (rad.copy(), m, rad, self.n_frames)
+            return m
+        return None
+
+    def _kinetic_energy(self, frame, rad: np.ndarray, vel) -> float:
+        m = self._masses(frame, rad)
+        if m is None:
             return float("nan")
         vx, vy, vz = vel
         return float(0.5 * (np.dot(m, vx * vx) + np.dot(m, vy * vy) + np.dot(m, vz * vz)))
@@ -311,7 +355,7 @@ class EventExtractor:
         cfg = self.config
         step, pos, ids = f.step, f.pos, f.ids
         digits = cfg.precision
-        if cfg.correction == "hysteresis":
+        if cfg.correction != "none":
             fp = frame.precision
             if fp is not None and fp < digits and not self._warned_precision:
                 self._warned_precision = True
@@ -320,11 +364,20 @@ class EventExtractor:
                     f"significant digits, fewer than the {digits} the precision correction "
                     "assumes; re-run with precision set to the lowest precision of the dumps",
                     DataQualityWarning, stacklevel=4)
+        kin = None
+        if cfg.correction == "kinematic":
+            kin = self._kinematic_positions(frame, f)
+            cpos, half, kin_state, hmax = kin
+            # tol <= width * sqrt(3) * 2 max(half) < width * 3.5 max(half)
+            margin = cfg.width * 3.5 * hmax
+        elif cfg.correction == "hysteresis":
+            cpos = pos
             margin = cfg.width * 2.0 * max_quantum(pos, frame.box, digits)
         else:
+            cpos = pos
             margin = 0.0
         try:
-            ci, cj, ov, _, _ = find_contacts(pos, f.rad, frame.box, frame.periodic, margin,
+            ci, cj, ov, _, _ = find_contacts(cpos, f.rad, frame.box, frame.periodic, margin,
                                              geometry=False, workspace=self._workspace)
             keys = row_pair_keys(ids, ci, cj)
         except ParameterError as exc:
@@ -336,6 +389,12 @@ class EventExtractor:
             # only pairs within the margin can be decided by the tolerance: |ov| > margin
             # >= width * tol means ov > tol <=> ov > -tol <=> ov > 0
             tol = near_tolerance(pos, ci, cj, ov, margin, cfg.width, digits, out=self._tol)
+        elif kin is not None:
+            # at the first frame the open contacts are the most probable ones (they are no
+            # collisions, and one missed there would begin, as a collision, later)
+            tol = kinematic_tolerance(half, cpos, kin_state, frame.box, frame.periodic, ci, cj,
+                                      keys, ov, self.open_keys, margin,
+                                      0.0 if f.first else cfg.width, out=self._tol)
         else:
             tol = self._tol[:m]  # stays all zeros
         sel, n_begin, n_peak, n_flags, b, e = update_contacts(
@@ -351,9 +410,18 @@ class EventExtractor:
             entered = ~_isin_sorted(ids, self.prev_ids)
         # -- begins (b: rows of the open contacts that began at this frame)
         if not f.first and b.size:
-            self._emit("contact_begin", step=step, time=f.time,
-                       **begin_columns(pos, f.rad, frame.box, frame.periodic, ids, ci, cj, ov,
-                                       b, f.vel, entered, int(f.gap_flag), FLAG_MEMBERSHIP))
+            cols = begin_columns(cpos, f.rad, frame.box, frame.periodic, ids, ci, cj, ov, b,
+                                 f.vel, entered, int(f.gap_flag), FLAG_MEMBERSHIP)
+            if kin is not None and step - self.last_step == 1:
+                # the step at which the gap most probably closed (one step back at most)
+                back = begin_backdate(cpos, f.rad, ids, ci[b], cj[b], keys[b], self.prev_ids,
+                                      self.kin_state, kin_state, frame.box, frame.periodic,
+                                      cfg.dt, self.kin_ended)
+                bstep = step - back
+                n_begin[b] = bstep
+                self._emit("contact_begin", step=bstep, time=bstep * cfg.dt, **cols)
+            else:
+                self._emit("contact_begin", step=step, time=f.time, **cols)
         # -- ends (e: rows of the previous open contacts that ended)
         if e.size:
             ek = self.open_keys[e]
@@ -371,7 +439,27 @@ class EventExtractor:
         # -- open contacts after this frame ("open at start" travels from begin to end)
         self.open_begin, self.open_peak, self.open_flags = n_begin, n_peak, n_flags
         self.open_keys = keys
+        if kin is not None:
+            self.kin_state = kin_state
+            self.kin_ended = ek if e.size else _empty_i8()
         return keys
+
+    def _kinematic_positions(self, frame, f: _FrameView):
+        """Estimated positions and their half-widths (N, 3), state rows (N, 12), max half, m.
+
+        See :func:`~collisio.events.kernels.kinematic.kinematic_bounds`: the motion
+        is carried from the previous frame only when it is one step earlier.
+        """
+        dstep = 0 if f.first else f.step - self.last_step
+        fc = frame.columns
+        forces = (tuple(fc[c] for c in ("fx", "fy", "fz"))
+                  if all(c in fc for c in ("fx", "fy", "fz")) else None)
+        kin_state, cpos, half, _, hmax = kinematic_bounds(
+            self.prev_ids, self.kin_state, f.ids, f.pos, f.vel, forces,
+            None if forces is None else self._masses(frame, f.rad), dstep * self.config.dt,
+            dstep == 1 and not f.gap, self.config.precision,
+            out=self._kin_buffers(f.ids.shape[0]))
+        return cpos, half, kin_state, hmax
 
     def _exit_step(self, f: _FrameView) -> int:
         """Particles that crossed the base since the previous frame; returns their number."""
