@@ -6,8 +6,18 @@ is removed by moving the lowest particles in the outlet below the base):
 * **clog_start** at the first frame whose kinetic energy of the dumped
   particles is below ``clog_energy`` (default 1e-10 J, the paper's threshold
   for the whole silo) while no particle exits at that frame;
-* while clogged, the first frame with an exit gives **arch_removal** and
-  **clog_end** (a particle leaving an arrested silo is the removed arch);
+* while clogged, the first frame at which the arch is seen to be removed gives
+  **arch_removal** and **clog_end**, so that the clog ends at the removal step
+  (the paper: a clog lasts from its detection to the removal of its arch, and
+  every collision from one removal to the next detection counts).  The
+  removal is found in the trajectory itself: a grain exits (crosses the outlet
+  plane), a grain jumps by more than its diameter in one frame (the deck
+  mirrors the arch to below the base), or a grain over the outlet vanishes from
+  the dump (a region dump that does not reach the displaced grains);
+* after a removal, no new clog is detected until the flow is seen again (the
+  kinetic energy above ``clog_energy``, or an exit): the grains freed by the
+  removal start from rest, and the deck's next check comes ``check_every``
+  steps later, not at the next step;
 * while clogged, a frame with kinetic energy above ``resume_energy``
   (default ``100 * clog_energy``) without an exit gives **clog_end** alone
   (flow resumed by itself, or the outlet was opened after settling).
@@ -75,16 +85,22 @@ class ClogDetector:
         Particles in the run; thresholds scale by ``natoms / n_particles``.
     clogged : bool
         Initial state (restored from a checkpoint).
+    armed : bool
+        False between an arch removal and the first frame with flow (restored
+        from a checkpoint).
     """
 
     def __init__(self, clog_energy: float = CLOG_ENERGY, resume_energy: float | None = None,
-                 n_particles: int | None = None, clogged: bool = False) -> None:
+                 n_particles: int | None = None, clogged: bool = False,
+                 armed: bool = True) -> None:
         self.clog_energy = float(clog_energy)
         self.resume_energy = float(100 * clog_energy if resume_energy is None else resume_energy)
         self.n_particles = None if not n_particles else int(n_particles)
         self.clogged = bool(clogged)
+        self.armed = bool(armed)
 
-    def update(self, kinetic_energy: float, n_exits: int, natoms: int | None = None) -> list[int]:
+    def update(self, kinetic_energy: float, n_exits: int, natoms: int | None = None,
+               n_removed: int = 0) -> list[int]:
         """Advance by one frame; return the kind codes of the flow events at this frame.
 
         Parameters
@@ -95,6 +111,10 @@ class ClogDetector:
             Exits at this frame.
         natoms : int, optional
             Dumped particles (for the scaling by ``natoms / n_particles``).
+        n_removed : int
+            Grains seen displaced by an arch removal at this frame (a jump of
+            more than a diameter since the previous frame, or a grain over the
+            outlet that vanished); only looked at while clogged.
         """
         if not math.isfinite(kinetic_energy):
             return []
@@ -102,12 +122,16 @@ class ClogDetector:
         if self.n_particles and natoms is not None:
             scale = min(natoms / self.n_particles, 1.0)
         if not self.clogged:
+            if not self.armed:
+                self.armed = kinetic_energy > self.clog_energy * scale or n_exits > 0
+                return []
             if kinetic_energy < self.clog_energy * scale and n_exits == 0:
                 self.clogged = True
                 return [_START]
             return []
-        if n_exits > 0:
+        if n_exits > 0 or n_removed > 0:
             self.clogged = False
+            self.armed = False
             return [_ARCH, _END]
         if kinetic_energy > self.resume_energy * scale:
             self.clogged = False

@@ -85,6 +85,10 @@ class ExtractorConfig:
         Particles in the run (scales the clog threshold to the dumped ones).
     sidecar_clogs : list of dict
         The sidecar's clog log.
+    outlet_center_x, outlet_width : float or None
+        The outlet (m): while clogged, a grain over it that vanishes from the
+        dump is a grain of the removed arch (None: only exits and jumps of
+        more than a diameter tell the removal).
     """
 
     dt: float
@@ -99,6 +103,8 @@ class ExtractorConfig:
     clog_energy: float = CLOG_ENERGY
     n_particles: int | None = None
     sidecar_clogs: list[dict] = field(default_factory=list)
+    outlet_center_x: float | None = None
+    outlet_width: float | None = None
 
     def __post_init__(self) -> None:
         if not (self.dt > 0):
@@ -123,6 +129,7 @@ class ExtractorConfig:
             "sample_every": int(self.sample_every), "radius": self.radius,
             "density": self.density, "clog_energy": self.clog_energy,
             "n_particles": self.n_particles, "sidecar_clogs": list(self.sidecar_clogs),
+            "outlet_center_x": self.outlet_center_x, "outlet_width": self.outlet_width,
         }
 
 
@@ -145,6 +152,8 @@ class EventExtractor:
         self.last_step: int | None = None
         self.prev_ids = _empty_i8()
         self.prev_z = np.empty(0)
+        self.prev_x = np.empty(0)
+        self.prev_y = np.empty(0)
         self.open_keys = _empty_i8()
         self.open_begin = _empty_i8()
         self.open_peak = np.empty(0)
@@ -166,8 +175,10 @@ class EventExtractor:
             "n_frames": self.n_frames,
             "last_step": -1 if self.last_step is None else self.last_step,
             "clogged": int(self.clogs.clogged),
+            "armed": int(self.clogs.armed),
             "sidecar_next": self.sidecar_next,
             "prev_ids": self.prev_ids, "prev_z": self.prev_z,
+            "prev_x": self.prev_x, "prev_y": self.prev_y,
             "open_keys": self.open_keys, "open_begin": self.open_begin,
             "open_peak": self.open_peak, "open_flags": self.open_flags,
         }
@@ -180,9 +191,13 @@ class EventExtractor:
         ls = int(state["last_step"])
         ex.last_step = None if ls < 0 else ls
         ex.clogs.clogged = bool(int(state["clogged"]))
+        ex.clogs.armed = bool(int(state.get("armed", 1)))
         ex.sidecar_next = int(state["sidecar_next"])
         ex.prev_ids = np.asarray(state["prev_ids"], dtype=np.int64)
         ex.prev_z = np.asarray(state["prev_z"], dtype=np.float64)
+        nan = np.full(ex.prev_z.shape, np.nan)  # checkpoints written before x, y were kept
+        ex.prev_x = np.asarray(state.get("prev_x", nan), dtype=np.float64)
+        ex.prev_y = np.asarray(state.get("prev_y", nan), dtype=np.float64)
         ex.open_keys = np.asarray(state["open_keys"], dtype=np.int64)
         ex.open_begin = np.asarray(state["open_begin"], dtype=np.int64)
         ex.open_peak = np.asarray(state["open_peak"], dtype=np.float64)
@@ -377,7 +392,10 @@ class EventExtractor:
                            z=pos[x, 2], vx=vel[0][x], vy=vel[1][x], vz=vel[2][x])
         # -- flow
         ke = self._kinetic_energy(frame, rad, vel)
-        kinds = self.clogs.update(ke, n_exits, ids.shape[0])
+        n_removed = 0
+        if self.clogs.clogged and not first and n_exits == 0:
+            n_removed = self._arch_removed(ids, pos, rad, frame, same_set)
+        kinds = self.clogs.update(ke, n_exits, ids.shape[0], n_removed)
         if kinds:
             self._emit("flow", step=step, time=time, kind=np.array(kinds),
                        source=_SOURCE_TRAJ)
@@ -400,9 +418,43 @@ class EventExtractor:
                        z=pos[:, 2], vx=vel[0], vy=vel[1], vz=vel[2], radius=rad)
         self.prev_ids = ids
         self.prev_z = np.ascontiguousarray(z)
+        self.prev_x = np.ascontiguousarray(pos[:, 0])
+        self.prev_y = np.ascontiguousarray(pos[:, 1])
         self.last_step = step
         self.n_frames += 1
         self.buffered_frames += 1
+
+    def _arch_removed(self, ids: np.ndarray, pos: np.ndarray, rad: np.ndarray, frame,
+                      same_set: bool) -> int:
+        """Grains displaced by an arch removal since the previous frame (while clogged).
+
+        A grain present in both frames that moved by more than its diameter
+        (minimum image on periodic axes, so a wrap is no jump), plus the grains
+        over the outlet, at or above the base, that vanished from the dump.
+        """
+        cfg = self.config
+        prev = np.column_stack([self.prev_x, self.prev_y, self.prev_z])
+        if same_set:
+            here = np.arange(ids.shape[0])
+            there = here
+        else:
+            loc = np.minimum(np.searchsorted(self.prev_ids, ids), self.prev_ids.shape[0] - 1)
+            here = np.flatnonzero(self.prev_ids[loc] == ids)
+            there = loc[here]
+        d = pos[here] - prev[there]
+        box = np.asarray(frame.box, dtype=np.float64)
+        for a in range(3):
+            if frame.periodic[a]:
+                length = box[a, 1] - box[a, 0]
+                d[:, a] -= length * np.round(d[:, a] / length)
+        n = int(np.count_nonzero(np.einsum("ij,ij->i", d, d) > (2.0 * rad[here]) ** 2))
+        if (not same_set and cfg.base_z is not None and cfg.outlet_center_x is not None
+                and cfg.outlet_width is not None):
+            gone = ~_isin_sorted(self.prev_ids, ids)
+            over = (np.abs(self.prev_x - cfg.outlet_center_x) < 0.5 * cfg.outlet_width) & (
+                self.prev_z >= cfg.base_z)
+            n += int(np.count_nonzero(gone & over))
+        return n
 
 
 def _isin_sorted(values: np.ndarray, sorted_ref: np.ndarray) -> np.ndarray:

@@ -207,7 +207,9 @@ def _extract(frames, st, *, dt, geometry, material, sidecar, correction, precisi
         density=None if material.get("density") is None else float(material["density"]),
         clog_energy=float(clog_energy),
         n_particles=None if sc.get("n_particles") is None else int(sc["n_particles"]),
-        sidecar_clogs=list(sc.get("clogs") or []))
+        sidecar_clogs=list(sc.get("clogs") or []),
+        outlet_center_x=_optional_float(geometry.get("outlet_center_x")),
+        outlet_width=_optional_float(geometry.get("outlet_width")))
 
     guard = check_dump_interval(dump_interval, float(dt), material)
     if precision is not None and precision < FULL_PRECISION_DIGITS:
@@ -250,6 +252,10 @@ def _extract(frames, st, *, dt, geometry, material, sidecar, correction, precisi
         if close is not None:
             close()
     return {"frames": ex.n_frames - n_before, "skipped": skipped, "attrs": st.attrs}
+
+
+def _optional_float(value: Any) -> float | None:
+    return None if value is None else float(value)
 
 
 def _loop(stream, ex, st, segment_frames, progress, total) -> None:
