@@ -56,8 +56,8 @@ from typing import Any
 
 from collisio.errors import SidecarError
 
-__all__ = ["SIDECAR_NAME", "SIDECAR_VERSION", "REQUIRED_KEYS", "find_sidecar", "load_sidecar",
-           "write_sidecar"]
+__all__ = ["SIDECAR_NAME", "SIDECAR_VERSION", "REQUIRED_KEYS", "find_foreign", "find_sidecar",
+           "is_foreign", "load_sidecar", "write_sidecar"]
 
 SIDECAR_NAME = "run.json"
 SIDECAR_VERSION = 1
@@ -162,13 +162,43 @@ def write_sidecar(info: dict[str, Any], path: str | os.PathLike[str]) -> Path:
     return p
 
 
+def is_foreign(path: str | os.PathLike[str]) -> bool:
+    """True when ``path`` is a JSON object without ``sidecar_version``: another tool's file.
+
+    A file that is not valid JSON is not called foreign: it may be a damaged
+    collisio sidecar, and :func:`load_sidecar` reports it.
+    """
+    try:
+        info = json.loads(Path(path).read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError):
+        return False
+    return not (isinstance(info, dict) and "sidecar_version" in info)
+
+
 def find_sidecar(dump_paths: list[str | os.PathLike[str]]) -> Path | None:
-    """Return the ``run.json`` beside (or one folder above) the first dump, if any."""
+    """Return the collisio ``run.json`` beside (or one folder above) the first dump, if any.
+
+    A ``run.json`` written by another tool (no ``sidecar_version``, see
+    :func:`is_foreign`) is not a sidecar and is passed over; :func:`find_foreign`
+    names it.
+    """
+    if not dump_paths:
+        return None
+    first = Path(dump_paths[0]).resolve()
+    for folder in (first.parent, first.parent.parent):
+        cand = folder / SIDECAR_NAME
+        if cand.is_file():  # the nearest run.json decides, even a foreign one
+            return None if is_foreign(cand) else cand
+    return None
+
+
+def find_foreign(dump_paths: list[str | os.PathLike[str]]) -> Path | None:
+    """The first ``run.json`` of another tool beside (or one folder above) the first dump."""
     if not dump_paths:
         return None
     first = Path(dump_paths[0]).resolve()
     for folder in (first.parent, first.parent.parent):
         cand = folder / SIDECAR_NAME
         if cand.is_file():
-            return cand
+            return cand if is_foreign(cand) else None
     return None

@@ -32,7 +32,7 @@ log = logging.getLogger(__name__)
 
 
 @click.command("analyze", short_help="Extract events and observables from dumps.")
-@click.argument("dumps", nargs=-1, required=True)
+@click.argument("dumps", nargs=-1, required=True, metavar="DUMPS... | RUN_DIR")
 @click.option("-o", "--out", "out_dir", default="collisio-out", show_default=True,
               type=click.Path(file_okay=False), help="Output folder (event store + netCDF).")
 @click.option("--sidecar", type=click.Path(exists=True), default=None,
@@ -47,24 +47,30 @@ def command(ctx: click.Context, dumps: tuple[str, ...], out_dir: str, sidecar: s
             dt: float | None, outlet_width: float | None, outlet_center: float | None,
             base_z: float | None, diameter: float | None, density: float | None,
             friction: float | None, json_output: bool, **kwargs: object) -> None:
-    """Analyze the trajectory dump files DUMPS (files or globs) of one run.
+    """Analyze the trajectory dump files DUMPS (files or globs), or the run folder RUN_DIR.
 
-    Geometry and material come from the run.json sidecar beside the dumps; for
-    dumps without one, pass them in SI (dt may also come from a log.liggghts).
+    Parameters come from the flags, then the run.json sidecar beside the dumps,
+    then the LIGGGHTS/LAMMPS log beside them (timestep, density, gravity), then
+    the dump's columns (radius, mass); -v says where each one came from.
     """
-    from collisio.readers.paths import expand_paths
     from collisio.report.summary import format_summary_table
+    from collisio.workflows.parameters import resolve_dumps
 
     settings = settings_from_kwargs(kwargs)
     extraction = extraction_from_kwargs(kwargs)
-    paths = expand_paths(list(dumps))
+    paths = resolve_dumps(list(dumps))
+    log.info("trajectory: %s", ", ".join(paths))
     params = resolve_run_parameters(paths, dt=dt, outlet_width=outlet_width,
                                     outlet_center=outlet_center, base_z=base_z,
                                     diameter=diameter, density=density, friction=friction,
                                     sidecar=sidecar,
                                     dump_diameter=known_dump_diameter(out_dir, paths))
-    for name, source in params.sources.items():
-        log.info("%s from %s", name, source)
+    for name, where in params.provenance.items():
+        log.info("%s = %g from %s%s", name, where["value"], where["source"],
+                 f" ({where['file']})" if where["file"] else "")
+    if params.density != params.density:
+        log.info("density unknown: the kinetic-energy clog rule and the mass flow rate are "
+                 "skipped (pass --density)")
     quiet = bool((ctx.obj or {}).get("quiet"))
     show = progress_enabled(quiet=quiet, json_output=json_output)
     total_bytes = sum(os.path.getsize(p) for p in paths)

@@ -97,9 +97,23 @@ def _text(info: dict[str, Any]) -> str:
 
 
 @click.command("info", short_help="Describe dump files: frames, steps, columns, precision.")
-@click.argument("dumps", nargs=-1, required=True)
+@click.argument("dumps", nargs=-1, required=True, metavar="DUMPS... | RUN_DIR")
 @click.option("--json", "json_output", is_flag=True, help="Print one JSON object.")
 def command(dumps: tuple[str, ...], json_output: bool) -> None:
-    """Describe the dump files DUMPS (files or globs, plain or compressed)."""
-    info = describe_dumps(list(dumps))
-    click.echo(json.dumps(info) if json_output else _text(info))
+    """Describe the dump files DUMPS (files or globs, plain or compressed), or the
+    trajectory of the run folder RUN_DIR (with its sidecar and log)."""
+    from collisio.readers.log import find_log
+    from collisio.sidecar import find_sidecar
+    from collisio.workflows.parameters import resolve_dumps
+
+    paths = resolve_dumps(list(dumps))
+    info = describe_dumps(paths)
+    side, run_log = find_sidecar(paths), find_log(paths)
+    info["sidecar"] = None if side is None else str(side)
+    info["log"] = None if run_log is None else str(run_log)
+    if json_output:
+        click.echo(json.dumps(info))
+        return
+    text = _text(info)
+    text += f"\nsidecar      {info['sidecar'] or 'none'}\nlog          {info['log'] or 'none'}"
+    click.echo(text)

@@ -221,7 +221,10 @@ def analyze_tables_plain(
         gravity=gravity,
     )
     if np.isnan(geo.density):
-        warnings.append("no particle density given (density=): the mass flow rate is NaN")
+        warnings.append(
+            "no particle density (pass --density in kg/m3, or density=; the run has no "
+            "sidecar, log or mass column that gives it): the kinetic-energy clog rule "
+            "and the mass flow rate are skipped, the rest of the analysis does not use it")
     box = window.resolve(geo)
     band = geo.diameter if vc_band is None else float(vc_band)
     if not band > 0:

@@ -6,7 +6,8 @@ task of ``collisio sweep`` and each case of ``collisio campaign``.  An output fo
 - ``OUT/events/``: the event store (resumable; re-running on the same dumps
   processes no frame again, so another window or binning only replays events);
 - ``OUT/observables.nc``: the observables dataset (netCDF4, plain xarray opens it);
-- ``OUT/summary.json``: the ``--json`` summary, the settings and the inputs;
+- ``OUT/summary.json``: the ``--json`` summary, the settings, the inputs, and where each
+  parameter came from (``parameters``: value, source flag|sidecar|log|dump, file);
 - ``OUT/tables.npz`` and ``OUT/wall_forces.npz``: read caches (the store's tables
   in one file, the wall-force table), keyed on what they were made from and
   rebuilt when stale; deleting them changes nothing but the time of a re-run.
@@ -370,12 +371,14 @@ def analyze_run(
     t2 = time.perf_counter()
     caught = list(dict.fromkeys([*extract_warnings, *analyze_warnings]))
     summ = summary(ds)
-    summ["warnings"] = list(dict.fromkeys([*summ.get("warnings", []), *caught]))
+    summ["warnings"] = list(dict.fromkeys([*params.notes, *summ.get("warnings", []),
+                                           *caught]))
     # PlainDataset: the file xarray would write, without importing xarray
     write_netcdf(ds, out / DATASET_NAME)
     n_frames = int(extracted.get("frames", 0)) + int(extracted.get("skipped", 0))
     write_text(out / SUMMARY_NAME, json.dumps(
-        {"summary": summ, "record": _record(dump_paths, params, settings),
+        {"summary": summ, "parameters": params.provenance,
+         "record": _record(dump_paths, params, settings),
          "store": {"record": store_record, "warnings": extract_warnings, "n_frames": n_frames,
                    "dump_diameter": (params.diameter if params.sources.get("diameter")
                                      == "dump radius" else None)},
