@@ -124,9 +124,10 @@ def test_missing_everything_names_the_flags(tmp_path):
         resolve_run_parameters([d], outlet_width=0.003)
     msg = str(info.value)
     assert "no run.json sidecar" in msg
-    for flag in ("--dt (s)", "--outlet-center (m)", "--base-z (m)", "--density (kg/m3)"):
+    for flag in ("--dt (s)", "--outlet-center (m)", "--base-z (m)"):
         assert flag in msg
     assert "--outlet-width" not in msg and "--diameter" not in msg  # given / from the dump
+    assert "--density" not in msg  # only the mass needs it: never asked for up front
 
 
 def test_negative_dt_rejected(tmp_path):
@@ -153,7 +154,7 @@ def test_sidecar_then_flag_override(tmp_path):
     _sidecar(tmp_path)
     p = resolve_run_parameters([d])
     assert (p.dt, p.outlet_width, p.outlet_center_x, p.base_z) == (1e-5, 0.003, 0.01, 0.0)
-    assert set(p.sources.values()) == {"sidecar"} and len(p.sources) == 7
+    assert set(p.sources.values()) == {"sidecar"} and len(p.sources) == 8  # gravity too
     assert (p.diameter, p.density, p.friction) == (1e-3, 2500.0, 0.5)
     assert p.material()["youngs_modulus"] == 5e6 and p.geometry()["silo_width"] == 0.02
     q = resolve_run_parameters([d], dt=5e-6, base_z=0.001)
