@@ -15,7 +15,8 @@ from collisio.observables.dataset import SUMMARY_KEYS
 if TYPE_CHECKING:
     import xarray as xr
 
-__all__ = ["summary", "combine", "SWEEP_DIMS", "PER_RUN_DIMS", "BIN_DIMS"]
+__all__ = ["summary", "combine", "average_replicates", "SWEEP_DIMS", "PER_RUN_DIMS",
+           "BIN_DIMS", "REPLICATE_DIM"]
 
 #: Dimensions ``combine`` stacks runs along.
 SWEEP_DIMS = ("outlet_width", "friction", "dt")
@@ -24,6 +25,8 @@ PER_RUN_DIMS = ("frame", "sample", "avalanche", "clog", "window_lag", "particle_
                 "discharge_avalanche")
 #: Bin dimensions, which must be identical in every run that is combined.
 BIN_DIMS = ("u", "lag", "duration", "exit_x")
+#: Dimension along which the replicates of one run point (other seeds) are stacked.
+REPLICATE_DIM = "run"
 
 _INT_KEYS = {"n_frames", "collisions_in_window", "n_clogs"}
 
@@ -60,31 +63,92 @@ def summary(ds: xr.Dataset) -> dict[str, Any]:
     return out
 
 
+def average_replicates(runs: list[xr.Dataset]) -> xr.Dataset:
+    """Average replicates of one run point (same D, mu, dt; other seeds).
+
+    Each run's variables are stacked along :data:`REPLICATE_DIM`; every variable
+    becomes the mean over the replicates (NaN ignored), and every variable
+    ``X`` with an ``X_stderr`` gets as its error the replicates' spread, the
+    standard error of their mean ``std(X, ddof=1) / sqrt(n)`` (with one finite
+    replicate, that replicate's own error).  The per-replicate values of the
+    scalars are kept as ``X_replicates`` (dim ``run``), and ``n_replicates``
+    counts them.  Per-run series must have been dropped.
+
+    Parameters
+    ----------
+    runs : list of xarray.Dataset
+        The replicates (without per-run series dims).
+
+    Returns
+    -------
+    xarray.Dataset
+    """
+    import xarray as xr
+
+    stacked = xr.concat(runs, dim=REPLICATE_DIM, data_vars="all", coords="minimal",
+                        compat="override", join="outer", combine_attrs="drop_conflicts")
+    mean = stacked.mean(REPLICATE_DIM, skipna=True, keep_attrs=True)
+    n_rep = len(runs)
+    for name in list(stacked.data_vars):
+        err = f"{name}_stderr"
+        var = stacked[name]
+        if not np.issubdtype(var.dtype, np.number):
+            continue
+        if err in stacked.data_vars:
+            n = var.count(REPLICATE_DIM)
+            spread = var.std(REPLICATE_DIM, ddof=1, skipna=True) / np.sqrt(n.where(n > 0))
+            own = stacked[err].mean(REPLICATE_DIM, skipna=True)
+            mean[err] = spread.where(n >= 2, own)
+            mean[err].attrs.update(stacked[err].attrs)
+            mean[err].attrs["error"] = ("spread of the replicates, std(ddof=1)/sqrt(n), "
+                                        "where n >= 2; else the run's own standard error")
+        if var.dims == (REPLICATE_DIM,):
+            mean[f"{name}_replicates"] = var.assign_attrs(
+                {**var.attrs, "long_name": f"{var.attrs.get('long_name', name)}, per replicate"})
+    mean["n_replicates"] = xr.DataArray(n_rep, attrs={"units": "1",
+                                                      "long_name": "replicates averaged"})
+    for c in stacked.coords:
+        if REPLICATE_DIM not in stacked[c].dims and c not in mean.coords:
+            mean = mean.assign_coords({c: stacked[c]})
+    mean = mean.assign_coords({REPLICATE_DIM: xr.DataArray(
+        np.arange(n_rep), dims=(REPLICATE_DIM,),
+        attrs={"units": "1", "long_name": "replicate index at the run point"})})
+    return mean
+
+
 def combine(datasets: Iterable[xr.Dataset], *, series: bool = False) -> xr.Dataset:
     """Stack runs along outlet width D, friction mu and time step dt.
+
+    Replicates (runs that share D, mu and dt, e.g. other seeds) are averaged
+    (:func:`average_replicates`): their mean, with their spread as the error,
+    takes the run point's place, so Table I's fits use all of them; their
+    values are kept along the ``run`` dimension (``<name>_replicates``), and
+    ``n_replicates`` counts them at each point.
 
     Parameters
     ----------
     datasets : iterable of xarray.Dataset
         Runs from :func:`analyze_tables`, each with scalar coords ``outlet_width``,
-        ``friction``, ``dt``; no two runs may share all three.
+        ``friction``, ``dt``.
     series : bool
         Keep the per-run series (dims ``frame``, ``sample``, ``avalanche``,
         ``clog``, ``window_lag``, ``particle_lag``, ``discharge_avalanche``), padded with NaN to the
         longest run.  By default they are dropped: only scalars, PDFs and
-        profiles are stacked.
+        profiles are stacked.  When some point has replicates, no series is
+        kept (series of different runs are not averaged).
 
     Returns
     -------
     xarray.Dataset
         Dims ``outlet_width`` (m), ``friction`` (1), ``dt`` (s), plus the bin
-        dims; combinations that were not run are NaN.  The attr ``runs`` holds
-        each run's provenance (JSON list).
+        dims (and ``run`` when some point has replicates); combinations that
+        were not run are NaN.  The attr ``runs`` holds each run's provenance
+        (JSON list).
 
     Raises
     ------
     ParameterError
-        No datasets, a dataset without the sweep coords, or duplicated runs.
+        No datasets, a dataset without the sweep coords, or runs with other bins.
     """
     import xarray as xr
 
@@ -103,23 +167,31 @@ def combine(datasets: Iterable[xr.Dataset], *, series: bool = False) -> xr.Datas
                     f"datasets 0 and {n} have different {dim!r} bins: analyze every run with "
                     "the same bins (lag, duration, u, exit profile) before combining"
                 )
-    seen: dict[tuple[float, float, float], int] = {}
-    prepared = []
+    groups: dict[tuple[float, float, float], list[int]] = {}
     provenance = []
     for n, ds in enumerate(runs):
         missing = [c for c in SWEEP_DIMS if c not in ds.coords]
         if missing:
             raise ParameterError(f"dataset {n} lacks coordinate(s) {missing}")
         key = tuple(float(ds[c]) for c in SWEEP_DIMS)
-        if key in seen:
-            raise ParameterError(
-                f"datasets {seen[key]} and {n} are the same run point (D={key[0]:g} m, "
-                f"mu={key[1]:g}, dt={key[2]:g} s); combine runs that differ in D, mu or dt"
-            )
-        seen[key] = n
+        groups.setdefault(key, []).append(n)
         provenance.append({k: ds.attrs.get(k) for k in ("collisio_version", "inputs",
                                                         "parameters", "window")})
-        if not series:
+    replicated = any(len(m) > 1 for m in groups.values())
+    points = []
+    for key, members in groups.items():
+        if not replicated:
+            points.append((key, runs[members[0]], series))
+            continue
+        reps = [runs[i].drop_dims([d for d in PER_RUN_DIMS if d in runs[i].dims])
+                for i in members]
+        reps = [r.drop_vars([c for c in SWEEP_DIMS if c in r.coords]) for r in reps]
+        avg = average_replicates(reps)
+        avg = avg.assign_coords({c: runs[members[0]][c] for c in SWEEP_DIMS})
+        points.append((key, avg, False))
+    prepared = []
+    for key, ds, keep_series in points:
+        if not keep_series:
             ds = ds.drop_dims([d for d in PER_RUN_DIMS if d in ds.dims])
         else:
             # Per-run coordinates (frame_time, sample_time, ...) differ between runs: they

@@ -408,8 +408,16 @@ def test_combine_stacks_runs(scripted):
     assert padded.sizes["frame"] == 1001
     ft = padded.frame_time.sel(outlet_width=7e-3, friction=0.5, dt=DT).values
     assert np.isnan(ft[501:]).all() and ft[500] == pytest.approx(0.05)
-    with pytest.raises(ParameterError, match="same run point"):
-        combine([a, a])
+    # two replicates of one point: averaged, their spread the error, kept along "run"
+    twice = combine([a, a, b])
+    assert twice.sizes["run"] == 2
+    assert twice.n_replicates.sel(outlet_width=4e-3, friction=0.5, dt=DT) == 2
+    assert twice.n_replicates.sel(outlet_width=5e-3, friction=0.5, dt=DT) == 1
+    assert float(twice.gamma_per_s.sel(outlet_width=4e-3, friction=0.5, dt=DT)) == \
+        pytest.approx(62.5)
+    assert float(twice.gamma_per_s_stderr.sel(outlet_width=4e-3, friction=0.5, dt=DT)) == 0
+    assert twice.gamma_per_s_replicates.sel(outlet_width=4e-3, friction=0.5,
+                                            dt=DT).values.tolist() == [62.5, 62.5]
     other_bins = analyze_tables(tables, attrs, outlet_width=6e-3, u_edges=np.linspace(-4, 4, 9))
     with pytest.raises(ParameterError, match="same bins"):
         combine([a, other_bins])
