@@ -74,6 +74,13 @@ def command(root: str, grid: str, size: str, only: tuple[str, ...], workers: int
         figdir = Path(figures) if figures else Path(write_up).parent / "figures" / "reproduction"
         page = write_reproduction(rootp, write_up, figdir, planned=[c.name for c in cases])
         click.echo(f"wrote {page} and the figures in {figdir}")
+        table1 = rootp / "table1.json"
+        if table1.is_file():  # Table I of the finished cases, as the sweep prints it
+            import json
+
+            from collisio.report.fitcurves import format_table1
+
+            click.echo(format_table1(json.loads(table1.read_text())["rows"]))
         return
     if list_only:
         for c in cases:

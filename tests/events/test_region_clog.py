@@ -19,10 +19,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from collisio.events import run
 from collisio.observables import analyze
 from collisio.readers import open_dump, write_dump
 from collisio.store import EventStore
+from collisio.workflows.extraction import run
 from tests.datafiles import D3_CLOG_LOG, D3_CLOG_TRAJ
 
 GEOMETRY = {"outlet_width": 0.003, "outlet_center_x": 0.01, "base_z": 0.0}
