@@ -123,10 +123,12 @@ def test_what_the_lines_made(ran):
     ref = json.loads((work / "out" / "D5" / "summary.json").read_text())
     assert ref["parameters"]["dt"]["source"] == "sidecar"
     old = next(p for c, p in cli.items() if c.startswith("collisio analyze old/"))
-    assert "--density" in old.stderr  # no density anywhere: one warning names the flag
+    # no density anywhere: one warning names the flag, and the rest is computed
+    assert sum("--density" in line for line in old.stdout.splitlines()) == 1
     # the old dump, with the flags and no sidecar, gives the sidecar run's collisions
-    assert f"collisions in the window {'':>14}{ref['summary']['collisions_in_window']}" in \
-        old.stdout or str(ref["summary"]["collisions_in_window"]) in old.stdout
+    counted = next(line for line in old.stdout.splitlines()
+                   if line.startswith("collisions in the window"))
+    assert int(counted.split()[-1]) == ref["summary"]["collisions_in_window"]
     assert (work / "out" / "sweep" / "combined.nc").is_file()
     assert (work / "out" / "sweep" / "report.html").stat().st_size > 10_000
     page = (work / "docs" / "reproduction.md").read_text()
