@@ -49,7 +49,7 @@ def test_usage_errors_are_one_line_exit_2(capsys):
     assert main(["nosuchcommand"]) == 2
     assert "No such command 'nosuchcommand'" in capsys.readouterr().err
     assert main(["analyze"]) == 2  # DUMPS missing
-    assert "Missing argument 'DUMPS...'" in capsys.readouterr().err
+    assert "Missing argument 'DUMPS... | RUN_DIR'" in capsys.readouterr().err
 
 
 def test_console_script_exit_code(tmp_path):
