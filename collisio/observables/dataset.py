@@ -212,7 +212,10 @@ def analyze_tables_plain(
         gravity=gravity,
     )
     if np.isnan(geo.density):
-        warnings.append("no particle density given (density=): the mass flow rate is NaN")
+        warnings.append(
+            "no particle density (pass --density in kg/m3, or density=; the run has no "
+            "sidecar, log or mass column that gives it): the kinetic-energy clog rule "
+            "and the mass flow rate are skipped, the rest of the analysis does not use it")
     box = window.resolve(geo)
     # A run analysed in an absolute box may have no outlet (a hopper, a chute, a bed):
     # then V_c, exits, flow rate and clogs are not computed (NaN, null in --json).
