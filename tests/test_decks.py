@@ -223,3 +223,77 @@ def test_gzip_is_reproducible_and_lossless(tmp_path) -> None:
         assert gzip.decompress(out.read_bytes()) == text
         blobs.append(out.read_bytes())
     assert blobs[0] == blobs[1]
+
+
+# ---------------------------------------------------------------- fill_region="silo"
+def test_silo_fill_parameters_leave_the_slab_deck_unchanged() -> None:
+    # the new parameters do nothing unless fill_region="silo": today's decks are byte-identical
+    base = SiloParams(**SMALL)
+    same = SiloParams(**SMALL, fill_region="slab", fill_gap_d=3.0, fill_pile_density=0.7)
+    assert render_deck(same) == render_deck(base)
+    assert "fillreg1" not in render_deck(base) and "fill_settle_" not in render_deck(base)
+    assert [n for n, _ in base.fill_plan] == base.batches
+    assert {lo for _, lo in base.fill_plan} == {SMALL["silo_height_d"] - base.fill_slab_d}
+
+
+def test_silo_fill_plan_climbs_with_the_pile() -> None:
+    p = SiloParams(outlet_width_d=10.0, silo_width_d=50.0, silo_height_d=210.0,
+                   n_particles=10_000, fill_region="silo")
+    plan = p.fill_plan
+    counts, bottoms = [n for n, _ in plan], [lo for _, lo in plan]
+    assert sum(counts) == p.n_total == 10_000 and counts == p.batches
+    assert bottoms[0] == pytest.approx(p.fill_gap_d)  # the first batch spans the whole silo
+    assert all(b <= a for a, b in zip(bottoms[1:], bottoms[:-1], strict=True))
+    assert max(bottoms) == pytest.approx(210.0 - p.fill_slab_d)  # never above the slab
+    # each region lies fill_gap_d above the pile the earlier batches make at 0.95 / d^2
+    placed = 0
+    for n, lo in plan:
+        assert lo == pytest.approx(min(placed / (0.95 * 50.0) + 1.5, 202.0))
+        area = 49.0 * (210.0 - 0.5 - lo)
+        assert n <= int(0.45 * area / (math.pi / 4.0))  # no batch over-packs its region
+        placed += n
+    # an explicit batch size is kept where it fits
+    q = p.replace(fill_batch_size=1000)
+    assert q.batches[:3] == [1000, 1000, 1000] and sum(q.batches) == 10_000
+
+
+def test_silo_fill_deck_places_and_settles_every_batch() -> None:
+    p = SiloParams(**SMALL, fill_region="silo", n_particles=300)
+    text = render_deck(p)
+    assert not re.search(r"@[A-Z_]+@", text)
+    k = len(p.batches)
+    assert k >= 2
+    regions = re.findall(r"region (fillreg\d+) block 0.0 0.02 0.0 0.0011 (\S+) 0.0395 units box",
+                         text)
+    assert [r for r, _ in regions] == [f"fillreg{i}" for i in range(1, k + 1)]
+    assert [float(z) for _, z in regions] == pytest.approx([lo * 1e-3 for _, lo in p.fill_plan])
+    counts = [int(n) for n in re.findall(r"region fillreg\d+ particles_in_region (\d+)", text)]
+    assert counts == p.batches
+    # one settle loop per batch, unique labels, capped at 100,000 steps, before its marker
+    for i in range(1, k + 1):
+        assert text.count(f"label fill_settle_{i}\n") == 1
+        assert text.count(f"label fill_settled_{i}\n") == 1
+        assert f"variable fs{i} loop 100\n" in text
+        assert text.index(f"label fill_settled_{i}") < text.index(f'"COLLISIO BATCH {i} {k} ')
+    assert text.count('if "${ke} <= 1e-10" then "jump SELF fill_settled_') == k
+
+
+@pytest.mark.parametrize(
+    ("changes", "fragment"),
+    [
+        (dict(fill_region="box"), "fill_region"),
+        (dict(fill_region="silo", fill_gap_d=0.1), "fill_gap_d"),
+        (dict(fill_region="silo", fill_pile_density=2.0), "fill_pile_density"),
+        (dict(fill_region="silo", n_particles=5000), "insertion slab"),
+    ],
+)
+def test_bad_silo_fill_parameters(changes: dict, fragment: str) -> None:
+    with pytest.raises(ParameterError, match=fragment):
+        SiloParams(**{**SMALL, **changes})
+
+
+def test_silo_fill_needs_no_fall_time_between_batches() -> None:
+    # each batch settles before the next: the slab's fall-time check does not apply
+    with pytest.raises(ParameterError, match="slab height"):
+        SiloParams(**SMALL, fill_batch_steps=1000)
+    assert SiloParams(**SMALL, fill_batch_steps=1000, fill_region="silo").fill_batch_steps == 1000

@@ -149,6 +149,15 @@ jump SELF {prefix}_next
 label {prefix}_done"""
 
 
+#: Most steps a batch of ``fill_region="silo"`` is given to settle before the next one is
+#: inserted anyway (the pile as a whole settles once more before the outlet opens).
+FILL_SETTLE_MAX_STEPS = 100_000
+
+
+def _fill_settle_chunks(p: SiloParams) -> int:
+    return max(1, min(p.settle_max_steps, FILL_SETTLE_MAX_STEPS) // p.settle_chunk_steps)
+
+
 def render_deck(p: SiloParams, files: DeckFiles | None = None) -> str:
     """The complete LIGGGHTS input for ``p``.
 
@@ -173,15 +182,33 @@ def render_deck(p: SiloParams, files: DeckFiles | None = None) -> str:
 
     fill_lines = []
     top = p.base_z + p.silo_height
-    for k, nb in enumerate(p.batches):
+    for k, (nb, lo_d) in enumerate(p.fill_plan):
         v, dv = p.fill_speed, p.fill_speed / 2.0
+        region, settle = "fillreg", ""
+        if p.fill_region == "silo":
+            # the paper's fill: this batch at random over the empty silo above the pile,
+            # then settled before the next one (Sec. II.B)
+            region = f"fillreg{k + 1}"
+            fill_lines.append(
+                f"region {region} block {_fmt(0.0)} {_fmt(p.silo_width)} {_fmt(0.0)} "
+                f"{_fmt(p.depth)} {_fmt(p.base_z + lo_d * d)} {_fmt(top - 0.5 * d)} units box")
+            settle = (
+                f"variable fs{k + 1} loop {_fill_settle_chunks(p)}\n"
+                f"label fill_settle_{k + 1}\n"
+                f"run {p.settle_chunk_steps}\n"
+                f'if "${{ke}} <= {_fmt(p.settle_kinetic_energy)}" then '
+                f'"jump SELF fill_settled_{k + 1}"\n'
+                f"next fs{k + 1}\n"
+                f"jump SELF fill_settle_{k + 1}\n"
+                f"label fill_settled_{k + 1}\n")
         fill_lines.append(
             f"fix ins all insert/pack seed {seeds[2 + k]} distributiontemplate pdd "
             f"insert_every once overlapcheck yes all_in yes maxattempt 1000 "
             f"vel uniform 0.0 0.0 {_fmt(-v)} {_fmt(dv)} 0.0 {_fmt(dv)} "
-            f"region fillreg particles_in_region {nb}\n"
+            f"region {region} particles_in_region {nb}\n"
             f"run {p.fill_batch_steps}\n"
             f"unfix ins\n"
+            f"{settle}"
             f'print "COLLISIO BATCH {k + 1} {len(p.batches)} ${{stp}} ${{nat}}"'
         )
 

@@ -17,7 +17,10 @@ from typing import Any
 from collisio.errors import ParameterError
 from collisio.physics import hertz_contact_time as _hertz
 
-__all__ = ["SiloParams", "hertz_contact_time"]
+__all__ = ["SiloParams", "hertz_contact_time", "FILL_REGIONS"]
+
+#: Where the filling batches are placed (see ``SiloParams.fill_region``).
+FILL_REGIONS: tuple[str, ...] = ("slab", "silo")
 
 
 def hertz_contact_time(params: SiloParams, speed: float = 0.1) -> float:
@@ -63,6 +66,25 @@ class SiloParams:
     fill_speed : float
         Mean downward speed of inserted grains, m/s; each component also gets a
         uniform random part of +-``fill_speed``/2 (x, z).
+    fill_region : {"slab", "silo"}
+        Where each batch is placed.  ``"slab"`` (default): the ``fill_slab_d``
+        slab at the top of the box, ``fill_batch_steps`` between batches.
+        ``"silo"``: the paper's wording (Sec. II.B, "particles are randomly
+        placed inside the silo and given random velocities ... creation and
+        settlement ... in several batches"): each batch at random over the whole
+        empty part of the silo, from ``fill_gap_d`` above the expected pile top
+        (``fill_pile_density`` grains per d^2) to the top (never less than the
+        slab), then run ``fill_batch_steps`` and settle to
+        ``settle_kinetic_energy`` (at most 100,000 steps) before the next batch.  Batches hold
+        ``fill_batch_size`` grains, or by default an area fraction of 0.3 of
+        their region (:attr:`batches`).
+    fill_gap_d : float
+        ``fill_region="silo"`` only: gap between the expected pile top and the
+        bottom of a batch's region, in d.
+    fill_pile_density : float
+        ``fill_region="silo"`` only: grains per d^2 of the settled pile used to
+        place each region above it (a looser guess than the pile's ~1.05 keeps
+        the region clear of settled grains, which insert/pack would count).
     settle_kinetic_energy : float
         Translational Ek threshold (J) the packing must reach before the outlet opens.
     settle_chunk_steps, settle_max_steps : int
@@ -127,6 +149,9 @@ class SiloParams:
     fill_slab_d: float = 8.0
     fill_batch_steps: int = 4000
     fill_speed: float = 0.5
+    fill_region: str = "slab"
+    fill_gap_d: float = 1.5
+    fill_pile_density: float = 0.95
     settle_kinetic_energy: float = 1e-10
     settle_chunk_steps: int = 1000
     settle_max_steps: int = 1_000_000
@@ -232,6 +257,16 @@ class SiloParams:
         if self.outlet_width_d / 2 + self.record_margin_x_d > self.silo_width_d / 2:
             self._fail("record_margin_x_d", self.record_margin_x_d,
                        "the record region is wider than the silo")
+        if self.fill_region not in FILL_REGIONS:
+            self._fail("fill_region", self.fill_region, f"must be one of {FILL_REGIONS}")
+        if not isinstance(self.fill_gap_d, int | float) or isinstance(self.fill_gap_d, bool) \
+                or not math.isfinite(self.fill_gap_d) or self.fill_gap_d < 0.5:
+            self._fail("fill_gap_d", self.fill_gap_d, "must be a number >= 0.5 (d)")
+        if not isinstance(self.fill_pile_density, int | float) \
+                or isinstance(self.fill_pile_density, bool) \
+                or not 0.5 <= self.fill_pile_density <= 1.15:
+            self._fail("fill_pile_density", self.fill_pile_density,
+                       "must lie in [0.5, 1.15] grains per d^2 (a settled monolayer: ~1.05)")
         if self.fill_speed < 0:
             self._fail("fill_speed", self.fill_speed, "must be >= 0")
         if not 0.05 <= self.fill_fraction <= 0.9:
@@ -246,6 +281,8 @@ class SiloParams:
                        f"the pile (~{pile_d:.0f} d) would reach the insertion slab; raise "
                        f"silo_height_d (now {self.silo_height_d:g}) or insert fewer grains")
         t = self.fill_batch_steps * self.dt
+        if self.fill_region == "silo":
+            t = math.inf  # every batch settles before the next is inserted
         fallen = self.fill_speed * t + 0.5 * self.gravity * t * t
         if fallen < (self.fill_slab_d + 1.0) * self.diameter:
             # insert/pack tops the slab up to the batch size: grains still in it would be counted
@@ -253,7 +290,7 @@ class SiloParams:
                        f"a batch falls only {fallen / self.diameter:.1f} d in that time, less than "
                        f"the slab height + 1 d ({self.fill_slab_d + 1.0:g} d); raise "
                        "fill_batch_steps or fill_speed")
-        if self.batch_size > self.max_batch_size:
+        if self.fill_region == "slab" and self.batch_size > self.max_batch_size:
             self._fail("fill_batch_size", self.fill_batch_size,
                        f"at most {self.max_batch_size} grains fit in the insertion slab")
         t_c = hertz_contact_time(self, 1.0)
@@ -327,6 +364,39 @@ class SiloParams:
     @property
     def batches(self) -> list[int]:
         """Grains in each filling batch, in order."""
+        if self.fill_region == "silo":
+            return [n for n, _ in self.fill_plan]
+        return self._slab_batches()
+
+    @property
+    def fill_plan(self) -> list[tuple[int, float]]:
+        """Each batch as (grains, bottom of its region in d above the base).
+
+        ``fill_region="slab"``: every region is the top slab.  ``"silo"``: the
+        region of a batch starts ``fill_gap_d`` above the pile the earlier
+        batches make at ``fill_pile_density`` grains per d^2 (but at most
+        ``fill_slab_d`` below the top) and ends 0.5 d below the top; it holds
+        ``fill_batch_size`` grains or an area fraction of 0.3, at most 0.45.
+        """
+        top = self.silo_height_d
+        slab_lo = top - self.fill_slab_d
+        if self.fill_region == "slab":
+            return [(n, slab_lo) for n in self._slab_batches()]
+        plan: list[tuple[int, float]] = []
+        placed = 0
+        while placed < self.n_total:
+            pile = placed / (self.fill_pile_density * self.silo_width_d)
+            lo = min(pile + self.fill_gap_d, slab_lo)
+            area = (self.silo_width_d - 1.0) * (top - 0.5 - lo)
+            cap = max(1, int(0.45 * area / (math.pi / 4.0)))
+            want = (self.fill_batch_size if self.fill_batch_size is not None
+                    else max(1, int(0.3 * area / (math.pi / 4.0))))
+            nb = min(want, cap, self.n_total - placed)
+            plan.append((nb, lo))
+            placed += nb
+        return plan
+
+    def _slab_batches(self) -> list[int]:
         n, b = self.n_total, self.batch_size
         out = [b] * (n // b)
         if n % b:
