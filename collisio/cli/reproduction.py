@@ -396,6 +396,9 @@ def write_reproduction(root: str | os.PathLike[str], doc: str | os.PathLike[str]
               "al. (2008) on collisio's own discharges, which are short (3 s, and 10 s for "
               "the avalanche cases) next to experiments (hours), so the largest outlets that "
               "clog contribute few avalanches.",
+              "- **φ and γ.** Why φ lies above the paper's, and which V_c definition the "
+              "paper's γ supports, is studied variant by variant (fill, averaging length, area "
+              "rule, V_c band and weighting) in [phi_study.md](phi_study.md).",
               ""]
     doc.parent.mkdir(parents=True, exist_ok=True)
     doc.write_text("\n".join(lines))
