@@ -315,3 +315,26 @@ def test_cli_runs_the_deck_and_reports_one_line(run, tmp_path, liggghts_bin, cap
     tiny = run["info"]["stages"]
     assert st["open_step"] == tiny["open_step"]
     assert st["settle_kinetic_energy"] == tiny["settle_kinetic_energy"]
+
+
+def test_silo_fill_places_and_settles_each_batch(tmp_path, liggghts_bin) -> None:
+    """fill_region="silo": every batch at random over the empty silo, settled before the next."""
+    p = TINY.replace(fill_region="silo", contacts=False, contact_steps=None, flow_steps=5000,
+                     record_steps=500)
+    plan = p.fill_plan
+    assert len(plan) >= 2 and plan[0][1] == pytest.approx(1.5)  # batch 1 spans the silo
+    out = tmp_path / "silo"
+    info = load_sidecar(simulate(p, out, liggghts=liggghts_bin))
+    assert info["n_particles"] == p.n_total == 151
+    st = info["stages"]
+    assert st["fill_batches"] == p.batches
+    assert st["grains_after_batch"] == list(np.cumsum(p.batches))
+    assert st["settle_kinetic_energy"] <= p.settle_kinetic_energy
+    # each batch was settled (translational Ek <= 1e-10 J) when its marker was printed
+    log = (out / "log.liggghts").read_text().splitlines()
+    marks = [ln.split() for ln in log if ln.startswith("COLLISIO BATCH")]
+    assert [int(m[2]) for m in marks] == list(range(1, len(plan) + 1))
+    e = np.loadtxt(out / "energy.txt", comments="#")
+    ke = dict(zip(e[:, 0].astype(int), e[:, 2], strict=True))
+    for m in marks:
+        assert ke[int(m[4])] <= p.settle_kinetic_energy, m
