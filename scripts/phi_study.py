@@ -126,8 +126,11 @@ def sparse_phi_series(run_dir: Path) -> dict:
         screen = (run_dir / "screen.txt").read_text().splitlines()
         open_step = int(next(ln.split()[2] for ln in screen if ln.startswith("COLLISIO OPEN")))
         files = [str(run_dir / "sparse.dump")]
-    t, exact, centre = [], [], []
+    t, exact, centre, top = [], [], [], None
     for f in open_dump(files):
+        if top is None:  # mean height of the 50 highest grains at the first frame, in d
+            z = np.sort(f.positions[:, 2])[-50:]
+            top = float((z.mean() - box.zlo) / (f.radius[0] * 2.0))
         if f.step < open_step + round(SPARSE_SKIP_S / dt):
             continue
         pos, r = f.positions, f.radius
@@ -137,7 +140,46 @@ def sparse_phi_series(run_dir: Path) -> dict:
                   & (pos[:, 2] < box.zhi))
         centre.append(float((np.pi * r[inside] ** 2).sum()) / box.area)
         t.append((f.step - open_step) * dt)
-    return {"time_after_opening_s": t, "phi_exact": exact, "phi_centre": centre}
+    return {"time_after_opening_s": t, "phi_exact": exact, "phi_centre": centre,
+            "pile_top_d": top}
+
+
+def cell_vc(run_dir: Path, every: int = 10) -> dict:
+    """Volume-weighted V_c in cells of several heights at the outlet centre, from the record.
+
+    Mean downward speed of the dumped grains whose centre lies in ``|x - xc| < w/2`` and
+    ``z0 <= z < z1`` (every ``every``-th recorded frame): the campaign's cell
+    (``[0, d)``), a cell centred on the outlet line (``[-d/2, d/2)``), one just below it
+    (``[-d, 0)``) and a thin one on the line (``[-0.1 d, 0.1 d)``), each with ``w = d``.
+    """
+    from collisio.readers import open_dump
+    from collisio.sidecar import load_sidecar
+
+    side = load_sidecar(run_dir)
+    g = side["geometry"]
+    d = float(side["material"]["diameter"])
+    xc, z0 = float(g["outlet_center_x"]), float(g["base_z"])
+    cells = {"[0,d)": (0.0, 1.0), "[-d/2,d/2)": (-0.5, 0.5), "[-d,0)": (-1.0, 0.0),
+             "[-0.1d,0.1d)": (-0.1, 0.1)}
+    per = {k: [] for k in cells}
+    files = [str(run_dir / f) for f in side["dumps"]["trajectory"]["files"]]
+    for k, f in enumerate(open_dump(files)):
+        if k % every:
+            continue
+        pos, vz = f.positions, f.velocities[:, 2]
+        near = np.abs(pos[:, 0] - xc) < d / 2
+        for name, (lo, hi) in cells.items():
+            m = near & (pos[:, 2] >= z0 + lo * d) & (pos[:, 2] < z0 + hi * d)
+            per[name].append(-vz[m])
+    out = {}
+    for name, chunks in per.items():
+        frame_means = np.array([c.mean() for c in chunks if c.size])
+        allv = np.concatenate(chunks) if chunks else np.empty(0)
+        b = block_average(frame_means) if frame_means.size else None
+        out[name] = {"v_c": float(allv.mean()) if allv.size else math.nan,
+                     "n_samples": int(allv.size),
+                     "stderr_block": b.stderr if b else math.nan}
+    return out
 
 
 def _stats(v: list[float]) -> dict:
@@ -158,7 +200,10 @@ def variant_summary(name: str, root: Path) -> dict:
         meta = json.loads(ncs[0].with_suffix(".json").read_text())
         out["n_particles"] = meta.get("n_particles")
         out["cpu_seconds"] = (meta.get("simulation") or {}).get("cpu_seconds")
-        out["parameters"] = json.loads(ds.attrs.get("store_attrs", "{}")).get("parameters")
+        if (run_dir / "run.json").is_file():
+            from collisio.sidecar import load_sidecar
+
+            out["parameters"] = load_sidecar(run_dir).get("parameters")
         ex, ex_e = exact_phi(ds)
         ce, ce_e = centre_rule_phi(ds)
         out["record"] = {"n_samples": int(ds["sample_flowing"].values.sum()),
@@ -166,16 +211,20 @@ def variant_summary(name: str, root: Path) -> dict:
                          "phi_centre": ce, "phi_centre_err": ce_e,
                          "start_s_after_opening": None}
         out["summary"] = meta.get("summary")
+        out["v_c_exit"] = float(ds["v_c_m_per_s"])
+        out["v_c_cells"] = cell_vc(run_dir)
     series = sparse_phi_series(run_dir)
+    out["pile_top_d_at_opening"] = series.pop("pile_top_d")
     t = np.asarray(series["time_after_opening_s"])
     base = t <= 3.2 + 1e-9  # the baseline's discharge: 0.5 s .. 3.2 s after the opening
     for rule in ("exact", "centre"):
         v = np.asarray(series[f"phi_{rule}"])
         out[f"sparse_{rule}_0.5-3.2s"] = _stats(list(v[base]))
         out[f"sparse_{rule}_all"] = _stats(list(v))
-        if v.size > 2:
-            slope, icpt = np.polyfit(t, v, 1)
-            out[f"sparse_{rule}_trend_per_s"] = float(slope)
+        if v.size > 3:
+            coef, cov = np.polyfit(t, v, 1, cov=True)
+            out[f"sparse_{rule}_trend_per_s"] = float(coef[0])
+            out[f"sparse_{rule}_trend_per_s_err"] = float(np.sqrt(cov[0, 0]))
     out["sparse_series"] = series
     return out
 
