@@ -32,6 +32,7 @@ FIELDS = {f.name: f for f in dataclasses.fields(SiloParams) if f.init}
         ("contacts", "off", False),
         ("contacts", "1", True),
         ("contacts", "0", False),
+        ("fill_region", "silo", "silo"),
     ],
 )
 def test_values_of_each_type(name, text, value):
@@ -82,6 +83,7 @@ def test_wrong_python_types_are_parameter_errors_not_type_errors(field):
         ("contacts=maybe", "--set contacts: parameter contacts='maybe': must be true or false"),
         ("check_every=2.5", "--set check_every: parameter check_every='2.5': must be an integer"),
         ("friction=-1", "friction must be >= 0"),  # the range, checked before LIGGGHTS too
+        ("fill_region=abc", "parameter fill_region='abc': must be one of ('slab', 'silo')"),
         ("bogus=1", "--set bogus: unknown parameter 'bogus'"),
         ("friction", "expected NAME=VALUE"),
     ],
