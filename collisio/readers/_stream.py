@@ -139,7 +139,7 @@ def stream_parsed(
         if len(data) == size:
             eof = True
             if data and data[-1] != 10:  # a last line without its newline: end it
-                ended = base + bytes(data).rfind(b"\n") + 1
+                ended = base + keep + bytes(data).rfind(b"\n") + 1  # data[0] was data[keep]
                 data = bytes(data) + b"\n"
         base += keep
         pos -= keep
@@ -162,6 +162,12 @@ def stream_parsed(
                 refill(pos)
                 continue
             if not data.startswith(FRAME_STARTS, pos):
+                rest = bytes(data[pos:]).rstrip(b"\r\n")
+                if eof and ended == base + pos and rest and any(
+                    s.startswith(rest) for s in FRAME_STARTS
+                ):  # the file ends inside the next frame's first line
+                    yield Parsed(base + pos, None, None, truncated=True)
+                    return
                 line = bytes(data[pos : data.find(b"\n", pos)][:60]) if b"\n" in data[pos:] else b""
                 raise BodyError(
                     base + pos,

@@ -287,7 +287,16 @@ class DumpTrajectory(Sequence[Frame]):
             if not last and min_bytes(header) > len(data) - header.body:
                 line = line_of(path, off + header.count_pos)
                 raise DumpFormatError(path, line, count_error(header))
+            cut_next = None
             if last:
+                # a run killed as it began the next frame leaves that frame's first
+                # lines (ITEM: UNITS/TIME, a partial ITEM: TIMESTEP) after this one's
+                # rows: they are the truncated next frame, not rows of this one
+                lo = max(header.body, len(data) - 512)
+                j = bytes(data[lo - 1 :]).find(b"\nITEM:")
+                if j >= 0:
+                    cut_next = lo + j
+                    data = data[:cut_next]
                 # blanks after the final newline are not a truncated line
                 tail = bytes(data[-256:])
                 blank = len(tail) - len(tail.rstrip(b" \t\r"))
@@ -302,6 +311,8 @@ class DumpTrajectory(Sequence[Frame]):
                     yield off, header, None, True
                     return
             yield off, header, data, False
+            if cut_next is not None:
+                yield off + cut_next, None, None, True
 
     def _parsed_items(self, f: BinaryIO, path: str) -> Iterator[tuple]:
         """(offset, header, ParsedTable, truncated) from the single-pass parser."""

@@ -204,3 +204,30 @@ def test_units_given_by_the_caller_must_agree():
     raw = open_dump(str(F / "one_frame.dump"))
     assert traj.units == "cgs" and raw.units is None
     assert np.array_equal(traj.first().positions, raw.first().positions * 1e-2)
+
+
+@pytest.mark.parametrize("mode", MODES)
+@pytest.mark.parametrize(
+    "cut", ["ITEM: T", "ITEM: TIME\n", "ITEM: TIME\n0.02\n", "ITEM: TIME\n0.02\nITEM: TIMES"]
+)
+def test_file_cut_inside_the_next_frames_time_item(tmp_path, mode, cut):
+    """A run killed between a frame and the next one's ITEM: TIME/TIMESTEP lines:
+    the complete frame is kept (by every reader) and the cut is one warning."""
+    text = (F / "si_units_time.dump").read_text()
+    nxt = text.rindex("ITEM: TIME\n")  # the frame at step 2000 starts here
+    assert text[nxt:].startswith("ITEM: TIME\n0.02\nITEM: TIMESTEP\n2000\n")
+    path = tmp_path / "d.dump"
+    path.write_text(text[:nxt] + cut)
+    with warnings.catch_warnings(record=True) as rec:
+        warnings.simplefilter("always")
+        frames = read_all(str(path), mode)
+        traj = open_dump(str(path))
+        n, last = len(traj), traj[len(traj) - 1].step
+    assert [f.step for f in frames] == list(range(0, 1901, 100))
+    assert (n, last) == (20, 1900)
+    msgs = {str(w.message) for w in rec if issubclass(w.category, DumpWarning)}
+    line = text[:nxt].count("\n") + 1
+    assert msgs == {
+        f"{path}:{line}: the last frame is truncated (the file ends inside it); it is "
+        "skipped and the complete frames before it are kept"
+    }
