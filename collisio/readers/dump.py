@@ -370,6 +370,15 @@ class DumpTrajectory(Sequence[Frame]):
             except HeaderError as e:
                 line = line_of(path, off) + e.rel_line
                 raise DumpFormatError(path, line, e.message) from None
+            if header.units is not None and header.units != (self.units or "si"):
+                was = f"'units {self.units}'" if self.units else "no ITEM: UNITS (taken as SI)"
+                raise DumpFormatError(
+                    path,
+                    line_of(path, off),
+                    f"the frame at step {header.step} says ITEM: UNITS {header.units!r} but the "
+                    f"trajectory has {was}: the file joins dumps of different runs; split it "
+                    "at this line",
+                )
             if prev is not None and header.step <= prev:
                 raise DumpFormatError(
                     path,

@@ -231,3 +231,23 @@ def test_file_cut_inside_the_next_frames_time_item(tmp_path, mode, cut):
         f"{path}:{line}: the last frame is truncated (the file ends inside it); it is "
         "skipped and the complete frames before it are kept"
     }
+
+
+@pytest.mark.parametrize("mode", [*MODES, "info"])
+def test_another_units_style_inside_the_file_is_an_error(tmp_path, mode):
+    """Two dumps joined with ``cat`` (the later in 'units real'): its ITEM: UNITS is no
+    silent SI, whichever reader meets it."""
+    text = (F / "si_units_time.dump").read_text()
+    at = [i for i in range(len(text)) if text.startswith("ITEM: TIME\n", i)][5]
+    path = tmp_path / "d.dump"
+    path.write_text(text[:at] + "ITEM: UNITS\nreal\n" + text[at:])
+    with pytest.raises(DumpFormatError) as e:
+        if mode == "info":
+            len(open_dump(str(path)))
+        else:
+            read_all(str(path), mode)
+    assert e.value.line == text[:at].count("\n") + 1
+    assert e.value.reason == (
+        "the frame at step 500 says ITEM: UNITS 'real' but the trajectory has 'units si': the "
+        "file joins dumps of different runs; split it at this line"
+    )
