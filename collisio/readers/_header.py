@@ -9,6 +9,8 @@ import numpy as np
 __all__ = ["FrameHeader", "HeaderError", "count_error", "parse_header"]
 
 _MAX_HEADER_LINES = 64
+#: Bytes of a frame looked at for its header (and the start of its first data line).
+_MAX_HEADER_BYTES = 16384
 
 
 class HeaderError(Exception):
@@ -149,7 +151,7 @@ def parse_header(data: bytes | memoryview) -> FrameHeader:
     units: str | None = None
     time: float | None = None
     count_pos = 0
-    pieces = bytes(data[:16384]).split(b"\n", _MAX_HEADER_LINES)
+    pieces = bytes(data[:_MAX_HEADER_BYTES]).split(b"\n", _MAX_HEADER_LINES)
     complete = len(pieces) - 1  # the last piece has no newline after it
 
     def line() -> bytes:
@@ -253,10 +255,12 @@ def parse_header(data: bytes | memoryview) -> FrameHeader:
                 box = np.full((3, 2), np.nan)
             first = None
             if count > 0:
-                if rel >= complete:  # the first data line decides the text columns
+                # the first data line decides the text columns; of a line longer than
+                # the bytes looked at, its first tokens
+                if rel >= complete and len(data) < _MAX_HEADER_BYTES:
                     raise HeaderError(rel, "the frame's header is cut short (truncated file?)",
                                       truncated=True)
-                first = pieces[rel]
+                first = pieces[rel].split(b"\n", 1)[0]
             text = text_columns(columns, first)
             return FrameHeader(
                 step, count, box, periodic, tilt, columns, kind, pos, rel, units, time, text,

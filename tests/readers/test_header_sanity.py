@@ -104,3 +104,26 @@ def test_fewer_lines_than_the_count_before_the_next_frame(tmp_path, mode):
         read_all(path, mode)
     assert e.value.path == path
     assert "ITEM:" in e.value.reason or "cut short" in e.value.reason or "5" in e.value.reason
+
+
+@pytest.mark.parametrize("mode", MODES)
+def test_first_data_line_longer_than_the_header_window(tmp_path, mode):
+    """1500 per-atom values a line (``c_cn[*]``): the header is read, not 'cut short'."""
+    rng = np.random.default_rng(0)
+    cols = ["id", "type", "radius", "x", "y", "z"] + [f"c_cn[{k}]" for k in range(1, 1501)]
+    text, values = [], []
+    for step in (0, 100, 200):
+        text += ["ITEM: TIMESTEP", str(step), "ITEM: NUMBER OF ATOMS", "3",
+                 "ITEM: BOX BOUNDS ff ff ff", "0 1", "0 1", "0 1", "ITEM: ATOMS " + " ".join(cols)]
+        v = rng.random((3, 1500))
+        values.append(v)
+        text += [" ".join([str(i + 1), "1", "0.0005", "0.1", "0.2", "0.3"]
+                          + [f"{x:.6e}" for x in v[i]]) for i in range(3)]
+    assert len(text[9]) > 16384
+    path = tmp_path / "wide.dump"
+    path.write_text("\n".join(text) + "\n")
+    frames = read_all(str(path), mode)
+    assert [f.step for f in frames] == [0, 100, 200]
+    for f, v in zip(frames, values, strict=True):
+        want = [float(f"{x:.6e}") for x in v[:, -1]]
+        assert np.array_equal(f.columns["c_cn[1500]"], want)
