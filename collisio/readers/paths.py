@@ -97,14 +97,17 @@ def sniff_dump(path: str | os.PathLike[str]) -> DumpKind | None:
             head = fh.read(SNIFF_BYTES)
     except (OSError, EOFError, ValueError):
         return None
-    lines = head.split(b"\n", 64)
-    if not lines or lines[0].strip() != b"ITEM: TIMESTEP" or len(lines) < 3:
+    lines = head.lstrip().split(b"\n", 64)
+    k = 0  # LAMMPS writes ITEM: UNITS (once) and ITEM: TIME before ITEM: TIMESTEP
+    while k + 1 < len(lines) and lines[k].strip() in (b"ITEM: UNITS", b"ITEM: TIME"):
+        k += 2
+    if len(lines) < k + 3 or lines[k].strip() != b"ITEM: TIMESTEP":
         return None
     try:
-        step = int(lines[1].split()[0])
+        step = int(lines[k + 1].split()[0])
     except (ValueError, IndexError):
         return None
-    for line in lines[2:]:
+    for line in lines[k + 2:]:
         text = line.strip()
         for item, kind in ((b"ITEM: ATOMS", "atoms"), (b"ITEM: ENTRIES", "local")):
             if text.startswith(item):

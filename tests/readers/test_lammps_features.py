@@ -251,3 +251,17 @@ def test_another_units_style_inside_the_file_is_an_error(tmp_path, mode):
         "the frame at step 500 says ITEM: UNITS 'real' but the trajectory has 'units si': the "
         "file joins dumps of different runs; split it at this line"
     )
+
+
+def test_run_folder_finds_a_dump_that_starts_with_units_and_time(tmp_path):
+    """``dump_modify units yes time yes``: the file starts with ITEM: UNITS, not TIMESTEP."""
+    from collisio.readers.paths import find_trajectory, sniff_dump
+
+    src = F / "si_units_time.dump"
+    (tmp_path / "traj.dump").write_bytes(src.read_bytes())
+    (tmp_path / "elem.dump").write_bytes((F / "element.dump").read_bytes())  # no velocities
+    (tmp_path / "log.lammps").write_bytes((F / "log.lammps").read_bytes())
+    kind = sniff_dump(tmp_path / "traj.dump")
+    assert kind is not None and (kind.kind, kind.first_step) == ("atoms", 0)
+    assert kind.columns == ("id", "type", "radius", "x", "y", "z", "vx", "vy", "vz")
+    assert find_trajectory(tmp_path) == [str(tmp_path / "traj.dump")]
