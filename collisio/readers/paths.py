@@ -123,6 +123,7 @@ def _second_step(path: str) -> int | None:
     marker = b"ITEM: TIMESTEP"
     buf = b""
     seen = 0
+    started = False  # the first frame's marker seen (after ITEM: UNITS/TIME, if any)
     with open_bytes(path) as fh:
         while seen < INTERVAL_BYTES:
             chunk = fh.read(1 << 20)
@@ -130,6 +131,12 @@ def _second_step(path: str) -> int | None:
                 return None
             seen += len(chunk)
             buf += chunk
+            if not started:
+                k = 0 if buf.startswith(marker) else buf.find(b"\n" + marker) + 1
+                if k == 0 and not buf.startswith(marker):
+                    buf = buf[-256:]
+                    continue
+                started, buf = True, buf[k:]
             at = buf.find(b"\n" + marker, 1)
             if at >= 0:
                 rest = buf[at + 1 + len(marker):].lstrip(b"\r\n ").split(b"\n", 1)

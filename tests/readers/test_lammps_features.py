@@ -265,3 +265,20 @@ def test_run_folder_finds_a_dump_that_starts_with_units_and_time(tmp_path):
     assert kind is not None and (kind.kind, kind.first_step) == ("atoms", 0)
     assert kind.columns == ("id", "type", "radius", "x", "y", "z", "vx", "vy", "vz")
     assert find_trajectory(tmp_path) == [str(tmp_path / "traj.dump")]
+
+
+def test_run_folder_leaves_out_a_sparse_dump_with_time_items(tmp_path):
+    """Both dumps start with ITEM: UNITS/TIME: the step interval is still the second
+    frame's step minus the first's, so the sparse snapshot dump is left out."""
+    from collisio.readers.paths import find_trajectory
+
+    text = (F / "si_units_time.dump").read_text()
+    starts = [i for i in range(len(text)) if text.startswith("ITEM: TIME\n", i)] + [len(text)]
+    frames = [text[a:b] for a, b in zip(starts, starts[1:], strict=False)]
+    sparse = "ITEM: UNITS\nsi\n" + "".join(  # every 10000 steps: 100 x the dense interval
+        frames[k].replace(f"ITEM: TIMESTEP\n{100 * k}\n", f"ITEM: TIMESTEP\n{10000 * k}\n")
+        for k in (0, 1, 2))
+    assert "ITEM: TIMESTEP\n20000\n" in sparse
+    (tmp_path / "dense.dump").write_text(text)
+    (tmp_path / "snap.dump").write_text(sparse)
+    assert find_trajectory(tmp_path) == [str(tmp_path / "dense.dump")]
