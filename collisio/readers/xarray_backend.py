@@ -32,7 +32,7 @@ import numpy as np
 import xarray as xr
 from xarray.backends import BackendEntrypoint
 
-from collisio.readers._io import MARKER, open_bytes
+from collisio.readers._io import FRAME_STARTS, open_bytes
 
 __all__ = ["LiggghtsBackendEntrypoint", "dump_to_dataset"]
 
@@ -130,7 +130,8 @@ class LiggghtsBackendEntrypoint(BackendEntrypoint):
         return dump_to_dataset(os.fspath(filename_or_obj), drop_variables=drop_variables)
 
     def guess_can_open(self, filename_or_obj) -> bool:
-        """True for a file that starts with ``ITEM: TIMESTEP`` (after decompression)."""
+        """True for a file that starts with ``ITEM: TIMESTEP`` (after decompression), or
+        with the ``ITEM: UNITS``/``ITEM: TIME`` LAMMPS writes before it."""
         try:
             path = os.fspath(filename_or_obj)
         except TypeError:
@@ -142,4 +143,4 @@ class LiggghtsBackendEntrypoint(BackendEntrypoint):
                 head = f.read(64)
         except OSError:
             return False
-        return head.lstrip().startswith(MARKER)
+        return head.lstrip().startswith(FRAME_STARTS)

@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from datafiles import LAMMPS_FEATURES
 
 from collisio.errors import DumpFormatError
 from collisio.readers import open_dump, open_local_dump, write_dump
@@ -96,6 +97,8 @@ def test_xarray_guess_can_open(tmp_path):
     assert be.guess_can_open(str(DATA / "dump.100.liggghts"))
     assert not be.guess_can_open(str(DATA / "in.deck"))
     assert not be.guess_can_open(str(tmp_path / "missing"))
+    # dump_modify units yes time yes: ITEM: UNITS and ITEM: TIME come first
+    assert be.guess_can_open(str(LAMMPS_FEATURES / "si_units_time.dump"))
 
 
 def test_local_names_override_and_wrong_kind(tmp_path):
