@@ -97,14 +97,17 @@ def sniff_dump(path: str | os.PathLike[str]) -> DumpKind | None:
             head = fh.read(SNIFF_BYTES)
     except (OSError, EOFError, ValueError):
         return None
-    lines = head.split(b"\n", 64)
-    if not lines or lines[0].strip() != b"ITEM: TIMESTEP" or len(lines) < 3:
+    lines = head.lstrip().split(b"\n", 64)
+    k = 0  # LAMMPS writes ITEM: UNITS (once) and ITEM: TIME before ITEM: TIMESTEP
+    while k + 1 < len(lines) and lines[k].strip() in (b"ITEM: UNITS", b"ITEM: TIME"):
+        k += 2
+    if len(lines) < k + 3 or lines[k].strip() != b"ITEM: TIMESTEP":
         return None
     try:
-        step = int(lines[1].split()[0])
+        step = int(lines[k + 1].split()[0])
     except (ValueError, IndexError):
         return None
-    for line in lines[2:]:
+    for line in lines[k + 2:]:
         text = line.strip()
         for item, kind in ((b"ITEM: ATOMS", "atoms"), (b"ITEM: ENTRIES", "local")):
             if text.startswith(item):
@@ -120,6 +123,7 @@ def _second_step(path: str) -> int | None:
     marker = b"ITEM: TIMESTEP"
     buf = b""
     seen = 0
+    started = False  # the first frame's marker seen (after ITEM: UNITS/TIME, if any)
     with open_bytes(path) as fh:
         while seen < INTERVAL_BYTES:
             chunk = fh.read(1 << 20)
@@ -127,6 +131,12 @@ def _second_step(path: str) -> int | None:
                 return None
             seen += len(chunk)
             buf += chunk
+            if not started:
+                k = 0 if buf.startswith(marker) else buf.find(b"\n" + marker) + 1
+                if k == 0 and not buf.startswith(marker):
+                    buf = buf[-256:]
+                    continue
+                started, buf = True, buf[k:]
             at = buf.find(b"\n" + marker, 1)
             if at >= 0:
                 rest = buf[at + 1 + len(marker):].lstrip(b"\r\n ").split(b"\n", 1)

@@ -204,3 +204,81 @@ def test_units_given_by_the_caller_must_agree():
     raw = open_dump(str(F / "one_frame.dump"))
     assert traj.units == "cgs" and raw.units is None
     assert np.array_equal(traj.first().positions, raw.first().positions * 1e-2)
+
+
+@pytest.mark.parametrize("mode", MODES)
+@pytest.mark.parametrize(
+    "cut", ["ITEM: T", "ITEM: TIME\n", "ITEM: TIME\n0.02\n", "ITEM: TIME\n0.02\nITEM: TIMES"]
+)
+def test_file_cut_inside_the_next_frames_time_item(tmp_path, mode, cut):
+    """A run killed between a frame and the next one's ITEM: TIME/TIMESTEP lines:
+    the complete frame is kept (by every reader) and the cut is one warning."""
+    text = (F / "si_units_time.dump").read_text()
+    nxt = text.rindex("ITEM: TIME\n")  # the frame at step 2000 starts here
+    assert text[nxt:].startswith("ITEM: TIME\n0.02\nITEM: TIMESTEP\n2000\n")
+    path = tmp_path / "d.dump"
+    path.write_text(text[:nxt] + cut)
+    with warnings.catch_warnings(record=True) as rec:
+        warnings.simplefilter("always")
+        frames = read_all(str(path), mode)
+        traj = open_dump(str(path))
+        n, last = len(traj), traj[len(traj) - 1].step
+    assert [f.step for f in frames] == list(range(0, 1901, 100))
+    assert (n, last) == (20, 1900)
+    msgs = {str(w.message) for w in rec if issubclass(w.category, DumpWarning)}
+    line = text[:nxt].count("\n") + 1
+    assert msgs == {
+        f"{path}:{line}: the last frame is truncated (the file ends inside it); it is "
+        "skipped and the complete frames before it are kept"
+    }
+
+
+@pytest.mark.parametrize("mode", [*MODES, "info"])
+def test_another_units_style_inside_the_file_is_an_error(tmp_path, mode):
+    """Two dumps joined with ``cat`` (the later in 'units real'): its ITEM: UNITS is no
+    silent SI, whichever reader meets it."""
+    text = (F / "si_units_time.dump").read_text()
+    at = [i for i in range(len(text)) if text.startswith("ITEM: TIME\n", i)][5]
+    path = tmp_path / "d.dump"
+    path.write_text(text[:at] + "ITEM: UNITS\nreal\n" + text[at:])
+    with pytest.raises(DumpFormatError) as e:
+        if mode == "info":
+            len(open_dump(str(path)))
+        else:
+            read_all(str(path), mode)
+    assert e.value.line == text[:at].count("\n") + 1
+    assert e.value.reason == (
+        "the frame at step 500 says ITEM: UNITS 'real' but the trajectory has 'units si': the "
+        "file joins dumps of different runs; split it at this line"
+    )
+
+
+def test_run_folder_finds_a_dump_that_starts_with_units_and_time(tmp_path):
+    """``dump_modify units yes time yes``: the file starts with ITEM: UNITS, not TIMESTEP."""
+    from collisio.readers.paths import find_trajectory, sniff_dump
+
+    src = F / "si_units_time.dump"
+    (tmp_path / "traj.dump").write_bytes(src.read_bytes())
+    (tmp_path / "elem.dump").write_bytes((F / "element.dump").read_bytes())  # no velocities
+    (tmp_path / "log.lammps").write_bytes((F / "log.lammps").read_bytes())
+    kind = sniff_dump(tmp_path / "traj.dump")
+    assert kind is not None and (kind.kind, kind.first_step) == ("atoms", 0)
+    assert kind.columns == ("id", "type", "radius", "x", "y", "z", "vx", "vy", "vz")
+    assert find_trajectory(tmp_path) == [str(tmp_path / "traj.dump")]
+
+
+def test_run_folder_leaves_out_a_sparse_dump_with_time_items(tmp_path):
+    """Both dumps start with ITEM: UNITS/TIME: the step interval is still the second
+    frame's step minus the first's, so the sparse snapshot dump is left out."""
+    from collisio.readers.paths import find_trajectory
+
+    text = (F / "si_units_time.dump").read_text()
+    starts = [i for i in range(len(text)) if text.startswith("ITEM: TIME\n", i)] + [len(text)]
+    frames = [text[a:b] for a, b in zip(starts, starts[1:], strict=False)]
+    sparse = "ITEM: UNITS\nsi\n" + "".join(  # every 10000 steps: 100 x the dense interval
+        frames[k].replace(f"ITEM: TIMESTEP\n{100 * k}\n", f"ITEM: TIMESTEP\n{10000 * k}\n")
+        for k in (0, 1, 2))
+    assert "ITEM: TIMESTEP\n20000\n" in sparse
+    (tmp_path / "dense.dump").write_text(text)
+    (tmp_path / "snap.dump").write_text(sparse)
+    assert find_trajectory(tmp_path) == [str(tmp_path / "dense.dump")]
