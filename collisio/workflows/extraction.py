@@ -277,6 +277,15 @@ def _extract(frames, st, *, dt, geometry, material, sidecar, correction, precisi
             f"{ref:.0e} m at 0.025 m, the size of a fresh contact's overlap): rounding flips "
             f"near-touching pairs on and off; {what}. Dump with `dump_modify format` %.12g "
             "for exact counts", DataQualityWarning, stacklevel=3)
+        scaled = _scaled_axes(getattr(frames, "columns", None) or ())
+        if scaled and method != "none":
+            warnings.warn(
+                f"positions are printed as scaled coordinates ({', '.join(scaled)}) with "
+                f"{precision} significant digits: the {method} correction bounds the rounding "
+                "of absolute coordinates, which for scaled ones is up to a box length times "
+                "larger, so near-touching pairs may still flip and collision counts may be "
+                "inflated. Dump x y z, or scaled coordinates at %.15g",
+                DataQualityWarning, stacklevel=3)
 
     attrs = {
         "config": config.to_dict(),
@@ -316,6 +325,15 @@ def _extract(frames, st, *, dt, geometry, material, sidecar, correction, precisi
             # of the mode): the caller starts again with it (only for such irregular dumps)
             return _Redo(mode)
     return {"frames": ex.n_frames - n_before, "skipped": skipped, "attrs": st.attrs}
+
+
+def _scaled_axes(names: Any) -> list[str]:
+    """The scaled position columns (``xs``/``xsu``, ...) of dump columns `names` that
+    give an axis's positions (no ``x``/``xu`` column for that axis)."""
+    names = set(names)
+    return [next(a + s for s in ("s", "su") if a + s in names) for a in "xyz"
+            if a not in names and a + "u" not in names
+            and (a + "s" in names or a + "su" in names)]
 
 
 def _optional_float(value: Any) -> float | None:

@@ -282,3 +282,25 @@ def test_run_folder_leaves_out_a_sparse_dump_with_time_items(tmp_path):
     (tmp_path / "dense.dump").write_text(text)
     (tmp_path / "snap.dump").write_text(sparse)
     assert find_trajectory(tmp_path) == [str(tmp_path / "dense.dump")]
+
+
+@pytest.mark.parametrize(("name", "scaled"), [("scaled.dump", True), ("unwrapped.dump", False)])
+def test_a_corrected_extraction_of_scaled_coordinates_says_its_bound_may_be_too_small(
+        tmp_path, name, scaled):
+    """The %g corrections bound the rounding of absolute coordinates; a dump printed as
+    xs ys zs rounds up to a box length more coarsely, and the extraction says so."""
+    from collisio.events import DataQualityWarning
+    from collisio.store import EventStore
+    from collisio.workflows.extraction import extract
+
+    traj = open_dump(F / name)
+    assert traj.precision == 6
+    with warnings.catch_warnings(record=True) as record:
+        warnings.simplefilter("always")
+        with EventStore.open(tmp_path / "st", "a") as st:
+            extract(traj, st, dt=1e-5, geometry={}, material={"diameter": 1e-3})
+    texts = [str(w.message) for w in record if issubclass(w.category, DataQualityWarning)]
+    hits = [t for t in texts if "scaled coordinates" in t]
+    assert len(hits) == (1 if scaled else 0), texts
+    if scaled:
+        assert "(xs, ys, zs)" in hits[0] and "%.15g" in hits[0]
