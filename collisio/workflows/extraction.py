@@ -111,7 +111,8 @@ def extract(
         would read the whole input once more: the pass starts with the first
         step difference and, when the most common one of the steps it saw
         differs, the store is rebuilt with that (a second pass, never for a
-        regular dump).
+        regular dump); so is a store resumed with another interval than the
+        trajectory's (a first pass cut short, or made on fewer frames).
     radius : float, optional
         Radius for dumps without radius/diameter, m (default: material diameter / 2).
     clog_energy : float
@@ -237,6 +238,13 @@ def _extract(frames, st, *, dt, geometry, material, sidecar, correction, precisi
             dump_interval = int(head[1].step) - int(head[0].step)
     if dump_interval is None and state is not None:
         dump_interval = (st.attrs.get("config") or {}).get("dump_interval")
+        # The stored interval may be the first step difference of a pass that was cut
+        # short (interrupted, or the dump had fewer frames then); resuming needs the
+        # trajectory's steps anyway (the skip above), so its most common difference is
+        # known: when it is another, start again with it, as a pass from scratch would.
+        mode = frames.step_interval if hasattr(type(frames), "step_interval") else None
+        if mode is not None and dump_interval is not None and int(mode) != int(dump_interval):
+            return _Redo(int(mode))
     if dump_interval is None:
         dump_interval = 1
     dump_interval = int(dump_interval)

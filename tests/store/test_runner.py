@@ -126,6 +126,47 @@ def test_interval_from_the_pass_equals_the_trajectorys_step_interval(tmp_path, f
     assert EventStore.open(tmp_path / "a").attrs == EventStore.open(tmp_path / "b").attrs
 
 
+def test_a_cut_short_pass_resumes_with_the_trajectorys_step_interval(tmp_path, frames):
+    """A first pass interrupted before its interval check (or made while the dump had one
+    frame) stored the first step difference: resuming takes the trajectory's most common
+    difference instead and equals a pass from scratch (flags of the gaps included)."""
+    import dataclasses
+    import json
+
+    sub = list(frames[:40])
+    sub[0] = dataclasses.replace(sub[0], step=sub[0].step - 3 * (sub[1].step - sub[0].step))
+    sub = sub[:20] + sub[22:]
+    dump = tmp_path / "traj.dump"
+    _write(dump, sub)
+    side = json.loads(D6_FLOW_SIDECAR.read_text())
+    side["dumps"]["trajectory"].pop("interval", None)
+    opts = {"sidecar": side, "segment_frames": 16, "sample_every": 10}
+
+    class Stop(Exception):
+        pass
+
+    def stop(done, total):
+        if done == 20:
+            raise Stop
+
+    with pytest.raises(Stop):
+        run([dump], tmp_path / "cut", progress=stop, **opts)
+    assert EventStore.open(tmp_path / "cut").attrs["dump_interval"] == 4  # the first difference
+    run([dump], tmp_path / "cut", **opts)
+    _write(tmp_path / "one.dump", sub[:1])  # a dump of one frame that grows afterwards
+    run([tmp_path / "one.dump"], tmp_path / "grown", **opts)
+    _write(tmp_path / "one.dump", sub)
+    run([tmp_path / "one.dump"], tmp_path / "grown", **opts)
+    run([dump], tmp_path / "ref", **opts)
+    ref = _tables(tmp_path / "ref")
+    assert ref["frames"]["gap"].sum() == 2
+    for name in ("cut", "grown"):
+        got = _tables(tmp_path / name)
+        for t in TABLES:
+            pd.testing.assert_frame_equal(got[t], ref[t], check_exact=True, obj=f"{name} {t}")
+        assert EventStore.open(tmp_path / name).attrs["dump_interval"] == 1
+
+
 def test_resolved_paths_are_pathlib_resolve(tmp_path, monkeypatch):
     """Folders resolved once: the same paths as ``Path.resolve`` through folder and file
     links, ``..``, relative and missing paths."""
