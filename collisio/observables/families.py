@@ -160,12 +160,14 @@ def _temperature(ss, flowing: np.ndarray):
     """Pooled component variances, (T_x + T_z)/2, its stderr and its per-frame series."""
     rows = ss.in_window
     idx = np.searchsorted(ss.steps, rows["step"].to_numpy(np.int64))
-    use = flowing[idx]
+    vel = {c: rows[c].to_numpy(np.float64) for c in ("vx", "vy", "vz")}
+    # rows without velocities (NaN: a dump without vx vy vz) do not count
+    use = flowing[idx] & np.isfinite(vel["vx"]) & np.isfinite(vel["vy"]) & np.isfinite(vel["vz"])
     n = int(use.sum())
     series = np.full(ss.steps.size, np.nan)
     if n < 2:
         return (np.nan, np.nan, np.nan), np.nan, np.nan, series
-    v = {c: rows[c].to_numpy(np.float64)[use] for c in ("vx", "vy", "vz")}
+    v = {c: a[use] for c, a in vel.items()}
     temps = tuple(float(v[c].var()) for c in ("vx", "vy", "vz"))
     dev2 = 0.5 * ((v["vx"] - v["vx"].mean()) ** 2 + (v["vz"] - v["vz"].mean()) ** 2)
     k = ss.steps.size
@@ -320,6 +322,8 @@ def exit_family(tables: dict[str, pd.DataFrame], rec: Record, geo: RunGeometry, 
         exit_valid_steps = es[valid]
         xr_ = (ex["x"].to_numpy(np.float64)[valid] - geo.outlet_center_x) / geo.outlet_width
         vz = ex["vz"].to_numpy(np.float64)[valid]
+        moving = np.isfinite(vz)  # NaN for a dump without velocities
+        xr_, vz = xr_[moving], vz[moving]
         in_band = np.abs(xr_ * geo.outlet_width) < band / 2
         n_vc = int(in_band.sum())
         if n_vc:
@@ -433,6 +437,10 @@ def sample_family(tables: dict[str, pd.DataFrame], box: WindowBox, rec: Record,
         ss = sample_series(samples, box, default_radius=geo.diameter / 2)
         if "radius" not in samples.columns:
             warnings.append("samples have no radius: phi uses d/2 for every particle")
+        if not np.isfinite(samples["vz"].to_numpy(np.float64)).all():
+            warnings.append("samples without velocities (the dump has no vx vy vz): they "
+                            "are left out of the granular temperature, the velocity PDFs "
+                            "and V_c")
         sample_steps, phi_series = ss.steps, ss.phi
         n_in_window, vz_mean = ss.n_in_window, ss.vz_mean
         sample_flowing = intervals.is_flowing(sample_steps)
@@ -445,7 +453,7 @@ def sample_family(tables: dict[str, pd.DataFrame], box: WindowBox, rec: Record,
             cell_steps, cell_speed = outlet_cell_speeds(
                 samples, geo.outlet_center_x, geo.base_z, band
             )
-            cell_speed = cell_speed[intervals.is_flowing(cell_steps)]
+            cell_speed = cell_speed[intervals.is_flowing(cell_steps) & np.isfinite(cell_speed)]
         else:
             cell_speed = np.empty(0)
         n_cell = int(cell_speed.size)

@@ -48,3 +48,21 @@ def test_bad_window_box_is_one_line_exit_2(tmp_path, capsys, spec, why):
     code = main(["analyze", str(D6_FLOW_TRAJ), "-o", str(tmp_path / "o"), "--window-box", spec])
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 2 and len(err) == 1 and "--window-box" in err[0] and why in err[0]
+
+
+@pytest.mark.parametrize("where", [["--window-box", "0:0.01,0:0.01"],
+                                   ["--outlet-width", "0.003", "--outlet-center", "0.005",
+                                    "--base-z", "0.001"]])
+def test_a_dump_without_velocities_gives_null_temperature_not_a_traceback(tmp_path, where):
+    """LAMMPS's ``unwrapped.dump`` (21 frames, no vx vy vz): phi from the positions, the
+    granular temperature and V_c NaN with one warning (block_average refused the NaN)."""
+    from datafiles import LAMMPS_FEATURES
+
+    res = CliRunner().invoke(cli, ["analyze", str(LAMMPS_FEATURES / "unwrapped.dump"), "-o",
+                                   str(tmp_path / "o"), "--dt", "1e-5", "--density", "2500",
+                                   "--json", *where])
+    assert res.exit_code == 0, (res.output, res.exception)
+    out = json.loads(res.stdout)
+    assert out["n_frames"] == 21 and 0 < out["phi"] < 1
+    assert out["granular_temperature"] is None and out["v_c_m_per_s"] is None
+    assert any("without velocities" in w for w in out["warnings"])

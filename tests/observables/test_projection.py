@@ -315,6 +315,21 @@ def test_vc_band_is_settable():
     assert ds.v_c_m_per_s.attrs["band_m"] == 2.5e-3
 
 
+def test_exits_and_samples_without_velocities_count_but_give_no_speeds():
+    """A dump without vx vy vz: its exits count in the flow rate, V_c and the temperature
+    are NaN (block_average refused the NaN speeds: a traceback)."""
+    nan = float("nan")
+    exits = exit_table([(100, 1, XC, nan), (200, 2, XC, nan)])
+    samples = samples_table([(100, k, XC + (k - 2) * 1e-3, 0.5e-3, nan, nan) for k in range(4)])
+    tables = {"frames": frames_table(), "exit": exits, "samples": samples}
+    ds = analyze_tables(tables, make_attrs())
+    assert float(ds.flow_rate_per_s) == pytest.approx(2 / float(ds.flowing_time_s))
+    assert int(ds.n_exits_vc) == 0 and np.isnan(float(ds.v_c_m_per_s))
+    assert int(ds.n_samples_vc_cell) == 0 and np.isnan(float(ds.granular_temperature))
+    assert float(ds.phi) > 0
+    assert any("without velocities" in w for w in json.loads(ds.attrs["warnings"]))
+
+
 def test_contact_durations_join_on_begin():
     begin = begin_table([(100, 1, 2, XC, 1e-3, 0), (200, 3, 4, XC, 1e-3, 0),
                          (300, 5, 6, XC + D, 1e-3, 0)])
