@@ -60,16 +60,30 @@ def _dumps_of(run_dir: Path) -> tuple[dict[str, Any], list[str]]:
     return info, paths
 
 
+def _ends(path: str, nbytes: int = 65536) -> tuple[int, str]:
+    """Size and SHA-256 of the first and last ``nbytes`` of a file (a copy's are equal)."""
+    import hashlib
+
+    with open(path, "rb") as fh:
+        size = os.fstat(fh.fileno()).st_size
+        h = hashlib.sha256(fh.read(nbytes))
+        fh.seek(max(size - nbytes, 0))
+        h.update(fh.read(nbytes))
+    return size, h.hexdigest()
+
+
 def find_runs(run_dirs: list[str], out_dir: str | os.PathLike[str]) -> list[RunSpec]:
     """Resolve RUN_DIRS into :class:`RunSpec` (validating each sidecar).
 
     Raises
     ------
     SidecarError, ParameterError
-        A folder has no valid sidecar, a dump is missing, or two runs share a name.
+        A folder has no valid sidecar, a dump is missing, two runs share a name,
+        or two runs hold the same trajectory (a copy).
     """
     specs: list[RunSpec] = []
     seen: dict[str, str] = {}
+    contents: dict[tuple, str] = {}
     for d in run_dirs:
         p = Path(d).resolve()
         if not p.is_dir():
@@ -79,6 +93,13 @@ def find_runs(run_dirs: list[str], out_dir: str | os.PathLike[str]) -> list[RunS
             raise ParameterError(f"{d} and {seen[p.name]} have the same folder name "
                                  f"{p.name!r}; their outputs would collide: rename one")
         seen[p.name] = d
+        # runs of one point are averaged as replicates: a copy would add a zero spread
+        key = tuple(_ends(f) for f in dumps)
+        if key in contents:
+            raise ParameterError(f"{d} and {contents[key]} hold the same trajectory (same "
+                                 "sizes, first and last 64 KiB): a copy is not a replicate; "
+                                 "give one of them")
+        contents[key] = d
         specs.append(RunSpec(p.name, str(p), tuple(dumps), str(Path(out_dir) / "runs" / p.name)))
     return specs
 

@@ -111,6 +111,22 @@ def test_sweep_user_errors(tmp_path, capsys):
     assert "either --scheduler or --workers" in capsys.readouterr().err
 
 
+def test_a_copied_run_folder_is_refused_not_averaged(tmp_path, capsys):
+    """Runs of one point are averaged as replicates: a copy of a run would add a zero spread
+    (stderr 0, n_replicates 2); it is one line, exit 2, before any analysis."""
+    import shutil
+
+    from collisio.cli.main import main
+
+    for name in ("a", "b"):
+        shutil.copytree(D6_FLOW_RUN, tmp_path / name)
+    assert main(["sweep", str(tmp_path / "a"), str(tmp_path / "b"), "-o",
+                 str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "same trajectory" in err and "Traceback" not in err
+    assert not (tmp_path / "o" / "runs").exists()
+
+
 def test_plot_and_report_of_the_real_sweep(swept, tmp_path):
     import re
 
