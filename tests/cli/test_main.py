@@ -26,7 +26,7 @@ def test_help_lists_every_subcommand():
 
 def test_help_imports_no_heavy_module():
     code = ("import sys; from collisio.cli.main import main; main(['--help']); "
-            "print(sorted(m for m in ('numba', 'xarray', 'distributed', 'matplotlib') "
+            "print(sorted(m for m in ('numpy', 'numba', 'xarray', 'distributed', 'matplotlib') "
             "if m in sys.modules))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True, cwd=Path(__file__).parent).stdout
