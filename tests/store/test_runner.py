@@ -126,6 +126,7 @@ def test_interval_from_the_pass_equals_the_trajectorys_step_interval(tmp_path, f
     assert EventStore.open(tmp_path / "a").attrs == EventStore.open(tmp_path / "b").attrs
 
 
+@pytest.mark.filterwarnings("ignore::collisio.events.guards.DataQualityWarning")
 def test_a_cut_short_pass_resumes_with_the_trajectorys_step_interval(tmp_path, frames):
     """A first pass interrupted before its interval check (or made while the dump had one
     frame) stored the first step difference: resuming takes the trajectory's most common
