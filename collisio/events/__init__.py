@@ -28,8 +28,7 @@ A collision is a pair in contact at frame t and not at frame t-1 (Arevalo
 ``docs/ARCHITECTURE.md``; the store in :mod:`collisio.store`.
 """
 
-from importlib import import_module
-from typing import Any
+from collisio.lazy import lazy_exports
 
 #: Public name -> module; imported on first access (PEP 562), so that importing a light
 #: submodule such as :mod:`collisio.schema` (the store does) loads no numba.
@@ -50,18 +49,4 @@ _MOVED = {"extract": "collisio.workflows.extraction", "run": "collisio.workflows
 
 __all__ = sorted(_EXPORTS)
 
-
-def __getattr__(name: str) -> Any:
-    if name in _MOVED:
-        from collisio.deprecation import moved_attribute
-
-        return moved_attribute(__name__, name, _MOVED[name])
-    if name not in _EXPORTS:
-        raise AttributeError(f"module 'collisio.events' has no attribute {name!r}")
-    value = getattr(import_module(_EXPORTS[name]), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__() -> list[str]:
-    return sorted([*globals(), *_EXPORTS])
+__getattr__, __dir__ = lazy_exports(__name__, _EXPORTS, moved=_MOVED)

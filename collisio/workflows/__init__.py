@@ -17,8 +17,7 @@ everything a user runs end to end is here, for a notebook as for the CLI:
   simulated, analyzed, resumable.
 """
 
-from importlib import import_module
-from typing import Any
+from collisio.lazy import lazy_exports
 
 #: Public name -> module; imported on first access (PEP 562).
 _EXPORTS = {
@@ -36,14 +35,4 @@ _EXPORTS = {
 
 __all__ = sorted(_EXPORTS)
 
-
-def __getattr__(name: str) -> Any:
-    if name not in _EXPORTS:
-        raise AttributeError(f"module 'collisio.workflows' has no attribute {name!r}")
-    value = getattr(import_module(_EXPORTS[name]), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__() -> list[str]:
-    return sorted([*globals(), *_EXPORTS])
+__getattr__, __dir__ = lazy_exports(__name__, _EXPORTS)
