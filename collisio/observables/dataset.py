@@ -249,8 +249,8 @@ def analyze_tables_plain(
             samples=tables.get("samples"))
         tables = {**tables, "contact_end": ends}  # only the ends of counted pairs
     size = window_size(window, box, geo)
-    coll_f = collision_family(tables, attrs, box, rec, geo, include_flagged, warnings,
-                              selection=selection, size=size)
+    coll_f = collision_family(tables, attrs, box, rec, geo, include_flagged, warnings, size,
+                              selection=selection)
     exit_f = exit_family(tables, rec, geo, band, exit_bins, warnings)
     samp_f = sample_family(tables, box, rec, geo, band, u_edges, warnings,
                            has_outlet=has_outlet)

@@ -236,14 +236,14 @@ def record_family(tables: dict[str, pd.DataFrame], attrs: dict[str, Any], geo: R
 
 def collision_family(tables: dict[str, pd.DataFrame], attrs: dict[str, Any], box: WindowBox,
                      rec: Record, geo: RunGeometry, include_flagged: bool,
-                     warnings: list[str], selection: CollisionSelection | None = None,
-                     size: WindowSize | None = None) -> Family:
+                     warnings: list[str], size: WindowSize,
+                     selection: CollisionSelection | None = None) -> Family:
     """Collisions counted in the window (``contact_begin``) and their rate Γ.
 
     ``values``: ``gamma``, ``gamma_err`` (s^-1), ``events`` (the counted rows)
     and ``steps`` (their steps).  ``selection``: the counted collisions already
     selected (segment by segment), instead of ``tables["contact_begin"]``.
-    ``size``: the window's normalization (default D², D in mm).
+    ``size``: the window's normalization (:func:`window_size`).
     """
     if selection is not None:
         sel = selection
@@ -275,8 +275,6 @@ def collision_family(tables: dict[str, pd.DataFrame], attrs: dict[str, Any], box
     gamma, gamma_err = _blocked_mean_rate(coll_per_frame[rec.frame_flowing], rec.t_flow)
     if n_coll == 0:
         warnings.append("no counted collisions in the window")
-    if size is None:
-        size = WindowSize((geo.outlet_width / MM) ** 2, "mm-2", "D^2")
     d_mm2 = size.value
     if size.is_d2:
         name, err_name = "Gamma / D^2 (D in mm)", "standard error of Gamma / D^2"
