@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
+from math import isfinite
 
 import numpy as np
 
@@ -122,45 +124,100 @@ def text_columns(columns: tuple[str, ...], first_line: bytes | None) -> tuple[in
     """Indices of the columns that hold text: named ``element``, or (outside
     :data:`NUMERIC`) a token of the first data line that starts with a letter
     (not ``nan``/``inf``)."""
+    named, open_ = _column_kinds(columns)
+    if not open_:
+        return named
     tokens = first_line.split() if first_line is not None else []
-    out = []
-    for k, name in enumerate(columns):
-        if name in TEXT:
-            out.append(k)
-        elif name not in NUMERIC and k < len(tokens) and tokens[k][0] in _LETTER:
+    found = []
+    for k in open_:
+        if k < len(tokens) and tokens[k][0] in _LETTER:
             low = tokens[k].lower()
             if not (low.startswith(b"nan") or low.startswith(b"inf")):
-                out.append(k)
-    return tuple(out)
+                found.append(k)
+    return tuple(sorted((*named, *found))) if found else named
+
+
+@lru_cache(maxsize=64)
+def _column_kinds(columns: tuple[str, ...]) -> tuple[tuple[int, ...], tuple[int, ...]]:
+    """``(text, open)``: the columns named as text (:data:`TEXT`), and those neither
+    text nor :data:`NUMERIC`, whose first data line decides."""
+    return (tuple(k for k, name in enumerate(columns) if name in TEXT),
+            tuple(k for k, name in enumerate(columns) if name not in TEXT
+                  and name not in NUMERIC))
+
+
+@lru_cache(maxsize=64)
+def _box_item(item: str) -> tuple[bool, tuple[bool, bool, bool] | None, list[str]]:
+    """``(triclinic, periodic or None, flags)`` of a ``BOX BOUNDS ...`` item (its words
+    after ``BOX BOUNDS``; ``flags`` are checked by the caller)."""
+    words = item.split()[2:]
+    triclinic = words[:3] == ["xy", "xz", "yz"]
+    flags = words[3:] if triclinic else words
+    periodic = tuple(f == "pp" for f in flags) if len(flags) == 3 else None
+    return triclinic, periodic, flags  # type: ignore[return-value]
+
+
+def _box(rows: list[list[float]], triclinic: bool, rel: int) -> tuple[np.ndarray,
+                                                                       np.ndarray | None]:
+    """The (3, 2) box and the tilt (or None) of the BOX BOUNDS rows ending before line
+    `rel`, checked: finite, finite extents, upper bounds not below lower ones."""
+    tilt = None
+    if triclinic:
+        xy, xz, yz = rows[0][2], rows[1][2], rows[2][2]
+        tilt = (xy, xz, yz)
+        bounds = [
+            (rows[0][0] - min(0.0, xy, xz, xy + xz), rows[0][1] - max(0.0, xy, xz, xy + xz)),
+            (rows[1][0] - min(0.0, yz), rows[1][1] - max(0.0, yz)),
+            (rows[2][0], rows[2][1]),
+        ]
+    else:
+        bounds = [(r[0], r[1]) for r in rows]
+    # Python floats: an overflowing extent is inf, inf - inf is NaN, no exception
+    if not all(isfinite(lo) and isfinite(hi) and isfinite(hi - lo) for lo, hi in bounds):
+        raise HeaderError(rel - 3, "BOX BOUNDS contain NaN or inf (or overflow)")
+    if tilt is not None and not all(isfinite(t) for t in tilt):
+        raise HeaderError(rel - 3, "the box's tilt factors are NaN or inf")
+    for k, (lo, hi) in enumerate(bounds):
+        if hi < lo:
+            raise HeaderError(
+                rel - 3 + k,
+                f"BOX BOUNDS: the upper bound {hi:g} is below the lower bound {lo:g}; the "
+                "header is damaged",
+            )
+    return (np.array(bounds, dtype=np.float64),
+            None if tilt is None else np.array(tilt, dtype=np.float64))
 
 
 def parse_header(data: bytes | memoryview) -> FrameHeader:
     """Parse the header of a frame whose bytes start at ``ITEM: TIMESTEP``.
+
+    Only the first :data:`_MAX_HEADER_LINES` lines and :data:`_MAX_HEADER_BYTES`
+    bytes are looked at.
 
     Raises
     ------
     HeaderError
         With the 0-based line within the frame and what is wrong.
     """
+    buf = bytes(data[:_MAX_HEADER_BYTES])
     pos = 0
     rel = 0
     step = count = None
     box = None
-    periodic = (False, False, False)
+    periodic: tuple[bool, bool, bool] = (False, False, False)
     tilt = None
     units: str | None = None
     time: float | None = None
     count_pos = 0
-    pieces = bytes(data[:_MAX_HEADER_BYTES]).split(b"\n", _MAX_HEADER_LINES)
-    complete = len(pieces) - 1  # the last piece has no newline after it
 
     def line() -> bytes:
         nonlocal pos, rel
-        if rel >= complete:  # a header line must end with a newline
+        end = buf.find(b"\n", pos) if rel < _MAX_HEADER_LINES else -1
+        if end < 0:  # a header line must end with a newline
             raise HeaderError(rel, "the frame's header is cut short (truncated file?)",
                               truncated=True)
-        out = pieces[rel]
-        pos += len(out) + 1
+        out = buf[pos:end]
+        pos = end + 1
         rel += 1
         return out.rstrip(b"\r")
 
@@ -183,7 +240,7 @@ def parse_header(data: bytes | memoryview) -> FrameHeader:
                 time = float(v)
             except ValueError:
                 raise HeaderError(r0, f"ITEM: TIME must be a number, got {v[:40]!r}") from None
-            if not np.isfinite(time):
+            if not isfinite(time):
                 raise HeaderError(r0, "ITEM: TIME is NaN or inf")
         elif item in ("NUMBER OF ATOMS", "NUMBER OF ENTRIES"):
             count_pos = pos
@@ -191,56 +248,30 @@ def parse_header(data: bytes | memoryview) -> FrameHeader:
             if count < 0:
                 raise HeaderError(rel - 1, f"{item} is negative ({count})")
         elif item.startswith("BOX BOUNDS"):
-            words = item.split()[2:]
-            if words[:2] == ["abc", "origin"]:
+            if item.split()[2:4] == ["abc", "origin"]:
                 raise HeaderError(
                     item_rel,
                     "a general triclinic box (ITEM: BOX BOUNDS abc origin) is not supported; "
                     "write the dump without 'dump_modify triclinic/general yes' (LAMMPS then "
                     "writes the restricted triclinic box, which collisio reads)",
                 )
-            triclinic = words[:3] == ["xy", "xz", "yz"]
-            flags = words[3:] if triclinic else words
+            triclinic, flagged, flags = _box_item(item)
             if flags:
-                if len(flags) != 3:
+                if flagged is None:
                     raise HeaderError(item_rel, f"expected 3 boundary flags, got {flags}")
-                periodic = tuple(f == "pp" for f in flags)  # type: ignore[assignment]
+                periodic = flagged
             rows = []
+            want = 3 if triclinic else 2
             for _ in range(3):
                 r0 = rel
                 vals = line().split()
-                want = 3 if triclinic else 2
                 if len(vals) != want:
                     raise HeaderError(r0, f"a BOX BOUNDS line needs {want} numbers, got {vals}")
                 try:
                     rows.append([float(v) for v in vals])
                 except ValueError:
                     raise HeaderError(r0, f"BOX BOUNDS values are not numbers: {vals}") from None
-            b = np.array(rows, dtype=np.float64)
-            if triclinic:
-                xy, xz, yz = b[0, 2], b[1, 2], b[2, 2]
-                tilt = np.array([xy, xz, yz])
-                box = np.empty((3, 2))
-                box[0, 0] = b[0, 0] - min(0.0, xy, xz, xy + xz)
-                box[0, 1] = b[0, 1] - max(0.0, xy, xz, xy + xz)
-                box[1, 0] = b[1, 0] - min(0.0, yz)
-                box[1, 1] = b[1, 1] - max(0.0, yz)
-                box[2] = b[2, :2]
-            else:
-                box = b
-            with np.errstate(over="ignore", invalid="ignore"):
-                extent = box[:, 1] - box[:, 0]
-            if not np.all(np.isfinite(box)) or not np.all(np.isfinite(extent)):
-                raise HeaderError(rel - 3, "BOX BOUNDS contain NaN or inf (or overflow)")
-            if tilt is not None and not np.all(np.isfinite(tilt)):
-                raise HeaderError(rel - 3, "the box's tilt factors are NaN or inf")
-            if np.any(box[:, 1] < box[:, 0]):
-                k = int(np.flatnonzero(box[:, 1] < box[:, 0])[0])
-                raise HeaderError(
-                    rel - 3 + k,
-                    f"BOX BOUNDS: the upper bound {box[k, 1]:g} is below the lower bound "
-                    f"{box[k, 0]:g}; the header is damaged",
-                )
+            box, tilt = _box(rows, triclinic, rel)
         elif item.startswith("ATOMS") or item.startswith("ENTRIES"):
             kind = "ATOMS" if item.startswith("ATOMS") else "ENTRIES"
             columns = tuple(item.split()[1:])
@@ -257,10 +288,11 @@ def parse_header(data: bytes | memoryview) -> FrameHeader:
             if count > 0:
                 # the first data line decides the text columns; of a line longer than
                 # the bytes looked at, its first tokens
-                if rel >= complete and len(data) < _MAX_HEADER_BYTES:
+                end = buf.find(b"\n", pos)
+                if (end < 0 or rel >= _MAX_HEADER_LINES) and len(data) < _MAX_HEADER_BYTES:
                     raise HeaderError(rel, "the frame's header is cut short (truncated file?)",
                                       truncated=True)
-                first = pieces[rel].split(b"\n", 1)[0]
+                first = buf[pos:] if end < 0 else buf[pos:end]
             text = text_columns(columns, first)
             return FrameHeader(
                 step, count, box, periodic, tilt, columns, kind, pos, rel, units, time, text,
