@@ -22,14 +22,8 @@ The public API, imported on first use (``import collisio`` loads nothing heavy):
 ========================  ==========================================================
 """
 
-from importlib.metadata import PackageNotFoundError, version
-
 from collisio.lazy import lazy_exports
-
-try:
-    __version__ = version("collisio")
-except PackageNotFoundError:  # pragma: no cover - running from a source tree
-    __version__ = "0.0.0+unknown"
+from collisio.version import __version__
 
 #: Public name -> module; imported on first access (PEP 562).
 _EXPORTS = {

@@ -24,7 +24,7 @@ ROOT = Path(__file__).resolve().parents[1] / "collisio"
 
 #: The layers, first to last; a name is a top-level module or package of collisio.
 LAYERS: tuple[tuple[str, ...], ...] = (
-    ("__init__", "errors", "physics", "atomic", "deprecation", "lazy"),
+    ("__init__", "errors", "physics", "atomic", "deprecation", "lazy", "jit", "version"),
     ("schema", "sidecar"),
     ("decks",),
     ("readers",),

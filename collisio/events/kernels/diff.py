@@ -5,9 +5,9 @@ from __future__ import annotations
 from typing import TYPE_CHECKING
 
 import numpy as np
-from numba import njit
 
 from collisio.errors import ParameterError
+from collisio.jit import njit
 
 if TYPE_CHECKING:
     from collisio.events.kernels.search import ContactWorkspace

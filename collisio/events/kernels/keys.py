@@ -3,9 +3,9 @@
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
 from collisio.errors import ParameterError
+from collisio.jit import njit
 
 __all__ = ["KEY_SHIFT", "pair_keys", "row_pair_keys", "split_keys"]
 

@@ -19,9 +19,9 @@ Arrays in, arrays out; brute-force NumPy twins live in ``tests/events/precision_
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
 from collisio.events.kernels.tolerances import _POW10, _quantum
+from collisio.jit import njit
 
 __all__ = ["A", "HI", "LO", "STATE_COLUMNS", "V", "begin_backdate", "kinematic_bounds",
            "kinematic_tolerance"]

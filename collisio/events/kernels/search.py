@@ -8,9 +8,9 @@ the compiled tier.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
 from collisio.errors import ParameterError
+from collisio.jit import njit
 
 __all__ = ["ContactWorkspace", "begin_columns", "contact_geometry", "find_contacts"]
 

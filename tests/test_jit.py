@@ -1,0 +1,103 @@
+"""``collisio.jit.njit``: warm cache loads skip numba's target refresh, same machine code.
+
+Each check runs in fresh interpreters: the first may compile (a cold cache), the next must
+load every kernel from the cache without importing numba's lowering registries
+(``numba.np.arraymath``, which imports ``scipy.linalg``) and give the same numbers as the
+brute-force NumPy answer computed here.
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import numpy as np
+
+from collisio.jit import WarmFunctionCache, njit
+
+ROOT = Path(__file__).resolve().parents[1]
+
+_READ_AND_SEARCH = textwrap.dedent("""
+    import json, sys
+    from collisio.readers import open_dump
+    from collisio.events.kernels.search import find_contacts
+    f = open_dump(sys.argv[1])[0]
+    import numpy as np
+    pos = np.stack([f.columns["x"], f.columns["y"], f.columns["z"]], axis=1)
+    i, j, ov, _, _ = find_contacts(pos, f.columns["radius"], f.box, f.periodic, margin=1e-3)
+    print(json.dumps({
+        "refreshed": "numba.np.arraymath" in sys.modules,
+        "scipy": "scipy.linalg" in sys.modules,
+        "ids": f.ids.tolist(), "x": f.columns["x"].tolist(),
+        "i": i.tolist(), "j": j.tolist(), "ov": ov.tolist(),
+    }))
+""")
+
+
+def _run(code: str, *args: str, cwd: Path) -> dict:
+    res = subprocess.run([sys.executable, "-c", code, *args], capture_output=True, text=True,
+                         cwd=cwd, check=True)
+    return json.loads(res.stdout.strip().splitlines()[-1])
+
+
+def test_dispatchers_carry_the_warm_cache():
+    from collisio.events.kernels import diff, keys, search
+    from collisio.readers import _kernels
+
+    for disp in (_kernels.parse_table, search._contacts_kernel, diff._update_kernel,
+                 keys._row_keys_kernel):
+        assert type(disp._cache) is WarmFunctionCache
+
+
+def test_warm_run_loads_cached_kernels_without_the_refresh(tmp_path):
+    dump = ROOT / "fixtures" / "lammps_features" / "one_frame.dump"
+    _run(_READ_AND_SEARCH, str(dump), cwd=tmp_path)  # warms the cache if it was cold
+    warm = _run(_READ_AND_SEARCH, str(dump), cwd=tmp_path)
+    assert warm["refreshed"] is False and warm["scipy"] is False
+    # the brute-force answer: every pair closer than r_i + r_j + margin, rows sorted by id
+    rows = [ln.split() for ln in dump.read_text().splitlines()[9:] if ln.strip()]
+    table = np.array(sorted(rows, key=lambda r: int(r[0])), dtype=float)
+    assert warm["ids"] == table[:, 0].astype(int).tolist()
+    assert warm["x"] == table[:, 3].tolist()
+    pos, rad = table[:, 3:6], table[:, 2]
+    want = [(a, b) for a in range(len(rad)) for b in range(a + 1, len(rad))
+            if np.linalg.norm(pos[b] - pos[a]) < rad[a] + rad[b] + 1e-3]
+    assert list(zip(warm["i"], warm["j"], strict=True)) == want
+    assert warm["ov"] == [rad[a] + rad[b] - float(np.linalg.norm(pos[b] - pos[a]))
+                          for a, b in want]
+
+
+def test_a_cache_miss_still_compiles(tmp_path):
+    (tmp_path / "kern_mod.py").write_text(textwrap.dedent("""
+        import numpy as np
+        from collisio.jit import njit
+
+        @njit(cache=True, nogil=True)
+        def cumulative(a):
+            out = np.empty_like(a)
+            s = 0.0
+            for k in range(a.shape[0]):
+                s += a[k]
+                out[k] = s
+            return out
+    """))
+    code = ("import json, sys, numpy as np, kern_mod; "
+            "r = kern_mod.cumulative(np.arange(5.0)); "
+            "print(json.dumps({'r': r.tolist(), 'hits': sum(kern_mod.cumulative.stats.cache_hits"
+            ".values()), 'refreshed': 'numba.np.arraymath' in sys.modules}))")
+    cold = _run(code, cwd=tmp_path)
+    warm = _run(code, cwd=tmp_path)
+    assert cold == {"r": [0.0, 1.0, 3.0, 6.0, 10.0], "hits": 0, "refreshed": True}
+    assert warm == {"r": [0.0, 1.0, 3.0, 6.0, 10.0], "hits": 1, "refreshed": False}
+
+
+def test_without_cache_the_dispatcher_is_numbas_own():
+    @njit
+    def twice(x):  # pragma: no cover - compiled
+        return 2 * x
+
+    assert type(twice._cache) is not WarmFunctionCache
+    assert twice(21) == 42
