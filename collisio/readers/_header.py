@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from math import isfinite
 
 import numpy as np
 
@@ -183,7 +184,7 @@ def parse_header(data: bytes | memoryview) -> FrameHeader:
                 time = float(v)
             except ValueError:
                 raise HeaderError(r0, f"ITEM: TIME must be a number, got {v[:40]!r}") from None
-            if not np.isfinite(time):
+            if not isfinite(time):
                 raise HeaderError(r0, "ITEM: TIME is NaN or inf")
         elif item in ("NUMBER OF ATOMS", "NUMBER OF ENTRIES"):
             count_pos = pos
@@ -216,31 +217,31 @@ def parse_header(data: bytes | memoryview) -> FrameHeader:
                     rows.append([float(v) for v in vals])
                 except ValueError:
                     raise HeaderError(r0, f"BOX BOUNDS values are not numbers: {vals}") from None
-            b = np.array(rows, dtype=np.float64)
+            # Python floats, not small numpy arrays: a series of one-frame files parses
+            # one header a file (same IEEE arithmetic, so the same bits).
             if triclinic:
-                xy, xz, yz = b[0, 2], b[1, 2], b[2, 2]
-                tilt = np.array([xy, xz, yz])
-                box = np.empty((3, 2))
-                box[0, 0] = b[0, 0] - min(0.0, xy, xz, xy + xz)
-                box[0, 1] = b[0, 1] - max(0.0, xy, xz, xy + xz)
-                box[1, 0] = b[1, 0] - min(0.0, yz)
-                box[1, 1] = b[1, 1] - max(0.0, yz)
-                box[2] = b[2, :2]
+                (x0, x1, xy), (y0, y1, xz), (z0, z1, yz) = rows
+                tilt_t = (xy, xz, yz)
+                bounds = [[x0 - min(0.0, xy, xz, xy + xz), x1 - max(0.0, xy, xz, xy + xz)],
+                          [y0 - min(0.0, yz), y1 - max(0.0, yz)], [z0, z1]]
             else:
-                box = b
-            with np.errstate(over="ignore", invalid="ignore"):
-                extent = box[:, 1] - box[:, 0]
-            if not np.all(np.isfinite(box)) or not np.all(np.isfinite(extent)):
+                tilt_t = None
+                bounds = rows
+            # float subtraction overflows to inf (no exception), as numpy's did
+            if not all(isfinite(v) for lo, hi in bounds for v in (lo, hi, hi - lo)):
                 raise HeaderError(rel - 3, "BOX BOUNDS contain NaN or inf (or overflow)")
-            if tilt is not None and not np.all(np.isfinite(tilt)):
+            if tilt_t is not None and not all(isfinite(v) for v in tilt_t):
                 raise HeaderError(rel - 3, "the box's tilt factors are NaN or inf")
-            if np.any(box[:, 1] < box[:, 0]):
-                k = int(np.flatnonzero(box[:, 1] < box[:, 0])[0])
-                raise HeaderError(
-                    rel - 3 + k,
-                    f"BOX BOUNDS: the upper bound {box[k, 1]:g} is below the lower bound "
-                    f"{box[k, 0]:g}; the header is damaged",
-                )
+            for k, (lo, hi) in enumerate(bounds):
+                if hi < lo:
+                    raise HeaderError(
+                        rel - 3 + k,
+                        f"BOX BOUNDS: the upper bound {hi:g} is below the lower bound "
+                        f"{lo:g}; the header is damaged",
+                    )
+            box = np.array(bounds, dtype=np.float64)
+            if tilt_t is not None:
+                tilt = np.array(tilt_t, dtype=np.float64)
         elif item.startswith("ATOMS") or item.startswith("ENTRIES"):
             kind = "ATOMS" if item.startswith("ATOMS") else "ENTRIES"
             columns = tuple(item.split()[1:])

@@ -9,6 +9,7 @@ one chunk plus one frame whatever the file length.
 from __future__ import annotations
 
 import bz2
+import io
 import lzma
 import os
 from collections.abc import Callable, Iterator
@@ -26,6 +27,7 @@ __all__ = [
     "iter_raw_frames",
     "line_of",
     "open_bytes",
+    "plain_size",
     "read_span",
 ]
 
@@ -49,31 +51,50 @@ _MAGIC = {
 }
 
 
-def compression_of(path: str | os.PathLike[str]) -> str | None:
-    """Compression of a file from its first bytes: ``"gz"``, ``"bz2"``, ``"xz"`` or None."""
-    with open(path, "rb") as f:
-        head = f.read(6)
+def _kind(head: bytes) -> str | None:
     for magic, kind in _MAGIC.items():
         if head.startswith(magic):
             return kind
     return None
 
 
+def compression_of(path: str | os.PathLike[str]) -> str | None:
+    """Compression of a file from its first bytes: ``"gz"``, ``"bz2"``, ``"xz"`` or None."""
+    with open(path, "rb") as f:
+        return _kind(f.read(6))
+
+
 def open_bytes(path: str | os.PathLike[str]) -> BinaryIO:
     """Open a dump for binary reading, decompressing gz (with isal), bz2 or xz.
 
-    The compression is recognised by the file's magic number, not its suffix.
+    The compression is recognised by the file's magic number, not its suffix.  A plain
+    file is opened once (its magic read with ``pread``): an unbuffered ``FileIO``, which
+    tells a plain file from a decompressing stream (see :func:`plain_size`).
     """
-    kind = compression_of(path)
+    f = open(path, "rb", buffering=0)
+    try:
+        kind = _kind(os.pread(f.fileno(), 6, 0))  # leaves the position at 0
+        if kind is None:
+            return f
+    except BaseException:
+        f.close()
+        raise
+    f.close()
     if kind == "gz":
         from isal import igzip
 
         return _EndsEarlyIsEOF(lambda: igzip.open(path, "rb"), str(path))
     if kind == "bz2":
         return _EndsEarlyIsEOF(lambda: bz2.open(path, "rb"), str(path))
-    if kind == "xz":
-        return _EndsEarlyIsEOF(lambda: lzma.open(path, "rb"), str(path))
-    return open(path, "rb", buffering=0)
+    return _EndsEarlyIsEOF(lambda: lzma.open(path, "rb"), str(path))  # xz
+
+
+def plain_size(f: BinaryIO) -> int | None:
+    """The length of `f` in bytes if :func:`open_bytes` opened it as a plain file, else None
+    (a decompressing stream, whose length is not known before it is read)."""
+    if isinstance(f, io.FileIO):
+        return os.fstat(f.fileno()).st_size
+    return None
 
 
 class _EndsEarlyIsEOF:

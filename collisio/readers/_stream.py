@@ -32,6 +32,7 @@ from collisio.readers._parse import (
 __all__ = ["Parsed", "stream_parsed"]
 
 _HEADER_WINDOW = 1 << 16
+_MIN_READ = 1 << 16
 _WS = b" \t\r\n"
 
 
@@ -126,7 +127,17 @@ def stream_parsed(
     HeaderAt
         For a malformed header, with the frame's absolute offset.
     """
-    data: bytes | bytearray = _fill(f, b"", 0, chunk)
+    def want(end: int) -> int:
+        """Bytes to ask for once `end` bytes were read: a chunk, or what a plain file of
+        known `size` still holds: a one-frame file of a series then costs no 4 MiB buffer
+        to allocate and clear, and one read (a read that returns nothing then ends it,
+        as before; a file grown since is read on)."""
+        if size is None:
+            return chunk
+        left = size - end
+        return min(chunk, left) if left > 0 else _MIN_READ  # then only the end to confirm
+
+    data: bytes | bytearray = _fill(f, b"", 0, want(0))
     eof = not data
     base = 0  # absolute offset of data[0]
     pos = 0
@@ -134,9 +145,9 @@ def stream_parsed(
 
     def refill(keep: int) -> None:
         nonlocal data, base, pos, eof, ended
-        size = len(data) - keep
-        data = _fill(f, data, keep, chunk)
-        if len(data) == size:
+        kept = len(data) - keep
+        data = _fill(f, data, keep, want(base + len(data)))
+        if len(data) == kept:
             eof = True
             if data and data[-1] != 10:  # a last line without its newline: end it
                 ended = base + keep + bytes(data).rfind(b"\n") + 1  # data[0] was data[keep]

@@ -36,10 +36,11 @@ from collisio.readers._build import build_frame, check_columns
 from collisio.readers._header import FrameHeader, HeaderError, count_error, parse_header
 from collisio.readers._io import (
     DumpWarning,
-    compression_of,
+    _kind,
     iter_raw_frames,
     line_of,
     open_bytes,
+    plain_size,
     read_span,
 )
 from collisio.readers._parallel import parallel_items
@@ -241,13 +242,16 @@ class DumpTrajectory(Sequence[Frame]):
         """Warn (once) when a plain file's last line, read, has no newline (LAMMPS
         always writes one; compressed files are not checked)."""
         key = ("unterminated", path)
-        if key in self._warned or compression_of(path) is not None:
+        if key in self._warned:
             return
-        self._warned.add(key)
-        if os.path.getsize(path) == 0:
-            return
-        with open(path, "rb") as f:
-            f.seek(max(0, os.path.getsize(path) - 256))
+        with open(path, "rb", buffering=0) as f:  # one open: a series has a file a frame
+            size = os.fstat(f.fileno()).st_size
+            if _kind(f.read(6)) is not None:
+                return
+            self._warned.add(key)
+            if size == 0:
+                return
+            f.seek(max(0, size - 256))
             if f.read().rstrip(b" \t\r").endswith(b"\n"):
                 return
         warnings.warn(
@@ -316,9 +320,15 @@ class DumpTrajectory(Sequence[Frame]):
 
     def _parsed_items(self, f: BinaryIO, path: str) -> Iterator[tuple]:
         """(offset, header, ParsedTable, truncated) from the single-pass parser."""
-        size = os.path.getsize(path) if compression_of(path) is None else None
+        size = plain_size(f)
         for item in _with_dump_errors(stream_parsed(f, size=size), path):
             yield item.offset, item.header, item.table, item.truncated
+        if size:
+            # the file, still open, ends with a newline: nothing for _warn_unterminated to
+            # check (it would open the file again: a series has a file a frame)
+            tail = os.pread(f.fileno(), 256, max(0, size - 256))
+            if tail.rstrip(b" \t\r").endswith(b"\n"):
+                self._warned.add(("unterminated", path))
 
     def _parallel_items(self, k: int, threads: int) -> Iterator[tuple]:
         """(offset, header, Frame | BodyError | None, truncated), built by worker threads."""

@@ -447,8 +447,9 @@ def resolved_paths(paths: Sequence[str | os.PathLike[str]]) -> list[str]:
     folders: dict[str, str] = {}
     out = []
     for p in paths:
-        a = os.path.abspath(os.fspath(p))
-        if ".." in Path(os.fspath(p)).parts or os.path.islink(a):
+        s = os.fspath(p)
+        a = os.path.abspath(s)
+        if (".." in s and ".." in Path(s).parts) or os.path.islink(a):
             out.append(str(Path(p).resolve()))  # what a lexical join could get wrong
             continue
         folder, name = os.path.split(a)
@@ -470,12 +471,20 @@ def fingerprint(paths: Sequence[str | os.PathLike[str]]) -> list[dict[str, Any]]
     ``head_sha256`` hashes the first ``head_bytes = min(size, HEAD_BYTES)`` bytes.
     """
     out = []
-    for p in map(Path, resolved_paths(paths)):
-        ap = p
-        size = ap.stat().st_size
-        nb = min(size, HEAD_BYTES)
-        out.append({"path": str(ap), "size": size, "head_bytes": nb,
-                    "head_sha256": _head_hash(ap, nb)})
+    for p in resolved_paths(paths):
+        # one open a file (its size from the open file): a series has a file a frame
+        with open(p, "rb", buffering=0) as fh:
+            size = os.fstat(fh.fileno()).st_size
+            nb = min(size, HEAD_BYTES)
+            parts, got = [], 0
+            while got < nb:
+                b = fh.read(nb - got)
+                if not b:
+                    break
+                parts.append(b)
+                got += len(b)
+        out.append({"path": p, "size": size, "head_bytes": nb,
+                    "head_sha256": hashlib.sha256(b"".join(parts)).hexdigest()})
     return out
 
 

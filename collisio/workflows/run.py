@@ -45,7 +45,8 @@ if TYPE_CHECKING:
     import numpy as np
 
 __all__ = ["AnalysisSettings", "AnalysisResult", "STORE_DIR", "DATASET_NAME", "SUMMARY_NAME",
-           "analyze_run", "input_fingerprint", "is_done", "known_dump_diameter"]
+           "analyze_run", "input_fingerprint", "is_done", "known_dump_diameter",
+           "summary_text"]
 
 log = logging.getLogger(__name__)
 
@@ -189,17 +190,58 @@ def projection_fingerprint() -> str:
     return h.hexdigest()[:16]
 
 
-def _record(dump_paths: list[str], params: RunParameters, settings: AnalysisSettings) -> dict:
-    return {"inputs": input_fingerprint(dump_paths), "parameters": params.overrides(),
+def summary_text(doc: dict[str, Any]) -> str:
+    """``json.dumps(doc, indent=2)``, except that each ``"inputs"`` list (one record a file)
+    is written one compact record a line.
+
+    ``indent=`` takes the pure-Python JSON encoder, which spent 0.1-0.3 s on the two
+    input lists of a 4001-file one-frame-per-file series; the records go through the C
+    encoder here.  The text parses to the same object (``json.loads``).
+    """
+    lists: list[list[Any]] = []
+
+    def swap(o: Any) -> Any:
+        if isinstance(o, dict):
+            out = {}
+            for k, v in o.items():
+                if k == "inputs" and isinstance(v, list) and v:
+                    out[k] = f"\x00inputs{len(lists)}\x00"
+                    lists.append(v)
+                else:
+                    out[k] = swap(v)
+            return out
+        if isinstance(o, list):
+            return [swap(v) for v in o]
+        return o
+
+    text = json.dumps(swap(doc), indent=2)
+    for n, records in enumerate(lists):
+        mark = json.dumps(f"\x00inputs{n}\x00")
+        at = text.index(mark)
+        pad = " " * (at - text.rindex("\n", 0, at) - 1 - len('"inputs": '))
+        body = ",\n".join(pad + "  " + json.dumps(r) for r in records)
+        text = text[:at] + "[\n" + body + "\n" + pad + "]" + text[at + len(mark):]
+    return text
+
+
+def _record(dump_paths: list[str], params: RunParameters, settings: AnalysisSettings,
+            inputs: list[dict[str, Any]] | None = None) -> dict:
+    inputs = input_fingerprint(dump_paths) if inputs is None else inputs
+    return {"inputs": inputs, "parameters": params.overrides(),
             "settings": settings.to_dict(), "projections": projection_fingerprint()}
 
 
 def _store_record(dump_paths: list[str], params: RunParameters,
-                  extraction: dict[str, Any]) -> dict[str, Any]:
-    """What the event store depends on: inputs (size, mtime), parameters, extraction options."""
+                  extraction: dict[str, Any],
+                  inputs: list[dict[str, Any]] | None = None) -> dict[str, Any]:
+    """What the event store depends on: inputs (size, mtime), parameters, extraction options.
+
+    ``inputs``: :func:`input_fingerprint` of ``dump_paths`` when the caller has it already
+    (one ``stat`` a file per run: a series has a file a frame)."""
     opts = {"correction": "auto", **{k: v for k, v in extraction.items() if k != "rebuild"}}
     opts = dict(sorted(opts.items()))
-    return json.loads(json.dumps({"inputs": input_fingerprint(dump_paths),
+    inputs = input_fingerprint(dump_paths) if inputs is None else inputs
+    return json.loads(json.dumps({"inputs": inputs,
                                   "parameters": params.overrides(), "extraction": opts}))
 
 
@@ -331,7 +373,8 @@ def analyze_run(
     extraction = dict(extraction or {})
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    store_record = _store_record(dump_paths, params, extraction)
+    inputs = input_fingerprint(dump_paths)  # before the extraction: what it reads
+    store_record = _store_record(dump_paths, params, extraction, inputs)
     previous = _read_summary(out)
     walls = input_fingerprint([str(f) for f in _wall_files(params.sidecar)])
     t0 = time.perf_counter()
@@ -339,7 +382,7 @@ def analyze_run(
             and (out / DATASET_NAME).is_file()
             and previous.get("store", {}).get("record") == store_record
             and previous.get("record") == json.loads(json.dumps(
-                _record(dump_paths, params, settings)))
+                _record(dump_paths, params, settings, inputs)))
             and previous.get("walls") == walls):
         # Same inputs (and wall dumps), parameters, extraction, settings and projection
         # code as the outputs on disk: they are up to date, nothing is recomputed.
@@ -393,12 +436,12 @@ def analyze_run(
     # PlainDataset: the file xarray would write, without importing xarray
     write_netcdf(ds, out / DATASET_NAME)
     n_frames = int(extracted.get("frames", 0)) + int(extracted.get("skipped", 0))
-    write_text(out / SUMMARY_NAME, json.dumps(
+    write_text(out / SUMMARY_NAME, summary_text(
         {"summary": summ, "parameters": params.provenance,
-         "record": _record(dump_paths, params, settings),
+         "record": _record(dump_paths, params, settings, inputs),
          "store": {"record": store_record, "warnings": extract_warnings, "n_frames": n_frames,
                    "dump_diameter": (params.diameter if params.sources.get("diameter")
                                      == "dump radius" else None)},
-         "walls": walls, "timings_s": {"extract": t1 - t0, "analyze": t2 - t1}}, indent=2) + "\n")
+         "walls": walls, "timings_s": {"extract": t1 - t0, "analyze": t2 - t1}}) + "\n")
     return AnalysisResult(out, ds, summ, t1 - t0, t2 - t1, caught,
                           int(extracted.get("frames", 0)), int(extracted.get("skipped", 0)))
