@@ -10,7 +10,7 @@ whatever the length of the file or the size of the frame.
 from __future__ import annotations
 
 from collections.abc import Iterator
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import BinaryIO
 
 import numpy as np
@@ -29,10 +29,12 @@ from collisio.readers._parse import (
     text_mask,
 )
 
-__all__ = ["Parsed", "stream_parsed"]
+__all__ = ["HEADER_WINDOW", "Parsed", "stream_parsed"]
 
 _HEADER_WINDOW = 1 << 16
 _MIN_READ = 1 << 16
+#: The bytes a header is first parsed from (more only for a longer header).
+HEADER_WINDOW = 2048
 _WS = b" \t\r\n"
 
 
@@ -111,7 +113,8 @@ READ_AHEAD = 1 << 24
 
 
 def stream_parsed(
-    f: BinaryIO, *, chunk: int = CHUNK, size: int | None = None
+    f: BinaryIO, *, chunk: int = CHUNK, size: int | None = None,
+    first: tuple[bytes, FrameHeader] | None = None,
 ) -> Iterator[Parsed]:
     """Parse every frame of a byte stream in one pass.
 
@@ -119,6 +122,12 @@ def stream_parsed(
     still hold (its length `size` when known, else by reading ahead when the
     frame would need more than :data:`READ_AHEAD` bytes) before its arrays
     are allocated: a damaged count is an error, never a giant allocation.
+
+    ``first = (raw, header)``: the header of the stream's first frame, parsed from
+    ``raw`` (at most :data:`HEADER_WINDOW` bytes: its lines and its first data line).
+    When the stream starts with exactly those bytes the header is taken from it (with
+    its own box arrays) instead of being parsed again: the bytes a header depends on
+    are the same, so is the header.
 
     Raises
     ------
@@ -167,7 +176,7 @@ def stream_parsed(
         if pos >= len(data):
             return
         # ---- header
-        window = 2048
+        window = HEADER_WINDOW
         while True:
             if len(data) - pos < len(MARKER) and not eof:
                 refill(pos)
@@ -185,6 +194,11 @@ def stream_parsed(
                     f"expected 'ITEM: TIMESTEP', found {line!r}: more data lines than NUMBER "
                     "OF ATOMS in the frame before, or a damaged file",
                 )
+            if first is not None and base + pos == 0 and data.startswith(first[0]):
+                h = first[1]
+                header = replace(h, box=h.box.copy(),
+                                 tilt=None if h.tilt is None else h.tilt.copy())
+                break
             try:
                 header = parse_header(data[pos : pos + window])
                 break

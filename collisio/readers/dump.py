@@ -45,7 +45,7 @@ from collisio.readers._io import (
 )
 from collisio.readers._parallel import parallel_items
 from collisio.readers._parse import BodyError, ParsedTable, min_bytes, parse_body
-from collisio.readers._stream import HeaderAt, stream_parsed
+from collisio.readers._stream import HEADER_WINDOW, HeaderAt, stream_parsed
 from collisio.readers.frame import Frame
 from collisio.readers.paths import PathArg, expand_paths
 from collisio.readers.units import DIMENSIONS, STYLES, UnitStyle, refusal
@@ -113,6 +113,7 @@ class DumpTrajectory(Sequence[Frame]):
         if _parent is not None:
             self.files = _parent.files
             self._first = _parent._first
+            self._first_raw = _parent._first_raw
             self.units = _parent.units
             self.to_si = _parent.to_si
             self._scale = _parent._scale
@@ -122,11 +123,16 @@ class DumpTrajectory(Sequence[Frame]):
             return
         self._warned: set[tuple[str, object]] = set()  # warnings given once
         firsts = []
+        raws: dict[str, bytes | None] = {}
         for k, p in enumerate(files):
-            firsts.append((self._first_header(p), k, p))
+            header, raws[p] = self._first_header(p)
+            firsts.append((header, k, p))
         firsts.sort(key=lambda t: (t[0].step, t[1]))
         self.files = tuple(p for _, _, p in firsts)
         self._first = tuple(h for h, _, _ in firsts)
+        # the bytes each first header was parsed from (when short): the stream takes the
+        # header again from them instead of parsing it twice (a series has a file a frame)
+        self._first_raw = tuple(raws[p] for p in self.files)
         self._index: dict[str, np.ndarray] | None = None
         self._sel = None
         self._first_frame: Frame | None = None
@@ -186,7 +192,10 @@ class DumpTrajectory(Sequence[Frame]):
                 )
 
     # ------------------------------------------------------------------ headers
-    def _first_header(self, path: str) -> FrameHeader:
+    def _first_header(self, path: str) -> tuple[FrameHeader, bytes | None]:
+        """The header of the file's first frame, and the bytes it depends on when the frame
+        starts the file and they fit in :data:`~collisio.readers._stream.HEADER_WINDOW`
+        (else None): its lines and the first data line (which tells text columns)."""
         with open_bytes(path) as f:
             for off, data, last in iter_raw_frames(f, path, chunk=1 << 16):
                 header = self._header(path, off, data, last)
@@ -194,7 +203,12 @@ class DumpTrajectory(Sequence[Frame]):
                     raise DumpFormatError(
                         path, 1, "the file holds no complete frame (truncated at its first frame)"
                     )
-                return header
+                raw = None
+                if off == 0:
+                    head = bytes(data[:HEADER_WINDOW])
+                    end = header.body if header.count == 0 else head.find(b"\n", header.body) + 1
+                    raw = head[:end] if 0 < end <= len(head) else None
+                return header, raw
         raise DumpFormatError(path, None, "the file is empty")
 
     def _header(self, path: str, off: int, data: bytes, last: bool) -> FrameHeader | None:
@@ -318,10 +332,13 @@ class DumpTrajectory(Sequence[Frame]):
             if cut_next is not None:
                 yield off + cut_next, None, None, True
 
-    def _parsed_items(self, f: BinaryIO, path: str) -> Iterator[tuple]:
-        """(offset, header, ParsedTable, truncated) from the single-pass parser."""
+    def _parsed_items(self, f: BinaryIO, path: str, first: tuple | None = None
+                      ) -> Iterator[tuple]:
+        """(offset, header, ParsedTable, truncated) from the single-pass parser.
+
+        ``first``: ``(raw bytes, header)`` of the file's first frame, already parsed."""
         size = plain_size(f)
-        for item in _with_dump_errors(stream_parsed(f, size=size), path):
+        for item in _with_dump_errors(stream_parsed(f, size=size, first=first), path):
             yield item.offset, item.header, item.table, item.truncated
         if size:
             # the file, still open, ends with a newline: nothing for _warn_unterminated to
@@ -354,8 +371,10 @@ class DumpTrajectory(Sequence[Frame]):
         elif threads > 1:
             yield from self._parallel_items(k, threads)
         else:
+            raw = self._first_raw[k]
+            first = None if raw is None else (raw, self._first[k])
             with open_bytes(path) as f:
-                yield from self._parsed_items(f, path)
+                yield from self._parsed_items(f, path, first)
 
     def _iter_file(
         self, k: int, mode: str, threads: int = 1

@@ -192,11 +192,11 @@ def projection_fingerprint() -> str:
 
 def summary_text(doc: dict[str, Any]) -> str:
     """``json.dumps(doc, indent=2)``, except that each ``"inputs"`` list (one record a file)
-    is written one compact record a line.
+    is written on one line, by the C encoder.
 
-    ``indent=`` takes the pure-Python JSON encoder, which spent 0.1-0.3 s on the two
-    input lists of a 4001-file one-frame-per-file series; the records go through the C
-    encoder here.  The text parses to the same object (``json.loads``).
+    ``indent=`` takes the pure-Python JSON encoder: 0.03 s a list for a 4001-file
+    one-frame-per-file series, against 0.004 s compact.  The text parses to the same
+    object (``json.loads``).
     """
     lists: list[list[Any]] = []
 
@@ -218,9 +218,7 @@ def summary_text(doc: dict[str, Any]) -> str:
     for n, records in enumerate(lists):
         mark = json.dumps(f"\x00inputs{n}\x00")
         at = text.index(mark)
-        pad = " " * (at - text.rindex("\n", 0, at) - 1 - len('"inputs": '))
-        body = ",\n".join(pad + "  " + json.dumps(r) for r in records)
-        text = text[:at] + "[\n" + body + "\n" + pad + "]" + text[at + len(mark):]
+        text = text[:at] + json.dumps(records) + text[at + len(mark):]
     return text
 
 
