@@ -205,6 +205,10 @@ def main(argv: list[str] | None = None) -> None:
         two = head_frames(region, work / "two.liggghts", 2)
         sidecar = region.parent / "run.json"
         side = ["--sidecar", str(sidecar)] if sidecar.exists() else []
+        # as an installed package has: its bytecode (a sandbox may set PYTHONDONTWRITEBYTECODE,
+        # and collisio's ~60 modules then compile from source in every process, ~0.08 s)
+        subprocess.run([sys.executable, "-m", "compileall", "-q",
+                        str(Path(__file__).resolve().parents[1] / "collisio")], check=True)
         warm = run_process(analyze_cmd([two], out, side))  # numba caches compiled and warm
         print(f"{'warm-up':10s} {warm[0]:8.2f} s  (first analyze: fills numba's cache)")
         if ns.big.exists():

@@ -33,4 +33,7 @@ if [[ $want_test -eq 1 ]]; then
 else
   .venv/bin/python -m pip install -q -e ".[bench]"
 fi
+# An editable install leaves collisio's bytecode to the first import, which never writes
+# it when PYTHONDONTWRITEBYTECODE is set: compile it now, as pip does for a regular install.
+.venv/bin/python -m compileall -q collisio
 echo "setup: done ($(.venv/bin/collisio --version), LIGGGHTS at $(command -v liggghts))" >&2

@@ -81,6 +81,15 @@ class FrameHeader:
     text: tuple[int, ...] = ()
     count_pos: int = 0
 
+    def with_own_arrays(self) -> FrameHeader:
+        """The same header with copies of ``box`` and ``tilt`` (a header reused for another
+        frame must not share them); cheaper than ``dataclasses.replace``."""
+        return FrameHeader(
+            self.step, self.count, self.box.copy(), self.periodic,
+            None if self.tilt is None else self.tilt.copy(), self.columns, self.kind,
+            self.body, self.body_line, self.units, self.time, self.text, self.count_pos,
+        )
+
 
 #: LAMMPS's ``bigint`` (int64) bounds every step and count.
 MAX_BIGINT = 2**63 - 1

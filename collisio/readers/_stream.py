@@ -10,7 +10,7 @@ whatever the length of the file or the size of the frame.
 from __future__ import annotations
 
 from collections.abc import Iterator
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from typing import BinaryIO
 
 import numpy as np
@@ -195,9 +195,7 @@ def stream_parsed(
                     "OF ATOMS in the frame before, or a damaged file",
                 )
             if first is not None and base + pos == 0 and data.startswith(first[0]):
-                h = first[1]
-                header = replace(h, box=h.box.copy(),
-                                 tilt=None if h.tilt is None else h.tilt.copy())
+                header = first[1].with_own_arrays()
                 break
             try:
                 header = parse_header(data[pos : pos + window])
