@@ -29,9 +29,12 @@ from collisio.readers._parse import (
     text_mask,
 )
 
-__all__ = ["Parsed", "stream_parsed"]
+__all__ = ["HEADER_WINDOW", "Parsed", "stream_parsed"]
 
 _HEADER_WINDOW = 1 << 16
+_MIN_READ = 1 << 16
+#: The bytes a header is first parsed from (more only for a longer header).
+HEADER_WINDOW = 2048
 _WS = b" \t\r\n"
 
 
@@ -110,7 +113,8 @@ READ_AHEAD = 1 << 24
 
 
 def stream_parsed(
-    f: BinaryIO, *, chunk: int = CHUNK, size: int | None = None
+    f: BinaryIO, *, chunk: int = CHUNK, size: int | None = None,
+    first: tuple[bytes, FrameHeader] | None = None,
 ) -> Iterator[Parsed]:
     """Parse every frame of a byte stream in one pass.
 
@@ -119,6 +123,12 @@ def stream_parsed(
     frame would need more than :data:`READ_AHEAD` bytes) before its arrays
     are allocated: a damaged count is an error, never a giant allocation.
 
+    ``first = (raw, header)``: the header of the stream's first frame, parsed from
+    ``raw`` (at most :data:`HEADER_WINDOW` bytes: its lines and its first data line).
+    When the stream starts with exactly those bytes the header is taken from it (with
+    its own box arrays) instead of being parsed again: the bytes a header depends on
+    are the same, so is the header.
+
     Raises
     ------
     BodyError
@@ -126,7 +136,17 @@ def stream_parsed(
     HeaderAt
         For a malformed header, with the frame's absolute offset.
     """
-    data: bytes | bytearray = _fill(f, b"", 0, chunk)
+    def want(end: int) -> int:
+        """Bytes to ask for once `end` bytes were read: a chunk, or what a plain file of
+        known `size` still holds: a one-frame file of a series then costs no 4 MiB buffer
+        to allocate and clear, and one read (a read that returns nothing then ends it,
+        as before; a file grown since is read on)."""
+        if size is None:
+            return chunk
+        left = size - end
+        return min(chunk, left) if left > 0 else _MIN_READ  # then only the end to confirm
+
+    data: bytes | bytearray = _fill(f, b"", 0, want(0))
     eof = not data
     base = 0  # absolute offset of data[0]
     pos = 0
@@ -134,9 +154,9 @@ def stream_parsed(
 
     def refill(keep: int) -> None:
         nonlocal data, base, pos, eof, ended
-        size = len(data) - keep
-        data = _fill(f, data, keep, chunk)
-        if len(data) == size:
+        kept = len(data) - keep
+        data = _fill(f, data, keep, want(base + len(data)))
+        if len(data) == kept:
             eof = True
             if data and data[-1] != 10:  # a last line without its newline: end it
                 ended = base + keep + bytes(data).rfind(b"\n") + 1  # data[0] was data[keep]
@@ -156,7 +176,7 @@ def stream_parsed(
         if pos >= len(data):
             return
         # ---- header
-        window = 2048
+        window = HEADER_WINDOW
         while True:
             if len(data) - pos < len(MARKER) and not eof:
                 refill(pos)
@@ -174,6 +194,9 @@ def stream_parsed(
                     f"expected 'ITEM: TIMESTEP', found {line!r}: more data lines than NUMBER "
                     "OF ATOMS in the frame before, or a damaged file",
                 )
+            if first is not None and base + pos == 0 and data.startswith(first[0]):
+                header = first[1].with_own_arrays()
+                break
             try:
                 header = parse_header(data[pos : pos + window])
                 break
