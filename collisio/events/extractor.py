@@ -45,12 +45,8 @@ from collisio.events.kernels import (
     take_pairs,
     update_contacts,
 )
-from collisio.events.kernels.kinematic import (
-    STATE_COLUMNS,
-    begin_backdate,
-    kinematic_bounds,
-    kinematic_tolerance,
-)
+from collisio.events.kernels.kinematic import STATE_COLUMNS, kinematic_bounds
+from collisio.events.kernels.kinmerge import kinematic_update_contacts
 from collisio.events.precision import DEFAULT_WIDTH, max_quantum
 from collisio.schema import (
     FLAG_GAP,
@@ -394,29 +390,24 @@ class EventExtractor:
         try:
             ci, cj, ov, _, _ = find_contacts(cpos, f.rad, frame.box, frame.periodic, margin,
                                              geometry=False, workspace=self._workspace)
-            keys = row_pair_keys(ids, ci, cj)
+            if kin is not None:
+                # keys, thresholds, the merge with the open contacts, the selection and the
+                # begins' back-dating in one compiled pass (kernels.kinmerge); at the first
+                # frame the open contacts are the most probable ones (they are no
+                # collisions, and one missed there would begin, as a collision, later)
+                ci, cj, ov, keys, n_begin, n_peak, n_flags, b, e = kinematic_update_contacts(
+                    self.open_keys, self.open_begin, self.open_peak, self.open_flags, ids, ci,
+                    cj, ov, half, cpos, kin_state, frame.box, frame.periodic, margin,
+                    0.0 if f.first else cfg.width, step, f.first, FLAG_OPEN_AT_START,
+                    not f.first and step - self.last_step == 1, f.rad, self.prev_ids,
+                    self.kin_state, cfg.dt, self.kin_ended, workspace=self._workspace)
+            else:
+                keys = row_pair_keys(ids, ci, cj)
         except ParameterError as exc:
             raise DumpFormatError(f.where, None, f"frame at step {step}: {exc}") from None
-        m = ov.shape[0]
-        if self._tol.shape[0] < m:  # reused across frames: fresh arrays cost page faults
-            self._tol = np.zeros(int(m * 1.25) + 16)
-        if cfg.correction == "hysteresis":
-            # only pairs within the margin can be decided by the tolerance: |ov| > margin
-            # >= width * tol means ov > tol <=> ov > -tol <=> ov > 0
-            tol = near_tolerance(pos, ci, cj, ov, margin, cfg.width, digits, out=self._tol)
-        elif kin is not None:
-            # at the first frame the open contacts are the most probable ones (they are no
-            # collisions, and one missed there would begin, as a collision, later)
-            tol = kinematic_tolerance(half, cpos, kin_state, frame.box, frame.periodic, ci, cj,
-                                      keys, ov, self.open_keys, margin,
-                                      0.0 if f.first else cfg.width, out=self._tol)
-        else:
-            tol = self._tol[:m]  # stays all zeros
-        sel, n_begin, n_peak, n_flags, b, e = update_contacts(
-            self.open_keys, self.open_begin, self.open_peak, self.open_flags, keys, ov, tol,
-            step, f.first, FLAG_OPEN_AT_START, workspace=self._workspace)
-        if sel.shape[0] != keys.shape[0]:
-            ci, cj, ov, keys = take_pairs(sel, ci, cj, ov, keys, workspace=self._workspace)
+        if kin is None:
+            n_begin, n_peak, n_flags, b, e, ci, cj, ov, keys = self._update(
+                pos, ci, cj, ov, keys, margin, step, f.first)
 
         # Membership changes against the previous frame.
         if f.first or f.same_set:
@@ -428,12 +419,8 @@ class EventExtractor:
             cols = begin_columns(cpos, f.rad, frame.box, frame.periodic, ids, ci, cj, ov, b,
                                  f.vel, entered, int(f.gap_flag), FLAG_MEMBERSHIP)
             if kin is not None and step - self.last_step == 1:
-                # the step at which the gap most probably closed (one step back at most)
-                back = begin_backdate(cpos, f.rad, ids, ci[b], cj[b], keys[b], self.prev_ids,
-                                      self.kin_state, kin_state, frame.box, frame.periodic,
-                                      cfg.dt, self.kin_ended)
-                bstep = step - back
-                n_begin[b] = bstep
+                # begun at the step where the gap most probably closed (one step back at most)
+                bstep = n_begin[b]
                 self._emit("contact_begin", step=bstep, time=bstep * cfg.dt, **cols)
             else:
                 self._emit("contact_begin", step=step, time=f.time, **cols)
@@ -458,6 +445,27 @@ class EventExtractor:
             self.kin_state = kin_state
             self.kin_ended = ek if e.size else _empty_i8()
         return keys
+
+    def _update(self, pos, ci, cj, ov, keys, margin, step, first):
+        """The merge of ``correction="none"`` / ``"hysteresis"``: new open state, begins, ends,
+        and the pairs (rows, overlaps, keys) of the open contacts."""
+        cfg = self.config
+        m = ov.shape[0]
+        if self._tol.shape[0] < m:  # reused across frames: fresh arrays cost page faults
+            self._tol = np.zeros(int(m * 1.25) + 16)
+        if cfg.correction == "hysteresis":
+            # only pairs within the margin can be decided by the tolerance: |ov| > margin
+            # >= width * tol means ov > tol <=> ov > -tol <=> ov > 0
+            tol = near_tolerance(pos, ci, cj, ov, margin, cfg.width, cfg.precision,
+                                 out=self._tol)
+        else:
+            tol = self._tol[:m]  # stays all zeros
+        sel, n_begin, n_peak, n_flags, b, e = update_contacts(
+            self.open_keys, self.open_begin, self.open_peak, self.open_flags, keys, ov, tol,
+            step, first, FLAG_OPEN_AT_START, workspace=self._workspace)
+        if sel.shape[0] != keys.shape[0]:
+            ci, cj, ov, keys = take_pairs(sel, ci, cj, ov, keys, workspace=self._workspace)
+        return n_begin, n_peak, n_flags, b, e, ci, cj, ov, keys
 
     def _kinematic_positions(self, frame, f: _FrameView):
         """Estimated positions and their half-widths (N, 3), state rows (N, 12), max half, m.

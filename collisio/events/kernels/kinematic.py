@@ -233,6 +233,29 @@ def kinematic_bounds(prev_ids: np.ndarray, prev_state: np.ndarray, ids: np.ndarr
 _NONE = np.empty(0)
 
 
+@njit(cache=True, nogil=True, inline="always")
+def _pair_threshold(half, est, st, length, periodic, i, j, was_open,
+                    width):  # pragma: no cover - compiled
+    """Threshold of the pair of rows ``(i, j)`` within the margin (:func:`kinematic_tolerance`)."""
+    h0 = half[i, 0] + half[j, 0]
+    h1 = half[i, 1] + half[j, 1]
+    h2 = half[i, 2] + half[j, 2]
+    # approach speed (v_i - v_j) . (x_j - x_i), up to the positive |x_j - x_i|
+    vn = 0.0
+    for ax in range(3):
+        d = est[j, ax] - est[i, ax]
+        if periodic[ax]:
+            d -= length[ax] * np.floor(d / length[ax] + 0.5)
+        vn += (st[i, V + ax] - st[j, V + ax]) * d
+    # undecided pairs (|ov| <= bound) follow the sign of the overlap when the motion
+    # agrees (approaching: begin at ov > 0; receding: end at ov <= 0), else keep
+    # their state (hysteresis: begin at ov > bound, end at ov <= -bound)
+    if (was_open and vn > 0.0) or (not was_open and vn < 0.0) or vn == 0.0 \
+            or not np.isfinite(vn):
+        return width * np.sqrt(h0 * h0 + h1 * h1 + h2 * h2)
+    return 0.0
+
+
 @njit(cache=True, nogil=True)
 def _kin_tol_kernel(half, est, st, lo, length, periodic, ii, jj, keys, ov, open_keys, margin,
                     width, out):  # pragma: no cover - compiled
@@ -244,26 +267,7 @@ def _kin_tol_kernel(half, est, st, lo, length, periodic, ii, jj, keys, ov, open_
         kp = keys[p]  # few pairs are within the margin: a binary search each
         a = np.searchsorted(open_keys, kp)
         was_open = a < n and open_keys[a] == kp
-        i = ii[p]
-        j = jj[p]
-        h0 = half[i, 0] + half[j, 0]
-        h1 = half[i, 1] + half[j, 1]
-        h2 = half[i, 2] + half[j, 2]
-        # approach speed (v_i - v_j) . (x_j - x_i), up to the positive |x_j - x_i|
-        vn = 0.0
-        for ax in range(3):
-            d = est[j, ax] - est[i, ax]
-            if periodic[ax]:
-                d -= length[ax] * np.floor(d / length[ax] + 0.5)
-            vn += (st[i, V + ax] - st[j, V + ax]) * d
-        # undecided pairs (|ov| <= bound) follow the sign of the overlap when the motion
-        # agrees (approaching: begin at ov > 0; receding: end at ov <= 0), else keep
-        # their state (hysteresis: begin at ov > bound, end at ov <= -bound)
-        if (was_open and vn > 0.0) or (not was_open and vn < 0.0) or vn == 0.0 \
-                or not np.isfinite(vn):
-            out[p] = width * np.sqrt(h0 * h0 + h1 * h1 + h2 * h2)
-        else:
-            out[p] = 0.0
+        out[p] = _pair_threshold(half, est, st, length, periodic, ii[p], jj[p], was_open, width)
 
 
 def kinematic_tolerance(half: np.ndarray, est: np.ndarray, state: np.ndarray,
@@ -332,42 +336,49 @@ def kinematic_tolerance(half: np.ndarray, est: np.ndarray, state: np.ndarray,
     return res
 
 
+@njit(cache=True, nogil=True, inline="always")
+def _backdate_one(est, radius, ids, i, j, key, prev_ids, prev, st, length, periodic, dt,
+                  ended_prev):  # pragma: no cover - compiled
+    """1 when the begin of the pair of rows ``(i, j)`` moves one step back; see
+    :func:`begin_backdate`."""
+    m = prev_ids.shape[0]
+    ne = ended_prev.shape[0]
+    pi = np.searchsorted(prev_ids, ids[i])
+    pj = np.searchsorted(prev_ids, ids[j])
+    if pi >= m or pj >= m or prev_ids[pi] != ids[i] or prev_ids[pj] != ids[j]:
+        return 0  # a particle was not dumped at the previous frame
+    e = np.searchsorted(ended_prev, key)
+    if e < ne and ended_prev[e] == key:
+        return 0  # its previous contact ended there: the pair was apart
+    d2 = 0.0
+    ok = True
+    for ax in range(3):
+        dx = est[j, ax] - est[i, ax]
+        if periodic[ax]:
+            dx -= length[ax] * np.floor(dx / length[ax] + 0.5)
+        # the step back: x(t - dt) = x(t) - dt v(t - dt) - dt**2 a(t - dt) / 2
+        ai = prev[pi, A + ax]
+        aj = prev[pj, A + ax]
+        if np.isfinite(ai) and np.isfinite(aj):
+            dv = prev[pj, V + ax] - prev[pi, V + ax]
+            dx -= dt * dv + 0.5 * dt * dt * (aj - ai)
+        else:
+            dx -= 0.5 * dt * ((prev[pj, V + ax] + st[j, V + ax])
+                              - (prev[pi, V + ax] + st[i, V + ax]))
+        if not np.isfinite(dx):
+            ok = False
+        d2 += dx * dx
+    if ok and radius[i] + radius[j] - np.sqrt(d2) > 0.0:
+        return 1
+    return 0
+
+
 @njit(cache=True, nogil=True)
 def _backdate_kernel(est, radius, ids, ci, cj, keys, prev_ids, prev, st, lo, length,
                      periodic, dt, ended_prev, out):  # pragma: no cover - compiled
-    m = prev_ids.shape[0]
-    ne = ended_prev.shape[0]
     for t in range(ci.shape[0]):
-        out[t] = 0
-        i = ci[t]
-        j = cj[t]
-        pi = np.searchsorted(prev_ids, ids[i])
-        pj = np.searchsorted(prev_ids, ids[j])
-        if pi >= m or pj >= m or prev_ids[pi] != ids[i] or prev_ids[pj] != ids[j]:
-            continue  # a particle was not dumped at the previous frame
-        e = np.searchsorted(ended_prev, keys[t])
-        if e < ne and ended_prev[e] == keys[t]:
-            continue  # its previous contact ended there: the pair was apart
-        d2 = 0.0
-        ok = True
-        for ax in range(3):
-            dx = est[j, ax] - est[i, ax]
-            if periodic[ax]:
-                dx -= length[ax] * np.floor(dx / length[ax] + 0.5)
-            # the step back: x(t - dt) = x(t) - dt v(t - dt) - dt**2 a(t - dt) / 2
-            ai = prev[pi, A + ax]
-            aj = prev[pj, A + ax]
-            if np.isfinite(ai) and np.isfinite(aj):
-                dv = prev[pj, V + ax] - prev[pi, V + ax]
-                dx -= dt * dv + 0.5 * dt * dt * (aj - ai)
-            else:
-                dx -= 0.5 * dt * ((prev[pj, V + ax] + st[j, V + ax])
-                                  - (prev[pi, V + ax] + st[i, V + ax]))
-            if not np.isfinite(dx):
-                ok = False
-            d2 += dx * dx
-        if ok and radius[i] + radius[j] - np.sqrt(d2) > 0.0:
-            out[t] = 1
+        out[t] = _backdate_one(est, radius, ids, ci[t], cj[t], keys[t], prev_ids, prev, st,
+                               length, periodic, dt, ended_prev)
 
 
 def begin_backdate(est: np.ndarray, radius: np.ndarray, ids: np.ndarray, i: np.ndarray,
