@@ -397,7 +397,7 @@ class EventExtractor:
                 # collisions, and one missed there would begin, as a collision, later)
                 ci, cj, ov, keys, n_begin, n_peak, n_flags, b, e = kinematic_update_contacts(
                     self.open_keys, self.open_begin, self.open_peak, self.open_flags, ids, ci,
-                    cj, ov, half, cpos, kin_state, frame.box, frame.periodic, margin,
+                    cj, ov, cpos, kin_state, frame.box, frame.periodic, margin,
                     0.0 if f.first else cfg.width, step, f.first, FLAG_OPEN_AT_START,
                     not f.first and step - self.last_step == 1, f.rad, self.prev_ids,
                     self.kin_state, cfg.dt, self.kin_ended, workspace=self._workspace)
@@ -475,8 +475,8 @@ class EventExtractor:
         """
         dstep = 0 if f.first else f.step - self.last_step
         fc = frame.columns
-        forces = (tuple(fc[c] for c in ("fx", "fy", "fz"))
-                  if all(c in fc for c in ("fx", "fy", "fz")) else None)
+        fx, fy, fz = fc.get("fx"), fc.get("fy"), fc.get("fz")
+        forces = None if fx is None or fy is None or fz is None else (fx, fy, fz)
         kin_state, cpos, half, _, hmax = kinematic_bounds(
             self.prev_ids, self.kin_state, f.ids, f.pos, f.vel, forces,
             None if forces is None else self._masses(frame, f.rad), dstep * self.config.dt,

@@ -18,6 +18,8 @@ Arrays in, arrays out; brute-force NumPy twins live in ``tests/events/precision_
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 from numba import njit
 
@@ -49,20 +51,30 @@ def _decade_table(pow10: np.ndarray) -> np.ndarray:
 _DECADE = _decade_table(_POW10)
 
 
-@njit(cache=True, nogil=True, inline="always")
-def _fast_quantum(v, bits, digits, pow10, decade):  # pragma: no cover - compiled
-    """:func:`~collisio.events.kernels.tolerances._quantum` from the exponent bits of ``v``.
+@functools.lru_cache(maxsize=32)
+def _quantum_table(digits: int) -> np.ndarray:
+    """Rounding quantum at ``digits`` significant digits by the exponent bits of a double.
 
-    Equal to it for every double: the decade comes from a table and one comparison.
+    Row ``eb`` (the biased exponent, 1..2046; rows 0 and 2047 unused) holds the
+    decade threshold ``t = 10**(k0 + 1)`` of the doubles ``[2**e2, 2**(e2 + 1))`` and
+    their quantum below and at or above it: ``quantum(v) = row[1] if |v| < row[0]
+    else row[2]``, equal to :func:`~collisio.events.kernels.tolerances._quantum` for
+    every normal double (the same ``pow10`` entries, chosen by the same comparison).
+    Read-only, shape (2048, 3), float64.
     """
-    eb = (bits >> 52) & 0x7FF
-    if eb == 0 or eb == 0x7FF:  # zero, subnormal, inf, nan
-        return _quantum(v, digits, pow10)
-    k = decade[eb] + 331
-    if abs(v) < pow10[k]:
-        k -= 1
-    k -= digits - 1
-    return pow10[k] if k >= 0 else 0.0
+    k = _DECADE + 331  # index in _POW10 of 10**(k0 + 1)
+    last = _POW10.shape[0] - 1
+
+    def q(kk: np.ndarray) -> np.ndarray:
+        kk = kk - (int(digits) - 1)
+        return np.where(kk >= 0, _POW10[np.clip(kk, 0, last)], 0.0)
+
+    t = np.empty((2048, 3))
+    t[:, 0] = _POW10[np.clip(k, 0, last)]
+    t[:, 1] = q(k - 1)
+    t[:, 2] = q(k)
+    t.flags.writeable = False
+    return t
 
 
 #: Columns of a kinematic state row (shape (N, 12)): the interval's lower and upper
@@ -73,7 +85,7 @@ STATE_COLUMNS = 12
 
 @njit(cache=True, nogil=True)
 def _bounds_kernel(prev_ids, prev, ids, pos, bits, vx, vy, vz, fx, fy, fz, mass, dt, carry,
-                   digits, pow10, decade, st, est, half):  # pragma: no cover - compiled
+                   digits, pow10, qt, st, est, half):  # pragma: no cover - compiled
     """Fill the state ``st`` (N, 12), ``est`` and ``half`` (N, 3).
 
     Returns the number of particles carried and the largest half-width (m).
@@ -99,7 +111,13 @@ def _bounds_kernel(prev_ids, prev, ids, pos, bits, vx, vy, vz, fx, fy, fz, mass,
         lo0 = lo1 = lo2 = hi0 = hi1 = hi2 = 0.0
         for ax in range(3):
             x = pos[r, ax]
-            h = _HALF * _fast_quantum(x, bits[r, ax], digits, pow10, decade)
+            # the quantum by the exponent bits (_quantum_table; written out here: as an
+            # inline function it ran 2x slower); zero, subnormal, inf, nan: _quantum
+            eb = (bits[r, ax] >> 52) & 0x7FF
+            if eb == 0 or eb == 0x7FF:
+                h = _HALF * _quantum(x, digits, pow10)
+            else:
+                h = _HALF * (qt[eb, 1] if abs(x) < qt[eb, 0] else qt[eb, 2])
             if ax == 0:
                 lo0, hi0 = x - h, x + h
             elif ax == 1:
@@ -207,7 +225,8 @@ def kinematic_bounds(prev_ids: np.ndarray, prev_state: np.ndarray, ids: np.ndarr
         Largest half-width, m (0 for no particles).
     """
     f64 = np.ascontiguousarray
-    pos = f64(positions, dtype=np.float64)
+    d = np.float64
+    pos = f64(positions, dtype=d)
     n = pos.shape[0]
     if out is not None and out[0].shape[0] >= n and out[1].shape[0] >= n \
             and out[2].shape[0] >= n:
@@ -216,17 +235,17 @@ def kinematic_bounds(prev_ids: np.ndarray, prev_state: np.ndarray, ids: np.ndarr
         st = np.empty((n, STATE_COLUMNS))
         est = np.empty((n, 3))
         half = np.empty((n, 3))
-    vx, vy, vz = (f64(c, dtype=np.float64) for c in velocities)
+    vx, vy, vz = velocities
     if forces is None or mass is None:
         fx = fy = fz = m = _NONE
     else:
-        fx, fy, fz = (f64(c, dtype=np.float64) for c in forces)
-        m = f64(mass, dtype=np.float64)
-    carried, hmax = _bounds_kernel(f64(prev_ids, dtype=np.int64),
-                             f64(prev_state, dtype=np.float64).reshape(-1, STATE_COLUMNS),
-                             f64(ids, dtype=np.int64), pos, pos.view(np.int64), vx, vy, vz, fx,
-                             fy, fz, m, float(dt), bool(carry), int(digits), _POW10, _DECADE, st,
-                             est, half)
+        fx, fy, fz = forces
+        fx, fy, fz, m = f64(fx, dtype=d), f64(fy, dtype=d), f64(fz, dtype=d), f64(mass, dtype=d)
+    carried, hmax = _bounds_kernel(
+        f64(prev_ids, dtype=np.int64), f64(prev_state, dtype=d).reshape(-1, STATE_COLUMNS),
+        f64(ids, dtype=np.int64), pos, pos.view(np.int64), f64(vx, dtype=d), f64(vy, dtype=d),
+        f64(vz, dtype=d), fx, fy, fz, m, float(dt), bool(carry), int(digits), _POW10,
+        _quantum_table(int(digits)), st, est, half)
     return st, est, half, int(carried), float(hmax)
 
 
@@ -234,12 +253,10 @@ _NONE = np.empty(0)
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _pair_threshold(half, est, st, length, periodic, i, j, was_open,
+def _pair_threshold(h0, h1, h2, est, st, length, periodic, i, j, was_open,
                     width):  # pragma: no cover - compiled
-    """Threshold of the pair of rows ``(i, j)`` within the margin (:func:`kinematic_tolerance`)."""
-    h0 = half[i, 0] + half[j, 0]
-    h1 = half[i, 1] + half[j, 1]
-    h2 = half[i, 2] + half[j, 2]
+    """Threshold of the pair of rows ``(i, j)`` within the margin (:func:`kinematic_tolerance`);
+    ``h0, h1, h2``: the sums of the pair's half-widths per axis, m."""
     # approach speed (v_i - v_j) . (x_j - x_i), up to the positive |x_j - x_i|
     vn = 0.0
     for ax in range(3):
@@ -256,6 +273,13 @@ def _pair_threshold(half, est, st, length, periodic, i, j, was_open,
     return 0.0
 
 
+@njit(cache=True, nogil=True, inline="always")
+def _state_half_sum(st, i, j, ax):  # pragma: no cover - compiled
+    """``half[i, ax] + half[j, ax]`` from the state rows, as :func:`_bounds_kernel` forms
+    ``half`` (``(HI - LO) / 2``), m."""
+    return 0.5 * (st[i, HI + ax] - st[i, LO + ax]) + 0.5 * (st[j, HI + ax] - st[j, LO + ax])
+
+
 @njit(cache=True, nogil=True)
 def _kin_tol_kernel(half, est, st, lo, length, periodic, ii, jj, keys, ov, open_keys, margin,
                     width, out):  # pragma: no cover - compiled
@@ -267,7 +291,11 @@ def _kin_tol_kernel(half, est, st, lo, length, periodic, ii, jj, keys, ov, open_
         kp = keys[p]  # few pairs are within the margin: a binary search each
         a = np.searchsorted(open_keys, kp)
         was_open = a < n and open_keys[a] == kp
-        out[p] = _pair_threshold(half, est, st, length, periodic, ii[p], jj[p], was_open, width)
+        i = ii[p]
+        j = jj[p]
+        out[p] = _pair_threshold(half[i, 0] + half[j, 0], half[i, 1] + half[j, 1],
+                                 half[i, 2] + half[j, 2], est, st, length, periodic, i, j,
+                                 was_open, width)
 
 
 def kinematic_tolerance(half: np.ndarray, est: np.ndarray, state: np.ndarray,

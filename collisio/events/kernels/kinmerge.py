@@ -30,7 +30,12 @@ import numpy as np
 from numba import njit
 
 from collisio.errors import ParameterError
-from collisio.events.kernels.kinematic import STATE_COLUMNS, _backdate_one, _pair_threshold
+from collisio.events.kernels.kinematic import (
+    STATE_COLUMNS,
+    _backdate_one,
+    _pair_threshold,
+    _state_half_sum,
+)
 
 if TYPE_CHECKING:
     from collisio.events.kernels.search import ContactWorkspace
@@ -40,16 +45,41 @@ __all__ = ["kinematic_update_contacts"]
 _MAX_ID = 2147483647
 
 
+@njit(cache=True, nogil=True, inline="always")
+def _threshold(est, st, length, periodic, i, j, was_open, width):  # pragma: no cover - compiled
+    return _pair_threshold(_state_half_sum(st, i, j, 0), _state_half_sum(st, i, j, 1),
+                           _state_half_sum(st, i, j, 2), est, st, length, periodic, i, j,
+                           was_open, width)
+
+
 @njit(cache=True, nogil=True)
-def _kin_update_kernel(prev_keys, prev_begin, prev_peak, prev_flags, ids, ci, cj, ov, half,
-                       est, st, length, periodic, margin, width, step, first, open_flag,
-                       backdate, radius, prev_ids, prev, dt, ended_prev, oi, oj, oo, ok,
-                       new_begin, new_peak, new_flags, begins, ends):  # pragma: no cover
+def _kin_update_kernel(prev_keys, prev_begin, prev_peak, prev_flags, ids, ci, cj, ov, est, st,
+                       box, periodic, margin, width, step, first, open_flag, backdate, radius,
+                       prev_ids, prev, dt, ended_prev, wi, wf, fi, ff,
+                       new_flags):  # pragma: no cover - compiled
     """One merge; returns ``(code, kept, begins, ends)`` (code 1: a row out of range,
-    2: an id out of range, as :func:`~collisio.events.kernels.keys.row_pair_keys`)."""
+    2: an id out of range, as :func:`~collisio.events.kernels.keys.row_pair_keys`).
+
+    Outputs (few arguments: each costs the dispatcher time on small frames):
+    ``wi`` (>= 3M + n int64: rows i, rows j, begins, ends), ``wf`` (>= M: overlaps),
+    ``fi`` (>= 2M int64: keys, begin steps), ``ff`` (>= M: peaks), ``new_flags`` (M).
+    The half-widths are those of the state rows, ``(HI - LO) / 2`` (as the bounds
+    kernel forms them).
+    """
     n = prev_keys.shape[0]
     m = ci.shape[0]
     nid = ids.shape[0]
+    oi = wi[:m]
+    oj = wi[m: 2 * m]
+    begins = wi[2 * m: 3 * m]
+    ends = wi[3 * m: 3 * m + n]
+    oo = wf[:m]
+    ok = fi[:m]
+    new_begin = fi[m: 2 * m]
+    new_peak = ff[:m]
+    length = np.empty(3)
+    for ax in range(3):
+        length[ax] = box[ax, 1] - box[ax, 0]
     kept_prev = np.zeros(n, dtype=np.bool_)
     bad = False
     a = 0
@@ -72,7 +102,7 @@ def _kin_update_kernel(prev_keys, prev_begin, prev_peak, prev_flags, ids, ci, cj
         if a < n and prev_keys[a] == kb:  # open at the previous frame
             keep = o > 0.0  # > -tol for any tol >= 0
             if not keep and o >= -margin:
-                keep = o > -_pair_threshold(half, est, st, length, periodic, r, q, True, width)
+                keep = o > -_threshold(est, st, length, periodic, r, q, True, width)
             if keep:
                 kept_prev[a] = True
                 oi[mk] = r
@@ -87,7 +117,7 @@ def _kin_update_kernel(prev_keys, prev_begin, prev_peak, prev_flags, ids, ci, cj
         else:
             start = o > margin  # tol 0 beyond the margin
             if not start and o > 0.0:  # ov <= 0 never exceeds a tol >= 0
-                start = o > _pair_threshold(half, est, st, length, periodic, r, q, False, width)
+                start = o > _threshold(est, st, length, periodic, r, q, False, width)
             if start:
                 oi[mk] = r
                 oj[mk] = q
@@ -120,9 +150,9 @@ def _kin_update_kernel(prev_keys, prev_begin, prev_peak, prev_flags, ids, ci, cj
 def kinematic_update_contacts(prev_keys: np.ndarray, prev_begin: np.ndarray,
                               prev_peak: np.ndarray, prev_flags: np.ndarray, ids: np.ndarray,
                               i: np.ndarray, j: np.ndarray, overlap: np.ndarray,
-                              half: np.ndarray, est: np.ndarray, state: np.ndarray,
-                              box: np.ndarray, periodic, margin: float, width: float, step: int,
-                              first: bool, open_flag: int, backdate: bool, radius: np.ndarray,
+                              est: np.ndarray, state: np.ndarray, box: np.ndarray, periodic,
+                              margin: float, width: float, step: int, first: bool,
+                              open_flag: int, backdate: bool, radius: np.ndarray,
                               prev_ids: np.ndarray, prev_state: np.ndarray, dt: float,
                               ended_prev: np.ndarray,
                               workspace: ContactWorkspace | None = None):
@@ -132,7 +162,9 @@ def kinematic_update_contacts(prev_keys: np.ndarray, prev_begin: np.ndarray,
     pair keys, :func:`~collisio.events.kernels.kinematic.kinematic_tolerance`,
     :func:`~collisio.events.kernels.update_contacts`,
     :func:`~collisio.events.kernels.take_pairs` and (when ``backdate``) the begin
-    steps of :func:`~collisio.events.kernels.kinematic.begin_backdate`.
+    steps of :func:`~collisio.events.kernels.kinematic.begin_backdate`, with the
+    half-widths ``half`` of :func:`~collisio.events.kernels.kinematic.kinematic_bounds`
+    (here formed from ``state``'s intervals, as that kernel forms them).
 
     Parameters
     ----------
@@ -146,11 +178,11 @@ def kinematic_update_contacts(prev_keys: np.ndarray, prev_begin: np.ndarray,
         Rows of the candidate pairs, sorted by ``(i, j)`` (:func:`find_contacts`).
     overlap : ndarray, shape (M,), float64
         Their overlaps from the estimated positions, m.
-    half, est : ndarray, shape (N, 3), float64
-        Half-widths of the coordinate intervals and estimated positions, m
-        (:func:`~collisio.events.kernels.kinematic.kinematic_bounds`; finite).
+    est : ndarray, shape (N, 3), float64
+        Estimated positions, m (:func:`~collisio.events.kernels.kinematic.kinematic_bounds`).
     state : ndarray, shape (N, 12), float64
-        This frame's state rows (velocities, m/s; accelerations, m/s^2).
+        This frame's state rows: the intervals (finite; their half-widths are the
+        rounding bounds), velocities (m/s) and accelerations (m/s^2).
     box : ndarray, shape (3, 2)
         Box bounds, m.
     periodic : sequence of 3 bool
@@ -207,32 +239,25 @@ def kinematic_update_contacts(prev_keys: np.ndarray, prev_begin: np.ndarray,
     m = ii.shape[0]
     n = prev_keys.shape[0]
     if workspace is None:
-        oi = np.empty(m, dtype=np.int64)
-        oj = np.empty(m, dtype=np.int64)
-        oo = np.empty(m)
-        begins = np.empty(m, dtype=np.int64)
-        ends = np.empty(n, dtype=np.int64)
+        wi = np.empty(3 * m + n, dtype=np.int64)
+        wf = np.empty(m)
     else:
-        oi, oj, oo = workspace.take_buffers(m)
-        _, begins, ends = workspace.update_buffers(m, n)
-    ok = np.empty(m, dtype=np.int64)
-    nbeg = np.empty(m, dtype=np.int64)
-    npk = np.empty(m)
-    nfl = np.empty(m, dtype=np.int8)
-    b = np.asarray(box, dtype=np.float64)
-    per = c(np.asarray(periodic, dtype=np.bool_))
+        wi, wf = workspace.merge_buffers(m, n)
+    fi = np.empty(2 * m, dtype=np.int64)
+    ff = np.empty(m)
+    fl = np.empty(m, dtype=np.int8)
     code, mk, nb, ne = _kin_update_kernel(
         c(prev_keys, dtype=np.int64), c(prev_begin, dtype=np.int64),
         c(prev_peak, dtype=np.float64), c(prev_flags, dtype=np.int8), a, ii, jj,
-        c(overlap, dtype=np.float64), c(half, dtype=np.float64), c(est, dtype=np.float64),
-        c(state, dtype=np.float64).reshape(-1, STATE_COLUMNS), c(b[:, 1] - b[:, 0]), per,
-        float(margin), float(width), int(step), bool(first), np.int8(open_flag),
-        bool(backdate), c(radius, dtype=np.float64), c(prev_ids, dtype=np.int64),
-        c(prev_state, dtype=np.float64).reshape(-1, STATE_COLUMNS), float(dt),
-        c(ended_prev, dtype=np.int64), oi, oj, oo, ok, nbeg, npk, nfl, begins, ends)
+        c(overlap, dtype=np.float64), c(est, dtype=np.float64),
+        c(state, dtype=np.float64).reshape(-1, STATE_COLUMNS), c(box, dtype=np.float64),
+        c(periodic, dtype=np.bool_), float(margin), float(width), int(step), bool(first),
+        int(open_flag), bool(backdate), c(radius, dtype=np.float64),
+        c(prev_ids, dtype=np.int64), c(prev_state, dtype=np.float64).reshape(-1, STATE_COLUMNS),
+        float(dt), c(ended_prev, dtype=np.int64), wi, wf, fi, ff, fl)
     if code == 1:
         raise ParameterError(f"row indices must lie in 0..{a.shape[0] - 1}")
     if code == 2:
         raise ParameterError(f"particle ids must lie in 0..{_MAX_ID} to form pair keys")
-    return (oi[:mk], oj[:mk], oo[:mk], ok[:mk], nbeg[:mk], npk[:mk], nfl[:mk], begins[:nb],
-            ends[:ne])
+    return (wi[:mk], wi[m: m + mk], wf[:mk], fi[:mk], fi[m: m + mk], ff[:mk], fl[:mk],
+            wi[2 * m: 2 * m + nb], wi[3 * m: 3 * m + ne])
