@@ -26,11 +26,16 @@ Inputs (each skipped when missing):
 ``region``
     The every-step region dump ``benchmarks/data/region_D5_flow300000_rec4000/
     traj.dump.gz`` (or ``--region PATH``), re-printed at ``%g`` likewise.
+``steps``
+    ``--steps-frames`` (default 30) frames of 10,000 grains one step apart
+    (``make_dumps.py``'s synthetic slab at ``interval=1``, written at ``%g``): the
+    big-frame path with the motion carried and the begins back-dated (the other
+    big dump is 1000 steps apart, so nothing is carried there).
 
 Usage::
 
     .venv/bin/python benchmarks/bench_correction.py [--repeat 3] [--big-frames 50]
-        [--only big fixture region] [--no-process] [--no-extraction]
+        [--only big fixture region steps] [--no-process] [--no-extraction]
 """
 
 from __future__ import annotations
@@ -171,6 +176,15 @@ def prepare(name: str, work: Path, ns) -> tuple[Path, list[str], Path | None] | 
         if not src.exists():
             return None
         return head_frames(src, work / "big_g.liggghts", ns.big_frames), BIG_FLAGS, None
+    if name == "steps":
+        sys.path.insert(0, str(Path(__file__).resolve().parent))
+        from make_dumps import frames as synthetic
+
+        from collisio.readers import write_dump
+
+        dst = work / "steps_g.liggghts"
+        write_dump(dst, synthetic(10_000, ns.steps_frames, interval=1), fmt="%g")
+        return dst, BIG_FLAGS, None
     src = ns.fixture if name == "fixture" else ns.region
     if src is None or not src.exists():
         return None
@@ -188,8 +202,9 @@ def main(argv: list[str] | None = None) -> None:
                     default=REPO / "fixtures" / "silo_D6_flow" / "traj.dump.gz")
     ap.add_argument("--region", type=Path,
                     default=_data("region_D5_flow300000_rec4000") / "traj.dump.gz")
-    ap.add_argument("--only", nargs="*", default=["big", "fixture", "region"],
-                    choices=["big", "fixture", "region"])
+    ap.add_argument("--steps-frames", type=int, default=30)
+    ap.add_argument("--only", nargs="*", default=["big", "fixture", "region", "steps"],
+                    choices=["big", "fixture", "region", "steps"])
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--no-process", action="store_true", help="skip the whole-process rows")
     ap.add_argument("--no-extraction", action="store_true", help="skip the extraction rows")
