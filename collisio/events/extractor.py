@@ -395,7 +395,7 @@ class EventExtractor:
                 # begins' back-dating in one compiled pass (kernels.kinmerge); at the first
                 # frame the open contacts are the most probable ones (they are no
                 # collisions, and one missed there would begin, as a collision, later)
-                ci, cj, ov, keys, n_begin, n_peak, n_flags, b, e = kinematic_update_contacts(
+                keys, n_begin, n_peak, n_flags, b, bpairs, e = kinematic_update_contacts(
                     self.open_keys, self.open_begin, self.open_peak, self.open_flags, ids, ci,
                     cj, ov, cpos, kin_state, frame.box, frame.periodic, margin,
                     0.0 if f.first else cfg.width, step, f.first, FLAG_OPEN_AT_START,
@@ -408,6 +408,7 @@ class EventExtractor:
         if kin is None:
             n_begin, n_peak, n_flags, b, e, ci, cj, ov, keys = self._update(
                 pos, ci, cj, ov, keys, margin, step, f.first)
+            bpairs = b  # the pairs are the open contacts' (selected)
 
         # Membership changes against the previous frame.
         if f.first or f.same_set:
@@ -416,8 +417,8 @@ class EventExtractor:
             entered = ~_isin_sorted(ids, self.prev_ids)
         # -- begins (b: rows of the open contacts that began at this frame)
         if not f.first and b.size:
-            cols = begin_columns(cpos, f.rad, frame.box, frame.periodic, ids, ci, cj, ov, b,
-                                 f.vel, entered, int(f.gap_flag), FLAG_MEMBERSHIP)
+            cols = begin_columns(cpos, f.rad, frame.box, frame.periodic, ids, ci, cj, ov,
+                                 bpairs, f.vel, entered, int(f.gap_flag), FLAG_MEMBERSHIP)
             if kin is not None and step - self.last_step == 1:
                 # begun at the step where the gap most probably closed (one step back at most)
                 bstep = n_begin[b]

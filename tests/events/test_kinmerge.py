@@ -49,12 +49,13 @@ def _separate(prev, ids, i, j, ov, est, state, box, per, margin, width, step, fi
     tol = kinematic_tolerance(half, est, state, box, per, i, j, keys, ov, prev[0], margin, width)
     sel, nb, npk, nfl, b, e = update_contacts(*prev, keys, ov, tol, step, first, 4,
                                               workspace=workspace)
+    sel, b, e = sel.copy(), b.copy(), e.copy()
     i, j, ov, keys = take_pairs(sel, i, j, ov, keys)
     nb = nb.copy()
     if back and not first:
         nb[b] = step - begin_backdate(est, rad, ids, i[b], j[b], keys[b], prev_ids, prev_state,
                                       state, box, per, DT, ended)
-    return i, j, ov, keys, nb, npk, nfl, b.copy(), e.copy()
+    return keys, nb, npk, nfl, b, sel[b], e
 
 
 def _twins(prev, ids, i, j, ov, est, state, box, per, margin, width, step, first, back, rad,
@@ -73,7 +74,7 @@ def _twins(prev, ids, i, j, ov, est, state, box, per, margin, width, step, first
         nb[b] = step - backdate(est, rad, ids, i[s], j[s], keys[s], prev_ids,
                                 prev_state[:, V:V + 3], prev_state[:, A:A + 3],
                                 state[:, V:V + 3], box, per, DT, ended)
-    return i[sel], j[sel], ov[sel], keys[sel], nb, npk, nfl, b, e
+    return keys[sel], nb, npk, nfl, b, sel[b] if b.size else b, e
 
 
 def _system(seed, n=28):
@@ -143,16 +144,17 @@ def test_fused_step_equals_the_separate_kernels_and_the_twins(seed, first, back)
                                       DT, ended)
     sep = _separate(*args)
     twin = _twins(*args)
-    names = ("i", "j", "overlap", "keys", "begin", "peak", "flags", "begins", "ends")
+    names = ("keys", "begin", "peak", "flags", "begins", "begin_pairs", "ends")
     for name, g, f, s, t in zip(names, got, fresh, sep, twin, strict=True):
         np.testing.assert_array_equal(g, s, err_msg=f"{name}: fused vs separate kernels")
         np.testing.assert_array_equal(f, s, err_msg=f"{name}: without a workspace")
         np.testing.assert_array_equal(g, t, err_msg=f"{name}: fused vs NumPy twins")
     # the inputs exercise every branch: begins, ends, kept, and (not first) back-dated
-    assert got[8].size and got[3].size > got[7].size
-    assert bool(got[7].size) != first
+    keys, begin, begins, ends = got[0], got[1], got[4], got[6]
+    assert ends.size and keys.size > begins.size
+    assert bool(begins.size) != first
     if back and not first:
-        assert (got[4][got[7]] == 99).any() and (got[4][got[7]] == 100).any()
+        assert (begin[begins] == 99).any() and (begin[begins] == 100).any()
 
 
 def test_fused_step_rejects_bad_rows_and_ids_like_row_pair_keys():

@@ -11,6 +11,7 @@ ran as five calls::
     i, j, overlap, keys = take_pairs(sel, i, j, overlap, keys)
     begin[b] = step - begin_backdate(est, radius, ids, i[b], j[b], keys[b], prev_ids,
                                      prev_state, state, box, periodic, dt, ended_prev)
+    begin_pairs = sel[b]
 
 in one sorted merge of the candidate pairs with the open contacts.  The merge
 already knows whether a pair was open (no binary search per pair), and a pair's
@@ -55,25 +56,25 @@ def _threshold(est, st, length, periodic, i, j, was_open, width):  # pragma: no 
 @njit(cache=True, nogil=True)
 def _kin_update_kernel(prev_keys, prev_begin, prev_peak, prev_flags, ids, ci, cj, ov, est, st,
                        box, periodic, margin, width, step, first, open_flag, backdate, radius,
-                       prev_ids, prev, dt, ended_prev, wi, wf, fi, ff,
+                       prev_ids, prev, dt, ended_prev, wi, fi, ff,
                        new_flags):  # pragma: no cover - compiled
     """One merge; returns ``(code, kept, begins, ends)`` (code 1: a row out of range,
     2: an id out of range, as :func:`~collisio.events.kernels.keys.row_pair_keys`).
 
     Outputs (few arguments: each costs the dispatcher time on small frames):
-    ``wi`` (>= 3M + n int64: rows i, rows j, begins, ends), ``wf`` (>= M: overlaps),
-    ``fi`` (>= 2M int64: keys, begin steps), ``ff`` (>= M: peaks), ``new_flags`` (M).
+    ``wi`` (>= 2M + n int64: begins, their candidate indices, ends), ``fi`` (>= 2M
+    int64: keys, begin steps), ``ff`` (>= M: peaks), ``new_flags`` (M).  The kept
+    pairs' rows and overlaps are not copied: only the begins' are read later, by
+    their candidate index.
     The half-widths are those of the state rows, ``(HI - LO) / 2`` (as the bounds
     kernel forms them).
     """
     n = prev_keys.shape[0]
     m = ci.shape[0]
     nid = ids.shape[0]
-    oi = wi[:m]
-    oj = wi[m: 2 * m]
-    begins = wi[2 * m: 3 * m]
-    ends = wi[3 * m: 3 * m + n]
-    oo = wf[:m]
+    begins = wi[:m]
+    begin_pairs = wi[m: 2 * m]
+    ends = wi[2 * m: 2 * m + n]
     ok = fi[:m]
     new_begin = fi[m: 2 * m]
     new_peak = ff[:m]
@@ -105,9 +106,6 @@ def _kin_update_kernel(prev_keys, prev_begin, prev_peak, prev_flags, ids, ci, cj
                 keep = o > -_threshold(est, st, length, periodic, r, q, True, width)
             if keep:
                 kept_prev[a] = True
-                oi[mk] = r
-                oj[mk] = q
-                oo[mk] = o
                 ok[mk] = kb
                 new_begin[mk] = prev_begin[a]
                 pk = prev_peak[a]
@@ -119,9 +117,6 @@ def _kin_update_kernel(prev_keys, prev_begin, prev_peak, prev_flags, ids, ci, cj
             if not start and o > 0.0:  # ov <= 0 never exceeds a tol >= 0
                 start = o > _threshold(est, st, length, periodic, r, q, False, width)
             if start:
-                oi[mk] = r
-                oj[mk] = q
-                oo[mk] = o
                 ok[mk] = kb
                 new_peak[mk] = o
                 if first:
@@ -135,6 +130,7 @@ def _kin_update_kernel(prev_keys, prev_begin, prev_peak, prev_flags, ids, ci, cj
                     new_begin[mk] = step - back
                     new_flags[mk] = 0
                     begins[nb] = mk
+                    begin_pairs[nb] = b
                     nb += 1
                 mk += 1
     if bad:
@@ -211,17 +207,21 @@ def kinematic_update_contacts(prev_keys: np.ndarray, prev_begin: np.ndarray,
     ended_prev : ndarray, shape (E,), int64
         Sorted keys of the contacts that ended at the previous frame.
     workspace : ContactWorkspace, optional
-        When given, the returned ``i``, ``j``, ``overlap``, ``begins`` and
-        ``ends`` are views into its buffers (valid until its next use).
+        When given, the returned ``begins``, ``begin_pairs`` and ``ends`` are views
+        into its buffers (valid until its next use).
 
     Returns
     -------
-    i, j, overlap, keys : ndarray, shape (k,)
-        The open contacts after this frame (rows, overlaps in m, keys).
+    keys : ndarray, shape (k,), int64
+        Keys of the open contacts after this frame.
     begin, peak, flags : ndarray, shape (k,)
         Their state; a begin's step is already moved back when backdated.
     begins : ndarray, int64
-        Indices of the contacts that began at this frame.
+        Indices (into ``keys``) of the contacts that began at this frame.
+    begin_pairs : ndarray, int64
+        The same begins as indices into the candidates ``i, j, overlap`` as given
+        (for :func:`~collisio.events.kernels.begin_columns`; the kept pairs' rows and
+        overlaps are not copied out).
     ends : ndarray, int64
         Indices into ``prev_keys`` of the contacts that ended.
 
@@ -239,10 +239,9 @@ def kinematic_update_contacts(prev_keys: np.ndarray, prev_begin: np.ndarray,
     m = ii.shape[0]
     n = prev_keys.shape[0]
     if workspace is None:
-        wi = np.empty(3 * m + n, dtype=np.int64)
-        wf = np.empty(m)
+        wi = np.empty(2 * m + n, dtype=np.int64)
     else:
-        wi, wf = workspace.merge_buffers(m, n)
+        wi = workspace.merge_buffer(2 * m + n)
     fi = np.empty(2 * m, dtype=np.int64)
     ff = np.empty(m)
     fl = np.empty(m, dtype=np.int8)
@@ -254,10 +253,9 @@ def kinematic_update_contacts(prev_keys: np.ndarray, prev_begin: np.ndarray,
         c(periodic, dtype=np.bool_), float(margin), float(width), int(step), bool(first),
         int(open_flag), bool(backdate), c(radius, dtype=np.float64),
         c(prev_ids, dtype=np.int64), c(prev_state, dtype=np.float64).reshape(-1, STATE_COLUMNS),
-        float(dt), c(ended_prev, dtype=np.int64), wi, wf, fi, ff, fl)
+        float(dt), c(ended_prev, dtype=np.int64), wi, fi, ff, fl)
     if code == 1:
         raise ParameterError(f"row indices must lie in 0..{a.shape[0] - 1}")
     if code == 2:
         raise ParameterError(f"particle ids must lie in 0..{_MAX_ID} to form pair keys")
-    return (wi[:mk], wi[m: m + mk], wf[:mk], fi[:mk], fi[m: m + mk], ff[:mk], fl[:mk],
-            wi[2 * m: 2 * m + nb], wi[3 * m: 3 * m + ne])
+    return fi[:mk], fi[m: m + mk], ff[:mk], fl[:mk], wi[:nb], wi[m: m + nb], wi[2 * m: 2 * m + ne]

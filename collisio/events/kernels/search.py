@@ -710,7 +710,6 @@ class ContactWorkspace:
         self.take_i8 = np.empty(0, dtype=np.int64)
         self.take_f8 = np.empty(0)
         self.merge_i8 = np.empty(0, dtype=np.int64)
-        self.merge_f8 = np.empty(0)
         self.geo = np.empty(0)
 
     def update_buffers(self, m: int, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -719,14 +718,12 @@ class ContactWorkspace:
             self.upd = np.empty(int((2 * m + n) * 1.25) + 16, dtype=np.int64)
         return self.upd[:m], self.upd[m: 2 * m], self.upd[2 * m: 2 * m + n]
 
-    def merge_buffers(self, m: int, n: int) -> tuple[np.ndarray, np.ndarray]:
-        """Int64 (>= 3m + n) and float (>= m) buffers of
+    def merge_buffer(self, k: int) -> np.ndarray:
+        """Int64 buffer of >= k entries for
         :func:`~collisio.events.kernels.kinmerge.kinematic_update_contacts`."""
-        if self.merge_i8.shape[0] < 3 * m + n:
-            self.merge_i8 = np.empty(int((3 * m + n) * 1.25) + 16, dtype=np.int64)
-        if self.merge_f8.shape[0] < m:
-            self.merge_f8 = np.empty(int(m * 1.25) + 16)
-        return self.merge_i8, self.merge_f8
+        if self.merge_i8.shape[0] < k:
+            self.merge_i8 = np.empty(int(k * 1.25) + 16, dtype=np.int64)
+        return self.merge_i8
 
     def take_buffers(self, k: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Row-index (two) and overlap buffers of :func:`take_pairs`, k entries each."""
