@@ -36,7 +36,9 @@ particle.
 The kernels are split by job: :mod:`.search` (the cell-list contact search and
 the contact geometry), :mod:`.diff` (the sorted merges of one frame's pairs with
 the open contacts), :mod:`.tolerances` (the rounding bounds of printed
-positions) and :mod:`.keys` (int64 pair keys).
+positions), :mod:`.keys` (int64 pair keys), :mod:`.kinematic` (the kinematic ``%g``
+correction's bounds, thresholds and begin steps) and :mod:`.kinmerge` (its contact step
+fused into one pass).
 """
 
 from __future__ import annotations

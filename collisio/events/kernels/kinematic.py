@@ -14,6 +14,10 @@ Arrays in, arrays out; brute-force NumPy twins live in ``tests/events/precision_
 * :func:`begin_backdate` gives each begin the step at which its gap most
   probably closed: the estimated separation carried one step back by the
   dumped motion tells whether the pair already overlapped there.
+
+The extractor runs the last two, with the pair keys and the merge with the open
+contacts, as one pass: :func:`~collisio.events.kernels.kinmerge.kinematic_update_contacts`,
+which shares their per-pair formulas (``_pair_threshold``, ``_backdate_one``).
 """
 
 from __future__ import annotations
