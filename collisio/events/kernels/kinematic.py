@@ -14,9 +14,15 @@ Arrays in, arrays out; brute-force NumPy twins live in ``tests/events/precision_
 * :func:`begin_backdate` gives each begin the step at which its gap most
   probably closed: the estimated separation carried one step back by the
   dumped motion tells whether the pair already overlapped there.
+
+The extractor runs the last two, with the pair keys and the merge with the open
+contacts, as one pass: :func:`~collisio.events.kernels.kinmerge.kinematic_update_contacts`,
+which shares their per-pair formulas (``_pair_threshold``, ``_backdate_one``).
 """
 
 from __future__ import annotations
+
+import functools
 
 import numpy as np
 
@@ -49,20 +55,30 @@ def _decade_table(pow10: np.ndarray) -> np.ndarray:
 _DECADE = _decade_table(_POW10)
 
 
-@njit(cache=True, nogil=True, inline="always")
-def _fast_quantum(v, bits, digits, pow10, decade):  # pragma: no cover - compiled
-    """:func:`~collisio.events.kernels.tolerances._quantum` from the exponent bits of ``v``.
+@functools.lru_cache(maxsize=32)
+def _quantum_table(digits: int) -> np.ndarray:
+    """Rounding quantum at ``digits`` significant digits by the exponent bits of a double.
 
-    Equal to it for every double: the decade comes from a table and one comparison.
+    Row ``eb`` (the biased exponent, 1..2046; rows 0 and 2047 unused) holds the
+    decade threshold ``t = 10**(k0 + 1)`` of the doubles ``[2**e2, 2**(e2 + 1))`` and
+    their quantum below and at or above it: ``quantum(v) = row[1] if |v| < row[0]
+    else row[2]``, equal to :func:`~collisio.events.kernels.tolerances._quantum` for
+    every normal double (the same ``pow10`` entries, chosen by the same comparison).
+    Read-only, shape (2048, 3), float64.
     """
-    eb = (bits >> 52) & 0x7FF
-    if eb == 0 or eb == 0x7FF:  # zero, subnormal, inf, nan
-        return _quantum(v, digits, pow10)
-    k = decade[eb] + 331
-    if abs(v) < pow10[k]:
-        k -= 1
-    k -= digits - 1
-    return pow10[k] if k >= 0 else 0.0
+    k = _DECADE + 331  # index in _POW10 of 10**(k0 + 1)
+    last = _POW10.shape[0] - 1
+
+    def q(kk: np.ndarray) -> np.ndarray:
+        kk = kk - (int(digits) - 1)
+        return np.where(kk >= 0, _POW10[np.clip(kk, 0, last)], 0.0)
+
+    t = np.empty((2048, 3))
+    t[:, 0] = _POW10[np.clip(k, 0, last)]
+    t[:, 1] = q(k - 1)
+    t[:, 2] = q(k)
+    t.flags.writeable = False
+    return t
 
 
 #: Columns of a kinematic state row (shape (N, 12)): the interval's lower and upper
@@ -73,7 +89,7 @@ STATE_COLUMNS = 12
 
 @njit(cache=True, nogil=True)
 def _bounds_kernel(prev_ids, prev, ids, pos, bits, vx, vy, vz, fx, fy, fz, mass, dt, carry,
-                   digits, pow10, decade, st, est, half):  # pragma: no cover - compiled
+                   digits, pow10, qt, st, est, half):  # pragma: no cover - compiled
     """Fill the state ``st`` (N, 12), ``est`` and ``half`` (N, 3).
 
     Returns the number of particles carried and the largest half-width (m).
@@ -99,7 +115,13 @@ def _bounds_kernel(prev_ids, prev, ids, pos, bits, vx, vy, vz, fx, fy, fz, mass,
         lo0 = lo1 = lo2 = hi0 = hi1 = hi2 = 0.0
         for ax in range(3):
             x = pos[r, ax]
-            h = _HALF * _fast_quantum(x, bits[r, ax], digits, pow10, decade)
+            # the quantum by the exponent bits (_quantum_table; written out here: as an
+            # inline function it ran 2x slower); zero, subnormal, inf, nan: _quantum
+            eb = (bits[r, ax] >> 52) & 0x7FF
+            if eb == 0 or eb == 0x7FF:
+                h = _HALF * _quantum(x, digits, pow10)
+            else:
+                h = _HALF * (qt[eb, 1] if abs(x) < qt[eb, 0] else qt[eb, 2])
             if ax == 0:
                 lo0, hi0 = x - h, x + h
             elif ax == 1:
@@ -207,7 +229,8 @@ def kinematic_bounds(prev_ids: np.ndarray, prev_state: np.ndarray, ids: np.ndarr
         Largest half-width, m (0 for no particles).
     """
     f64 = np.ascontiguousarray
-    pos = f64(positions, dtype=np.float64)
+    d = np.float64
+    pos = f64(positions, dtype=d)
     n = pos.shape[0]
     if out is not None and out[0].shape[0] >= n and out[1].shape[0] >= n \
             and out[2].shape[0] >= n:
@@ -216,21 +239,49 @@ def kinematic_bounds(prev_ids: np.ndarray, prev_state: np.ndarray, ids: np.ndarr
         st = np.empty((n, STATE_COLUMNS))
         est = np.empty((n, 3))
         half = np.empty((n, 3))
-    vx, vy, vz = (f64(c, dtype=np.float64) for c in velocities)
+    vx, vy, vz = velocities
     if forces is None or mass is None:
         fx = fy = fz = m = _NONE
     else:
-        fx, fy, fz = (f64(c, dtype=np.float64) for c in forces)
-        m = f64(mass, dtype=np.float64)
-    carried, hmax = _bounds_kernel(f64(prev_ids, dtype=np.int64),
-                             f64(prev_state, dtype=np.float64).reshape(-1, STATE_COLUMNS),
-                             f64(ids, dtype=np.int64), pos, pos.view(np.int64), vx, vy, vz, fx,
-                             fy, fz, m, float(dt), bool(carry), int(digits), _POW10, _DECADE, st,
-                             est, half)
+        fx, fy, fz = forces
+        fx, fy, fz, m = f64(fx, dtype=d), f64(fy, dtype=d), f64(fz, dtype=d), f64(mass, dtype=d)
+    carried, hmax = _bounds_kernel(
+        f64(prev_ids, dtype=np.int64), f64(prev_state, dtype=d).reshape(-1, STATE_COLUMNS),
+        f64(ids, dtype=np.int64), pos, pos.view(np.int64), f64(vx, dtype=d), f64(vy, dtype=d),
+        f64(vz, dtype=d), fx, fy, fz, m, float(dt), bool(carry), int(digits), _POW10,
+        _quantum_table(int(digits)), st, est, half)
     return st, est, half, int(carried), float(hmax)
 
 
 _NONE = np.empty(0)
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _pair_threshold(h0, h1, h2, est, st, length, periodic, i, j, was_open,
+                    width):  # pragma: no cover - compiled
+    """Threshold of the pair of rows ``(i, j)`` within the margin (:func:`kinematic_tolerance`);
+    ``h0, h1, h2``: the sums of the pair's half-widths per axis, m."""
+    # approach speed (v_i - v_j) . (x_j - x_i), up to the positive |x_j - x_i|
+    vn = 0.0
+    for ax in range(3):
+        d = est[j, ax] - est[i, ax]
+        if periodic[ax]:
+            d -= length[ax] * np.floor(d / length[ax] + 0.5)
+        vn += (st[i, V + ax] - st[j, V + ax]) * d
+    # undecided pairs (|ov| <= bound) follow the sign of the overlap when the motion
+    # agrees (approaching: begin at ov > 0; receding: end at ov <= 0), else keep
+    # their state (hysteresis: begin at ov > bound, end at ov <= -bound)
+    if (was_open and vn > 0.0) or (not was_open and vn < 0.0) or vn == 0.0 \
+            or not np.isfinite(vn):
+        return width * np.sqrt(h0 * h0 + h1 * h1 + h2 * h2)
+    return 0.0
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _state_half_sum(st, i, j, ax):  # pragma: no cover - compiled
+    """``half[i, ax] + half[j, ax]`` from the state rows, as :func:`_bounds_kernel` forms
+    ``half`` (``(HI - LO) / 2``), m."""
+    return 0.5 * (st[i, HI + ax] - st[i, LO + ax]) + 0.5 * (st[j, HI + ax] - st[j, LO + ax])
 
 
 @njit(cache=True, nogil=True)
@@ -246,24 +297,9 @@ def _kin_tol_kernel(half, est, st, lo, length, periodic, ii, jj, keys, ov, open_
         was_open = a < n and open_keys[a] == kp
         i = ii[p]
         j = jj[p]
-        h0 = half[i, 0] + half[j, 0]
-        h1 = half[i, 1] + half[j, 1]
-        h2 = half[i, 2] + half[j, 2]
-        # approach speed (v_i - v_j) . (x_j - x_i), up to the positive |x_j - x_i|
-        vn = 0.0
-        for ax in range(3):
-            d = est[j, ax] - est[i, ax]
-            if periodic[ax]:
-                d -= length[ax] * np.floor(d / length[ax] + 0.5)
-            vn += (st[i, V + ax] - st[j, V + ax]) * d
-        # undecided pairs (|ov| <= bound) follow the sign of the overlap when the motion
-        # agrees (approaching: begin at ov > 0; receding: end at ov <= 0), else keep
-        # their state (hysteresis: begin at ov > bound, end at ov <= -bound)
-        if (was_open and vn > 0.0) or (not was_open and vn < 0.0) or vn == 0.0 \
-                or not np.isfinite(vn):
-            out[p] = width * np.sqrt(h0 * h0 + h1 * h1 + h2 * h2)
-        else:
-            out[p] = 0.0
+        out[p] = _pair_threshold(half[i, 0] + half[j, 0], half[i, 1] + half[j, 1],
+                                 half[i, 2] + half[j, 2], est, st, length, periodic, i, j,
+                                 was_open, width)
 
 
 def kinematic_tolerance(half: np.ndarray, est: np.ndarray, state: np.ndarray,
@@ -332,42 +368,49 @@ def kinematic_tolerance(half: np.ndarray, est: np.ndarray, state: np.ndarray,
     return res
 
 
+@njit(cache=True, nogil=True, inline="always")
+def _backdate_one(est, radius, ids, i, j, key, prev_ids, prev, st, length, periodic, dt,
+                  ended_prev):  # pragma: no cover - compiled
+    """1 when the begin of the pair of rows ``(i, j)`` moves one step back; see
+    :func:`begin_backdate`."""
+    m = prev_ids.shape[0]
+    ne = ended_prev.shape[0]
+    pi = np.searchsorted(prev_ids, ids[i])
+    pj = np.searchsorted(prev_ids, ids[j])
+    if pi >= m or pj >= m or prev_ids[pi] != ids[i] or prev_ids[pj] != ids[j]:
+        return 0  # a particle was not dumped at the previous frame
+    e = np.searchsorted(ended_prev, key)
+    if e < ne and ended_prev[e] == key:
+        return 0  # its previous contact ended there: the pair was apart
+    d2 = 0.0
+    ok = True
+    for ax in range(3):
+        dx = est[j, ax] - est[i, ax]
+        if periodic[ax]:
+            dx -= length[ax] * np.floor(dx / length[ax] + 0.5)
+        # the step back: x(t - dt) = x(t) - dt v(t - dt) - dt**2 a(t - dt) / 2
+        ai = prev[pi, A + ax]
+        aj = prev[pj, A + ax]
+        if np.isfinite(ai) and np.isfinite(aj):
+            dv = prev[pj, V + ax] - prev[pi, V + ax]
+            dx -= dt * dv + 0.5 * dt * dt * (aj - ai)
+        else:
+            dx -= 0.5 * dt * ((prev[pj, V + ax] + st[j, V + ax])
+                              - (prev[pi, V + ax] + st[i, V + ax]))
+        if not np.isfinite(dx):
+            ok = False
+        d2 += dx * dx
+    if ok and radius[i] + radius[j] - np.sqrt(d2) > 0.0:
+        return 1
+    return 0
+
+
 @njit(cache=True, nogil=True)
 def _backdate_kernel(est, radius, ids, ci, cj, keys, prev_ids, prev, st, lo, length,
                      periodic, dt, ended_prev, out):  # pragma: no cover - compiled
-    m = prev_ids.shape[0]
-    ne = ended_prev.shape[0]
     for t in range(ci.shape[0]):
-        out[t] = 0
-        i = ci[t]
-        j = cj[t]
-        pi = np.searchsorted(prev_ids, ids[i])
-        pj = np.searchsorted(prev_ids, ids[j])
-        if pi >= m or pj >= m or prev_ids[pi] != ids[i] or prev_ids[pj] != ids[j]:
-            continue  # a particle was not dumped at the previous frame
-        e = np.searchsorted(ended_prev, keys[t])
-        if e < ne and ended_prev[e] == keys[t]:
-            continue  # its previous contact ended there: the pair was apart
-        d2 = 0.0
-        ok = True
-        for ax in range(3):
-            dx = est[j, ax] - est[i, ax]
-            if periodic[ax]:
-                dx -= length[ax] * np.floor(dx / length[ax] + 0.5)
-            # the step back: x(t - dt) = x(t) - dt v(t - dt) - dt**2 a(t - dt) / 2
-            ai = prev[pi, A + ax]
-            aj = prev[pj, A + ax]
-            if np.isfinite(ai) and np.isfinite(aj):
-                dv = prev[pj, V + ax] - prev[pi, V + ax]
-                dx -= dt * dv + 0.5 * dt * dt * (aj - ai)
-            else:
-                dx -= 0.5 * dt * ((prev[pj, V + ax] + st[j, V + ax])
-                                  - (prev[pi, V + ax] + st[i, V + ax]))
-            if not np.isfinite(dx):
-                ok = False
-            d2 += dx * dx
-        if ok and radius[i] + radius[j] - np.sqrt(d2) > 0.0:
-            out[t] = 1
+        out[t] = _backdate_one(est, radius, ids, ci[t], cj[t], keys[t], prev_ids, prev, st,
+                               length, periodic, dt, ended_prev)
 
 
 def begin_backdate(est: np.ndarray, radius: np.ndarray, ids: np.ndarray, i: np.ndarray,
