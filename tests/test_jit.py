@@ -101,3 +101,23 @@ def test_without_cache_the_dispatcher_is_numbas_own():
 
     assert type(twice._cache) is not WarmFunctionCache
     assert twice(21) == 42
+
+
+def test_every_kernel_takes_njit_from_collisio_jit():
+    """A kernel decorated with numba's own njit would bring back the target refresh on the
+    warm path (and scipy.linalg with it): only collisio/jit.py may import it from numba."""
+    import ast
+    from pathlib import Path
+
+    import collisio
+
+    root = Path(collisio.__file__).parent
+    offenders = []
+    for path in sorted(root.rglob("*.py")):
+        if path.name == "jit.py" and path.parent == root:
+            continue
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.ImportFrom) and node.module == "numba" and any(
+                    a.name in ("njit", "jit") for a in node.names):
+                offenders.append(str(path.relative_to(root)))
+    assert offenders == []

@@ -28,7 +28,6 @@ from __future__ import annotations
 from typing import TYPE_CHECKING
 
 import numpy as np
-from numba import njit
 
 from collisio.errors import ParameterError
 from collisio.events.kernels.kinematic import (
@@ -37,6 +36,7 @@ from collisio.events.kernels.kinematic import (
     _pair_threshold,
     _state_half_sum,
 )
+from collisio.jit import njit
 
 if TYPE_CHECKING:
     from collisio.events.kernels.search import ContactWorkspace
