@@ -42,13 +42,17 @@ log = logging.getLogger(__name__)
 @geometry_options
 @analysis_options
 @extraction_options
+@click.option("--threads", type=click.IntRange(min=1), default=None,
+              help="Threads for the extraction (default: the cores this process may use, "
+                   "as taskset or a cgroup allows); the results do not depend on it.")
 @click.option("--json", "json_output", is_flag=True,
               help="Print the summary as one JSON object (SI keys) and nothing else.")
 @click.pass_context
 def command(ctx: click.Context, dumps: tuple[str, ...], out_dir: str, sidecar: str | None,
             dt: float | None, outlet_width: float | None, outlet_center: float | None,
             base_z: float | None, diameter: float | None, density: float | None,
-            friction: float | None, json_output: bool, **kwargs: object) -> None:
+            friction: float | None, threads: int | None, json_output: bool,
+            **kwargs: object) -> None:
     """Analyze the trajectory dump files DUMPS (files or globs), or the run folder RUN_DIR.
 
     Parameters come from the flags, then the run.json sidecar beside the dumps,
@@ -79,7 +83,7 @@ def command(ctx: click.Context, dumps: tuple[str, ...], out_dir: str, sidecar: s
     total_bytes = sum(os.path.getsize(p) for p in paths)
     with ExtractionProgress(None, total_bytes, enabled=show) as bar:
         result = analyze_run(paths, out_dir, params, settings, extraction=extraction,
-                             progress=bar)
+                             progress=bar, threads=threads)
     if json_output:
         click.echo(json.dumps(result.summary))
         return

@@ -247,17 +247,35 @@ class EventExtractor:
 
     def flush(self) -> dict[str, dict[str, np.ndarray]]:
         """Return the tables of the frames processed since the last flush, and clear them."""
-        if self._frame_rows:
-            cols = list(zip(*self._frame_rows, strict=True))
-            self._buf["frames"] = [{c: np.asarray(v, dtype=dt) for (c, dt, _, _), v
-                                    in zip(TABLES["frames"], cols, strict=True)}]
+        return self.assemble(self.take())
+
+    def take(self) -> tuple[dict[str, list[dict[str, np.ndarray]]], list[tuple]]:
+        """The raw buffers of the frames processed since the last flush, and clear them.
+
+        :meth:`assemble` turns them into the tables of :meth:`flush`; the two
+        halves let another thread do the concatenation (the buffered arrays are
+        the extractor's no longer: it never writes into them again).
+        """
+        raw = (self._buf, self._frame_rows)
+        self._reset_buffers()
+        return raw
+
+    @staticmethod
+    def assemble(raw: tuple[dict[str, list[dict[str, np.ndarray]]], list[tuple]]
+                 ) -> dict[str, dict[str, np.ndarray]]:
+        """The tables (name -> column -> 1-D array) of the buffers of :meth:`take`."""
+        buf, frame_rows = raw
+        buf = dict(buf)
+        if frame_rows:
+            cols = list(zip(*frame_rows, strict=True))
+            buf["frames"] = [{c: np.asarray(v, dtype=dt) for (c, dt, _, _), v
+                              in zip(TABLES["frames"], cols, strict=True)}]
         tables = {}
-        for t, parts in self._buf.items():
-            if parts:
-                tables[t] = {c: np.concatenate([p[c] for p in parts]) for c in parts[0]}
+        for t, parts in buf.items():
+            if parts:  # each column's parts are let go once joined (memory: one column more)
+                tables[t] = {c: np.concatenate([p.pop(c) for p in parts]) for c in list(parts[0])}
             else:
                 tables[t] = empty_table(t)
-        self._reset_buffers()
         return tables
 
     # ---------------------------------------------------------------- frame

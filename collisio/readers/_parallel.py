@@ -35,7 +35,7 @@ from collisio.readers._io import (
 )
 from collisio.readers._stream import Parsed, stream_parsed
 
-__all__ = ["RANGE_BYTES", "frame_ranges", "parallel_items"]
+__all__ = ["RANGE_BYTES", "frame_ranges", "parallel_items", "worth_splitting"]
 
 RANGE_BYTES = 4 << 20
 _NL_MARKER = b"\n" + MARKER
@@ -357,6 +357,15 @@ def _last_frame_start(prev: bytes, more: bytes) -> int | None:
     if k >= 0:
         return k + 1 - len(prev)
     return None
+
+
+def worth_splitting(path: str) -> bool:
+    """Whether a file is long enough for :func:`parallel_items`: more than one range
+    of a plain file, or a compressed one of more than an eighth of a range (a
+    short file, say one frame of a series, parses faster in the calling thread
+    than through a pool of its own)."""
+    size = os.path.getsize(path)
+    return size > (RANGE_BYTES if compression_of(path) is None else RANGE_BYTES // 8)
 
 
 def parallel_items(

@@ -42,7 +42,7 @@ from collisio.readers._io import (
     open_bytes,
     read_span,
 )
-from collisio.readers._parallel import parallel_items
+from collisio.readers._parallel import parallel_items, worth_splitting
 from collisio.readers._parse import BodyError, ParsedTable, min_bytes, parse_body
 from collisio.readers._stream import HeaderAt, stream_parsed
 from collisio.readers.frame import Frame
@@ -341,7 +341,7 @@ class DumpTrajectory(Sequence[Frame]):
         if mode == "raw":
             with open_bytes(path) as f:
                 yield from self._raw_items(f, path)
-        elif threads > 1:
+        elif threads > 1 and worth_splitting(path):
             yield from self._parallel_items(k, threads)
         else:
             with open_bytes(path) as f:

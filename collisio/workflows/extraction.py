@@ -18,11 +18,10 @@ parameters) raises :class:`~collisio.errors.StoreError` unless
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import itertools
 import os
-import queue
-import threading
 import warnings
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
@@ -41,6 +40,7 @@ from collisio.events.precision import (
     coordinate_quantum,
     resolve_correction,
 )
+from collisio.workflows.pipeline import available_cores, prefetched
 
 __all__ = ["DEFAULT_SEGMENT_BYTES", "DEFAULT_SEGMENT_FRAMES", "HEAD_BYTES", "extract",
            "fingerprint", "resolved_paths", "run", "stat_fingerprint"]
@@ -71,6 +71,7 @@ def extract(
     progress: Callable[[int, int | None], None] | None = None,
     prefetch: int | None = None,
     segment_bytes: int = DEFAULT_SEGMENT_BYTES,
+    background_commits: bool | None = None,
 ) -> dict[str, Any]:
     """Extract the event tables of a frame stream into a store.
 
@@ -134,6 +135,11 @@ def extract(
         extraction from 1.15 s to 0.91 s on two free cores
         (``benchmarks/bench_extract.py --prefetch 4``).  Results are identical
         either way.
+    background_commits : bool, optional
+        Assemble and write each segment in a thread while the events of the
+        next one are computed (:class:`collisio.workflows.pipeline.BackgroundCommits`);
+        default: when this process may use more than one core.  The store is
+        the same either way, segment by segment.
 
     Returns
     -------
@@ -159,7 +165,8 @@ def extract(
                 correction=correction, precision=precision, width=width,
                 sample_every=sample_every, radius=radius, clog_energy=clog_energy,
                 segment_frames=segment_frames, inputs=inputs, progress=progress,
-                prefetch=prefetch, segment_bytes=int(segment_bytes))
+                prefetch=prefetch, segment_bytes=int(segment_bytes),
+                background_commits=background_commits)
     try:
         # the warnings of a pass that may be redone with another interval wait for its end
         caught: list[warnings.WarningMessage] | None = None
@@ -184,7 +191,7 @@ def extract(
 
 def _extract(frames, st, *, dt, geometry, material, sidecar, correction, precision, width,
              sample_every, dump_interval, radius, clog_energy, segment_frames, inputs,
-             progress, prefetch, segment_bytes) -> dict[str, Any]:
+             progress, prefetch, segment_bytes, background_commits) -> dict[str, Any]:
     from collisio.events.extractor import EventExtractor, ExtractorConfig  # numba: on use
 
     sc = sidecar or {}
@@ -315,13 +322,16 @@ def _extract(frames, st, *, dt, geometry, material, sidecar, correction, precisi
     known = state is not None or not hasattr(type(frames), "step_interval")
     total = len(frames) - skipped if known and hasattr(frames, "__len__") else None
     n_before = ex.n_frames
+    cores = available_cores()
     if prefetch is None:
-        prefetch = 4 if len(os.sched_getaffinity(0)) > 1 else 0
-    ahead = _prefetched(it, prefetch) if prefetch > 0 else it
+        prefetch = 4 if cores > 1 else 0
+    if background_commits is None:
+        background_commits = cores > 1
+    ahead = prefetched(it, prefetch) if prefetch > 0 else it
     steps: list[int] | None = [] if check_interval else None
     try:
         _loop(itertools.chain(head, ahead), ex, st, segment_frames, segment_bytes, progress,
-              total, steps)
+              total, steps, bool(background_commits))
     finally:
         close = getattr(ahead, "close", None)
         if close is not None:
@@ -365,72 +375,47 @@ def _most_common_difference(steps: list[int]) -> int | None:
     return int(vals[np.argmax(counts)])
 
 
-def _loop(stream, ex, st, segment_frames, segment_bytes, progress, total, steps) -> None:
+def _loop(stream, ex, st, segment_frames, segment_bytes, progress, total, steps,
+          background: bool) -> None:
+    """Feed the frames to the extractor, committing a segment every `segment_frames`
+    frames or `segment_bytes` bytes of events (in a thread when `background`)."""
+    from collisio.workflows.pipeline import BackgroundCommits
+
+    commits = BackgroundCommits(st.commit, ex.assemble) if background else None
+
+    def commit(first: int) -> None:
+        n = ex.buffered_frames
+        if commits is None:
+            st.commit(ex.flush(), ex.state(), first_step=first, last_step=ex.last_step,
+                      n_frames=n)
+        else:
+            commits.submit(ex.take(), ex.state(), first_step=first, last_step=ex.last_step,
+                           n_frames=n)
+
     done = 0
     seg_first: int | None = None
-    for frame in stream:
-        if seg_first is None:
-            seg_first = int(frame.step)
-        ex.process(frame)
-        if steps is not None:
-            steps.append(ex.last_step)
-        done += 1
-        if ex.n_frames % segment_frames == 0 or ex.buffered_bytes >= segment_bytes:
-            n = ex.buffered_frames
-            st.commit(ex.flush(), ex.state(), first_step=seg_first, last_step=ex.last_step,
-                      n_frames=n)
-            seg_first = None
-        if progress is not None:
-            progress(done, total)
-    if ex.buffered_frames:
-        n = ex.buffered_frames
-        st.commit(ex.flush(), ex.state(), first_step=seg_first, last_step=ex.last_step,
-                  n_frames=n)
-
-
-def _prefetched(iterable: Iterable[Any], depth: int):
-    """Iterate ``iterable`` in a worker thread, ``depth`` items ahead of the consumer.
-
-    The readers' parse kernel and the event kernels release the GIL, so parsing
-    frame t+1 overlaps the events of frame t.  Exceptions of the worker are
-    re-raised here; closing the generator stops and joins the worker.
-    """
-    q: queue.Queue = queue.Queue(maxsize=depth)
-    stop = threading.Event()
-    done = object()
-
-    def work() -> None:
-        try:
-            for item in iterable:
-                while not stop.is_set():
-                    try:
-                        q.put((True, item), timeout=0.1)
-                        break
-                    except queue.Full:
-                        continue
-                if stop.is_set():
-                    return
-            q.put((True, done))
-        except BaseException as exc:  # forwarded to the consumer
-            q.put((False, exc))
-
-    th = threading.Thread(target=work, name="collisio-prefetch", daemon=True)
-    th.start()
     try:
-        while True:
-            ok, item = q.get()
-            if not ok:
-                raise item
-            if item is done:
-                return
-            yield item
-    finally:
-        stop.set()
-        while th.is_alive():
-            try:
-                q.get_nowait()
-            except queue.Empty:
-                th.join(timeout=0.05)
+        for frame in stream:
+            if seg_first is None:
+                seg_first = int(frame.step)
+            ex.process(frame)
+            if steps is not None:
+                steps.append(ex.last_step)
+            done += 1
+            if ex.n_frames % segment_frames == 0 or ex.buffered_bytes >= segment_bytes:
+                commit(seg_first)
+                seg_first = None
+            if progress is not None:
+                progress(done, total)
+        if ex.buffered_frames:
+            commit(seg_first)
+    except BaseException:
+        if commits is not None:
+            with contextlib.suppress(Exception):  # the first error is the one to tell
+                commits.close()
+        raise
+    if commits is not None:
+        commits.close()  # every segment is in the store (or its error is raised)
 
 
 #: Bytes hashed at the head of each input file.
@@ -496,6 +481,7 @@ def run(dump_paths: Sequence[str | os.PathLike[str]], store_dir: str | os.PathLi
         sidecar: str | os.PathLike[str] | dict[str, Any] | None = None,
         rebuild: bool = False,
         progress: Callable[[int, int | None], None] | None = None,
+        threads: int | None = None,
         **options: Any) -> dict[str, Any]:
     """Open the dumps, load the sidecar, and extract (or resume) into ``store_dir``.
 
@@ -511,6 +497,12 @@ def run(dump_paths: Sequence[str | os.PathLike[str]], store_dir: str | os.PathLi
         Delete an existing store built from other inputs or parameters and start over.
     progress : callable, optional
         ``progress(frames_done, frames_total_or_None)``.
+    threads : int, optional
+        Threads that parse the dumps (:func:`collisio.readers.open_dump`), while
+        the events are computed in the calling thread (default: the cores this
+        process may use, :func:`collisio.workflows.pipeline.available_cores`; 1
+        parses in one read-ahead thread, or in the calling thread on one core).
+        The events are the same for any number.
     **options
         Passed to :func:`extract` (``dt``, ``geometry``,
         ``material``, ``correction``, ``precision``, ``sample_every``, ...).
@@ -527,6 +519,10 @@ def run(dump_paths: Sequence[str | os.PathLike[str]], store_dir: str | os.PathLi
     paths = [Path(p) for p in dump_paths]
     if not paths:
         raise StoreError("no dump files given")
+    if threads is None:
+        threads = available_cores()
+    if int(threads) < 1:
+        raise ParameterError(f"threads must be >= 1, got {threads}")
     if isinstance(sidecar, dict):
         info = sidecar
     else:
@@ -542,7 +538,7 @@ def run(dump_paths: Sequence[str | os.PathLike[str]], store_dir: str | os.PathLi
                 if not rebuild:
                     raise
                 st.clear()
-        traj = open_dump([str(p) for p in paths])
+        traj = open_dump([str(p) for p in paths], threads=int(threads))
         try:
             return _extract_rebuilding(extract, traj, st, info, inputs, rebuild, progress,
                                        options)

@@ -242,13 +242,14 @@ def is_done(out_dir: str | os.PathLike[str], dump_paths: list[str], params: RunP
 
 
 def _extract(dump_paths: list[str], store_dir: Path, params: RunParameters,
-             extraction: dict[str, Any], progress: Callable[..., None] | None) -> dict:
+             extraction: dict[str, Any], progress: Callable[..., None] | None,
+             threads: int | None = None) -> dict:
     """Bring the event store up to date with the dumps (only new frames are processed)."""
     from collisio.workflows.extraction import run
 
     return run(dump_paths, store_dir, sidecar=params.sidecar, dt=params.dt,
                geometry=params.geometry(), material=params.material(),
-               progress=progress, **extraction)
+               progress=progress, threads=threads, **extraction)
 
 
 def _wall_files(sidecar: dict[str, Any] | None) -> list[Path]:
@@ -301,6 +302,7 @@ def analyze_run(
     *,
     extraction: dict[str, Any] | None = None,
     progress: Callable[..., None] | None = None,
+    threads: int | None = None,
 ) -> AnalysisResult:
     """Extract (or resume) the events of one run and write its observables.
 
@@ -320,6 +322,9 @@ def analyze_run(
         after the first run needs ``rebuild=True``.
     progress : callable, optional
         ``progress(frames_done, frames_total)``, called by the extraction.
+    threads : int, optional
+        Threads that parse the dumps during the extraction (default: the cores
+        this process may use); the results do not depend on it.
 
     Returns
     -------
@@ -362,7 +367,8 @@ def analyze_run(
         (out / SUMMARY_NAME).unlink(missing_ok=True)
         with warnings.catch_warnings(record=True) as record:
             warnings.simplefilter("always")
-            extracted = _extract(dump_paths, out / STORE_DIR, params, extraction, progress)
+            extracted = _extract(dump_paths, out / STORE_DIR, params, extraction, progress,
+                                 threads)
         extract_warnings = _texts(record)
     t1 = time.perf_counter()
     with warnings.catch_warnings(record=True) as record:
