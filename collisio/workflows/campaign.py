@@ -285,7 +285,7 @@ def _run_case_locked(case: Case, root: Path, result: Path, case_dir: Path, *, si
         shutil.rmtree(analysis)  # a first analysis (or a retried one) starts from scratch
     # On --reanalyze a kept event store is reused: analyze_run re-extracts it only if
     # the dumps or the extraction options changed, and re-projects the observables.
-    res = analyze_run(dumps, analysis, rp)
+    res = analyze_run(dumps, analysis, rp, threads=1)  # the cores go to the cases
     ds = res.dataset.merge(discharge_dataset(side, run_dir))
     ds.attrs["campaign_case"] = case.name
     ds.attrs["campaign_size"] = size

@@ -62,6 +62,7 @@ def prefetched(iterable: Iterable[Any], depth: int):
                         continue
                 if stop.is_set():
                     return
+                del item  # the consumer's now: not held while the next one is made
             q.put((True, done))
         except BaseException as exc:  # forwarded to the consumer
             q.put((False, exc))

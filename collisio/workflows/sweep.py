@@ -109,8 +109,9 @@ def analyze_task(spec: RunSpec, settings: dict[str, Any],
     """Analyze one run (executed on a dask worker); returns a small picklable record."""
     t0 = time.perf_counter()
     params = resolve_run_parameters(list(spec.dumps), sidecar=Path(spec.run_dir) / "run.json")
+    # the sweep's cores go to its runs (one worker process each): one parse thread per run
     result = analyze_run(list(spec.dumps), spec.out_dir, params, AnalysisSettings(**settings),
-                         extraction=extraction)
+                         extraction=extraction, threads=1)
     return {"name": spec.name, "out_dir": spec.out_dir, "seconds": time.perf_counter() - t0,
             "summary": result.summary, "pid": os.getpid()}
 
