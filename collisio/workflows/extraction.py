@@ -42,11 +42,14 @@ from collisio.events.precision import (
 )
 from collisio.workflows.pipeline import available_cores, prefetched
 
-__all__ = ["DEFAULT_SEGMENT_BYTES", "DEFAULT_SEGMENT_FRAMES", "HEAD_BYTES", "extract",
+__all__ = ["DEFAULT_SEGMENT_BYTES", "DEFAULT_SEGMENT_GRAINS", "HEAD_BYTES", "extract",
            "fingerprint", "resolved_paths", "run", "stat_fingerprint"]
 
-#: Frames per committed segment (also the resume granularity after a crash).
-DEFAULT_SEGMENT_FRAMES = 500
+#: Grain-frames (the grains of a segment's frames, summed) that close a segment by default:
+#: 500 frames of 10,000 grains, 83,000 frames of 60.  A segment is the resume granularity
+#: after a crash, so it is sized by the work in it, not by its frames: each commit costs
+#: ~35 ms (a netCDF file), and each segment a file to open in the projection.
+DEFAULT_SEGMENT_GRAINS = 5_000_000
 #: Bytes of buffered event rows that also close a segment (memory flat in frames).
 DEFAULT_SEGMENT_BYTES = 32 * 2**20
 
@@ -66,7 +69,8 @@ def extract(
     dump_interval: int | None = None,
     radius: float | None = None,
     clog_energy: float = CLOG_ENERGY,
-    segment_frames: int = DEFAULT_SEGMENT_FRAMES,
+    segment_frames: int | None = None,
+    segment_grains: int | None = None,
     inputs: list[dict[str, Any]] | None = None,
     progress: Callable[[int, int | None], None] | None = None,
     prefetch: int | None = None,
@@ -118,8 +122,16 @@ def extract(
         Radius for dumps without radius/diameter, m (default: material diameter / 2).
     clog_energy : float
         Clog threshold on the kinetic energy of the dumped particles, J.
-    segment_frames : int
-        Frames per committed segment.
+    segment_frames : int, optional
+        Commit a segment every this many frames (at multiples of the store's
+        frame count).  By default (neither this nor `segment_grains` given) a
+        segment is committed once its frames hold :data:`DEFAULT_SEGMENT_GRAINS`
+        grains in all; a resumed store keeps the rule it was made with (stores
+        made before collisio had ``segment_grains`` resume every 500 frames).
+    segment_grains : int, optional
+        Commit a segment once its frames hold this many grains in all (the
+        sum of their atom counts).  The tables are the same however the
+        segments are cut; only the files of the store differ.
     segment_bytes : int
         A segment is also committed once its buffered event rows reach this
         many bytes, so that the memory of the extraction does not grow with
@@ -155,8 +167,9 @@ def extract(
     """
     from collisio.store import EventStore
 
-    if segment_frames < 1:
-        raise ParameterError(f"segment_frames must be >= 1, got {segment_frames}")
+    for name, value in (("segment_frames", segment_frames), ("segment_grains", segment_grains)):
+        if value is not None and int(value) < 1:
+            raise ParameterError(f"{name} must be >= 1, got {value}")
     if segment_bytes < 1:
         raise ParameterError(f"segment_bytes must be >= 1, got {segment_bytes}")
     own = not isinstance(store, EventStore)
@@ -164,7 +177,8 @@ def extract(
     opts = dict(dt=dt, geometry=geometry, material=material, sidecar=sidecar,
                 correction=correction, precision=precision, width=width,
                 sample_every=sample_every, radius=radius, clog_energy=clog_energy,
-                segment_frames=segment_frames, inputs=inputs, progress=progress,
+                segment_frames=segment_frames, segment_grains=segment_grains, inputs=inputs,
+                progress=progress,
                 prefetch=prefetch, segment_bytes=int(segment_bytes),
                 background_commits=background_commits)
     try:
@@ -190,8 +204,9 @@ def extract(
 
 
 def _extract(frames, st, *, dt, geometry, material, sidecar, correction, precision, width,
-             sample_every, dump_interval, radius, clog_energy, segment_frames, inputs,
-             progress, prefetch, segment_bytes, background_commits) -> dict[str, Any]:
+             sample_every, dump_interval, radius, clog_energy, segment_frames,
+             segment_grains, inputs, progress, prefetch, segment_bytes,
+             background_commits) -> dict[str, Any]:
     from collisio.events.extractor import EventExtractor, ExtractorConfig  # numba: on use
 
     sc = sidecar or {}
@@ -306,13 +321,12 @@ def _extract(frames, st, *, dt, geometry, material, sidecar, correction, precisi
         "config": config.to_dict(),
         "dt": float(dt), "dump_interval": dump_interval, "precision": config.precision,
         "correction": method, "correction_width": float(width), "sample_every": int(sample_every),
-        "geometry": geometry, "material": material, "segment_frames": int(segment_frames),
+        "geometry": geometry, "material": material,
+        **_segment_rule(st.attrs if state is not None else None, segment_frames,
+                        segment_grains, st.path),
         "guards": guard, "collisio_version": __version__,
         "inputs": list(inputs or []),
     }
-    if state is not None and (st.attrs.get("segment_frames") != int(segment_frames)):
-        raise StoreError(f"{st.path}: store was built with segment_frames="
-                         f"{st.attrs.get('segment_frames')}; resume with the same value")
     st.set_attrs(attrs)
 
     ex = (EventExtractor(config) if state is None
@@ -330,8 +344,9 @@ def _extract(frames, st, *, dt, geometry, material, sidecar, correction, precisi
     ahead = prefetched(it, prefetch) if prefetch > 0 else it
     steps: list[int] | None = [] if check_interval else None
     try:
-        _loop(itertools.chain(head, ahead), ex, st, segment_frames, segment_bytes, progress,
-              total, steps, bool(background_commits))
+        _loop(itertools.chain(head, ahead), ex, st, attrs["segment_frames"],
+              attrs["segment_grains"], segment_bytes, progress, total, steps,
+              bool(background_commits))
     finally:
         close = getattr(ahead, "close", None)
         if close is not None:
@@ -375,10 +390,35 @@ def _most_common_difference(steps: list[int]) -> int | None:
     return int(vals[np.argmax(counts)])
 
 
-def _loop(stream, ex, st, segment_frames, segment_bytes, progress, total, steps,
-          background: bool) -> None:
+def _segment_rule(stored: dict[str, Any] | None, frames: int | None, grains: int | None,
+                  where: object) -> dict[str, int | None]:
+    """The store attrs ``segment_frames`` and ``segment_grains`` of an extraction.
+
+    A new store takes the values given (by default a rule on grains only); a
+    resumed one keeps its own when none is given (stores made before
+    ``segment_grains`` existed cut every ``segment_frames`` = 500 frames), and
+    refuses other values.
+    """
+    given = frames is not None or grains is not None
+    if stored is not None and not given:
+        return {"segment_frames": stored.get("segment_frames"),
+                "segment_grains": stored.get("segment_grains")}
+    rule = {"segment_frames": None if frames is None else int(frames),
+            "segment_grains": (None if grains is None else int(grains)) if given
+            else DEFAULT_SEGMENT_GRAINS}
+    if stored is not None:
+        old = {k: stored.get(k) for k in rule}
+        if old != rule:
+            raise StoreError(f"{where}: store was built with {old}, asked for {rule}; resume "
+                             "with the same values (or leave them out)")
+    return rule
+
+
+def _loop(stream, ex, st, segment_frames, segment_grains, segment_bytes, progress, total,
+          steps, background: bool) -> None:
     """Feed the frames to the extractor, committing a segment every `segment_frames`
-    frames or `segment_bytes` bytes of events (in a thread when `background`)."""
+    frames, once its frames hold `segment_grains` grains, or at `segment_bytes` bytes
+    of events (in a thread when `background`)."""
     from collisio.workflows.pipeline import BackgroundCommits
 
     commits = BackgroundCommits(st.commit, ex.assemble) if background else None
@@ -394,6 +434,7 @@ def _loop(stream, ex, st, segment_frames, segment_bytes, progress, total, steps,
 
     done = 0
     seg_first: int | None = None
+    seg_grains = 0
     try:
         for frame in stream:
             if seg_first is None:
@@ -402,9 +443,13 @@ def _loop(stream, ex, st, segment_frames, segment_bytes, progress, total, steps,
             if steps is not None:
                 steps.append(ex.last_step)
             done += 1
-            if ex.n_frames % segment_frames == 0 or ex.buffered_bytes >= segment_bytes:
+            seg_grains += int(frame.natoms)
+            if ((segment_frames is not None and ex.n_frames % segment_frames == 0)
+                    or (segment_grains is not None and seg_grains >= segment_grains)
+                    or ex.buffered_bytes >= segment_bytes):
                 commit(seg_first)
                 seg_first = None
+                seg_grains = 0
             if progress is not None:
                 progress(done, total)
         if ex.buffered_frames:
