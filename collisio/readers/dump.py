@@ -489,6 +489,13 @@ class DumpTrajectory(Sequence[Frame]):
         return self._index_arrays()["n"][self._positions()]
 
     @property
+    def first_natoms(self) -> int:
+        """Particles in the first frame, from its header (nothing more is read)."""
+        if self._sel is not None:
+            return int(self.natoms[0]) if len(self) else 0
+        return int(self._first[0].count)
+
+    @property
     def step_interval(self) -> int | None:
         """The dump interval in steps: the most common step difference (the smallest
         of equally common ones); None for a single frame.  Larger differences are gaps."""

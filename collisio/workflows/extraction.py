@@ -40,7 +40,7 @@ from collisio.events.precision import (
     coordinate_quantum,
     resolve_correction,
 )
-from collisio.workflows.pipeline import available_cores, prefetched
+from collisio.workflows.pipeline import available_cores, prefetched, threads_for
 
 __all__ = ["DEFAULT_SEGMENT_BYTES", "DEFAULT_SEGMENT_GRAINS", "HEAD_BYTES", "extract",
            "fingerprint", "resolved_paths", "run", "stat_fingerprint"]
@@ -554,9 +554,11 @@ def run(dump_paths: Sequence[str | os.PathLike[str]], store_dir: str | os.PathLi
     threads : int, optional
         Threads that parse the dumps (:func:`collisio.readers.open_dump`), while
         the events are computed in the calling thread (default: the cores this
-        process may use, :func:`collisio.workflows.pipeline.available_cores`; 1
-        parses in one read-ahead thread, or in the calling thread on one core).
-        The events are the same for any number.
+        process may use, :func:`collisio.workflows.pipeline.available_cores`, or
+        one thread and no read-ahead or commit thread when the first frame has
+        fewer than :data:`~collisio.workflows.pipeline.THREADED_MIN_GRAINS`
+        grains; 1 parses in one read-ahead thread, or in the calling thread on
+        one core).  The events are the same for any number.
     **options
         Passed to :func:`extract` (``dt``, ``geometry``,
         ``material``, ``correction``, ``precision``, ``sample_every``, ...).
@@ -573,9 +575,7 @@ def run(dump_paths: Sequence[str | os.PathLike[str]], store_dir: str | os.PathLi
     paths = [Path(p) for p in dump_paths]
     if not paths:
         raise StoreError("no dump files given")
-    if threads is None:
-        threads = available_cores()
-    if int(threads) < 1:
+    if threads is not None and int(threads) < 1:
         raise ParameterError(f"threads must be >= 1, got {threads}")
     if isinstance(sidecar, dict):
         info = sidecar
@@ -592,7 +592,12 @@ def run(dump_paths: Sequence[str | os.PathLike[str]], store_dir: str | os.PathLi
                 if not rebuild:
                     raise
                 st.clear()
-        traj = open_dump([str(p) for p in paths], threads=int(threads))
+        traj = open_dump([str(p) for p in paths])
+        natoms = getattr(traj, "first_natoms", None)
+        traj.threads = threads_for(natoms, threads)
+        if threads is None and traj.threads == 1:  # small frames: the whole pass in one thread
+            options.setdefault("prefetch", 0)
+            options.setdefault("background_commits", False)
         try:
             return _extract_rebuilding(extract, traj, st, info, inputs, rebuild, progress,
                                        options)

@@ -29,7 +29,17 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["BackgroundCommits", "available_cores", "prefetched", "release_free_memory"]
+__all__ = ["THREADED_MIN_GRAINS", "BackgroundCommits", "available_cores", "prefetched",
+           "release_free_memory", "threads_for"]
+
+#: Grains a frame below which one trajectory is extracted in one thread.  A small
+#: frame is mostly Python (header, frame object, the extractor's steps): threads
+#: then only contend for the GIL, and each kernel that releases it waits to take
+#: it back (the contact kernel of a 55-grain frame took 155 us with a read-ahead
+#: thread, 42 us without).  Measured on 2 cores (``collisio analyze``, whole
+#: process): 55 grains 3.1 s in one thread, 3.2-4.4 s threaded; 1000 grains
+#: 2.05-2.14 s against 2.13-2.44 s; 3000 grains 3.15-3.62 s against 2.38-2.76 s.
+THREADED_MIN_GRAINS = 1000
 
 
 def available_cores() -> int:
@@ -38,6 +48,19 @@ def available_cores() -> int:
         return max(1, len(os.sched_getaffinity(0)))
     except AttributeError:  # no sched_getaffinity (macOS, Windows)
         return max(1, os.cpu_count() or 1)
+
+
+def threads_for(natoms: int | None, threads: int | None = None) -> int:
+    """Parse threads for a trajectory whose first frame has `natoms` grains.
+
+    `threads` when given; else 1 for frames under :data:`THREADED_MIN_GRAINS`
+    grains, and :func:`available_cores` for larger ones (or an unknown size).
+    """
+    if threads is not None:
+        return int(threads)
+    if natoms is not None and natoms < THREADED_MIN_GRAINS:
+        return 1
+    return available_cores()
 
 
 def prefetched(iterable: Iterable[Any], depth: int):

@@ -247,3 +247,39 @@ def test_cli_threads_give_the_same_json(dumps, tmp_path):
     res = CliRunner().invoke(cli, ["analyze", str(dumps["dump"]), *flags, "--threads", "0",
                                    "-o", str(tmp_path / "0")])
     assert res.exit_code == 2 and "--threads" in res.output
+
+
+def test_threads_for_small_and_large_frames(monkeypatch):
+    from collisio.workflows import pipeline
+
+    monkeypatch.setattr(pipeline, "available_cores", lambda: 2)
+    small = pipeline.THREADED_MIN_GRAINS - 1
+    assert pipeline.threads_for(small) == 1
+    assert pipeline.threads_for(0) == 1
+    assert pipeline.threads_for(pipeline.THREADED_MIN_GRAINS) == 2
+    assert pipeline.threads_for(None) == 2
+    assert pipeline.threads_for(small, 3) == 3  # asked for: kept
+    assert pipeline.threads_for(10**6, 1) == 1
+
+
+def test_small_frames_run_in_one_thread_by_default(dumps, tmp_path, monkeypatch):
+    """Frames under THREADED_MIN_GRAINS grains: no parse, read-ahead or commit thread,
+    even with two cores; the store is the serial one."""
+    from collisio.readers import open_dump
+    from collisio.workflows import extraction
+
+    traj = open_dump([str(dumps["dump.gz"])])
+    assert 0 < traj.first_natoms == traj.first().natoms < pipeline.THREADED_MIN_GRAINS
+    assert traj[3:].first_natoms == traj.natoms[3]
+
+    def no_thread(*args, **kwargs):
+        raise AssertionError("a thread was started for small frames")
+
+    monkeypatch.setattr(pipeline, "available_cores", lambda: 2)
+    monkeypatch.setattr(extraction, "prefetched", no_thread)
+    monkeypatch.setattr(pipeline, "BackgroundCommits", no_thread)
+    monkeypatch.setattr("collisio.readers.dump.parallel_items", no_thread)
+    run([dumps["dump.gz"]], tmp_path / "default", **OPTS)
+    monkeypatch.undo()
+    run([dumps["dump.gz"]], tmp_path / "serial", **OPTS, **SERIAL)
+    _assert_same_store(tmp_path / "serial", tmp_path / "default")
