@@ -50,35 +50,11 @@ import time
 import warnings
 from pathlib import Path
 
-REPO = Path(__file__).resolve().parents[1]
-DATA = REPO / "benchmarks" / "data"
-MAIN_DATA = Path("/work/main/benchmarks/data")
-MARKER = b"ITEM: TIMESTEP"
-BIG_FLAGS = ["--dt", "1e-5", "--outlet-width", "0.006", "--outlet-center", "0.0355",
-             "--base-z", "0", "--density", "2500", "--friction", "0.5"]
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from bench_analyze import BIG_FLAGS, DATA, REPO, head_frames  # noqa: E402
+
 CORRECTIONS = ("none", "kinematic")
-
-
-def _data(name: str) -> Path:
-    """``benchmarks/data/NAME`` of this checkout, else of the main checkout."""
-    p = DATA / name
-    return p if p.exists() else MAIN_DATA / name
-
-
-def head_frames(src: Path, dst: Path, nframes: int) -> Path:
-    """Write the first ``nframes`` frames of the text dump ``src`` (plain or gz) to ``dst``."""
-    import gzip
-
-    opener = gzip.open if src.suffix == ".gz" else open
-    count = 0
-    with opener(src, "rb") as fin, open(dst, "wb") as fout:
-        for line in fin:
-            if line.startswith(MARKER):
-                count += 1
-                if count > nframes:
-                    break
-            fout.write(line)
-    return dst
 
 
 def reprint_g(src: Path, dst: Path) -> Path:
@@ -196,12 +172,12 @@ def prepare(name: str, work: Path, ns) -> tuple[Path, list[str], Path | None] | 
 
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--big", type=Path, default=_data("silo_10000_g.liggghts"))
+    ap.add_argument("--big", type=Path, default=DATA / "silo_10000_g.liggghts")
     ap.add_argument("--big-frames", type=int, default=50)
     ap.add_argument("--fixture", type=Path,
                     default=REPO / "fixtures" / "silo_D6_flow" / "traj.dump.gz")
     ap.add_argument("--region", type=Path,
-                    default=_data("region_D5_flow300000_rec4000") / "traj.dump.gz")
+                    default=DATA / "region_D5_flow300000_rec4000" / "traj.dump.gz")
     ap.add_argument("--steps-frames", type=int, default=30)
     ap.add_argument("--only", nargs="*", default=["big", "fixture", "region", "steps"],
                     choices=["big", "fixture", "region", "steps"])
