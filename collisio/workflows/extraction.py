@@ -40,7 +40,12 @@ from collisio.events.precision import (
     coordinate_quantum,
     resolve_correction,
 )
-from collisio.workflows.pipeline import available_cores, prefetched, threads_for
+from collisio.workflows.pipeline import (
+    available_cores,
+    prefetched,
+    small_frames,
+    threads_for,
+)
 
 __all__ = ["DEFAULT_SEGMENT_BYTES", "DEFAULT_SEGMENT_GRAINS", "HEAD_BYTES", "extract",
            "fingerprint", "resolved_paths", "run", "stat_fingerprint"]
@@ -555,10 +560,12 @@ def run(dump_paths: Sequence[str | os.PathLike[str]], store_dir: str | os.PathLi
         Threads that parse the dumps (:func:`collisio.readers.open_dump`), while
         the events are computed in the calling thread (default: the cores this
         process may use, :func:`collisio.workflows.pipeline.available_cores`, or
-        one thread and no read-ahead or commit thread when the first frame has
-        fewer than :data:`~collisio.workflows.pipeline.THREADED_MIN_GRAINS`
-        grains; 1 parses in one read-ahead thread, or in the calling thread on
-        one core).  The events are the same for any number.
+        1 when the first frame has fewer than
+        :data:`~collisio.workflows.pipeline.THREADED_MIN_GRAINS` grains).  With
+        1 the frames are parsed in one read-ahead thread, or, on one core or
+        for such small frames (unless ``prefetch`` or ``background_commits``
+        ask otherwise), the whole pass runs in the calling thread.  The events
+        are the same for any number.
     **options
         Passed to :func:`extract` (``dt``, ``geometry``,
         ``material``, ``correction``, ``precision``, ``sample_every``, ...).
@@ -595,7 +602,7 @@ def run(dump_paths: Sequence[str | os.PathLike[str]], store_dir: str | os.PathLi
         traj = open_dump([str(p) for p in paths])
         natoms = getattr(traj, "first_natoms", None)
         traj.threads = threads_for(natoms, threads)
-        if threads is None and traj.threads == 1:  # small frames: the whole pass in one thread
+        if traj.threads == 1 and small_frames(natoms):  # the whole pass in one thread
             options.setdefault("prefetch", 0)
             options.setdefault("background_commits", False)
         try:

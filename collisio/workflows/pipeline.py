@@ -30,7 +30,7 @@ from typing import Any
 import numpy as np
 
 __all__ = ["THREADED_MIN_GRAINS", "BackgroundCommits", "available_cores", "prefetched",
-           "release_free_memory", "threads_for"]
+           "release_free_memory", "small_frames", "threads_for"]
 
 #: Grains a frame below which one trajectory is extracted in one thread.  A small
 #: frame is mostly Python (header, frame object, the extractor's steps): threads
@@ -50,6 +50,11 @@ def available_cores() -> int:
         return max(1, os.cpu_count() or 1)
 
 
+def small_frames(natoms: int | None) -> bool:
+    """Whether frames of `natoms` grains are too small for threads (:data:`THREADED_MIN_GRAINS`)."""
+    return natoms is not None and natoms < THREADED_MIN_GRAINS
+
+
 def threads_for(natoms: int | None, threads: int | None = None) -> int:
     """Parse threads for a trajectory whose first frame has `natoms` grains.
 
@@ -58,9 +63,7 @@ def threads_for(natoms: int | None, threads: int | None = None) -> int:
     """
     if threads is not None:
         return int(threads)
-    if natoms is not None and natoms < THREADED_MIN_GRAINS:
-        return 1
-    return available_cores()
+    return 1 if small_frames(natoms) else available_cores()
 
 
 def prefetched(iterable: Iterable[Any], depth: int):

@@ -260,11 +260,14 @@ def test_threads_for_small_and_large_frames(monkeypatch):
     assert pipeline.threads_for(None) == 2
     assert pipeline.threads_for(small, 3) == 3  # asked for: kept
     assert pipeline.threads_for(10**6, 1) == 1
+    assert pipeline.small_frames(small) and not pipeline.small_frames(None)
+    assert not pipeline.small_frames(pipeline.THREADED_MIN_GRAINS)
 
 
-def test_small_frames_run_in_one_thread_by_default(dumps, tmp_path, monkeypatch):
+@pytest.mark.parametrize("threads", [None, 1])
+def test_small_frames_run_in_one_thread_by_default(dumps, tmp_path, monkeypatch, threads):
     """Frames under THREADED_MIN_GRAINS grains: no parse, read-ahead or commit thread,
-    even with two cores; the store is the serial one."""
+    even with two cores (and one parse thread asked for); the store is the serial one."""
     from collisio.readers import open_dump
     from collisio.workflows import extraction
 
@@ -279,7 +282,7 @@ def test_small_frames_run_in_one_thread_by_default(dumps, tmp_path, monkeypatch)
     monkeypatch.setattr(extraction, "prefetched", no_thread)
     monkeypatch.setattr(pipeline, "BackgroundCommits", no_thread)
     monkeypatch.setattr("collisio.readers.dump.parallel_items", no_thread)
-    run([dumps["dump.gz"]], tmp_path / "default", **OPTS)
+    run([dumps["dump.gz"]], tmp_path / "default", **OPTS, threads=threads)
     monkeypatch.undo()
     run([dumps["dump.gz"]], tmp_path / "serial", **OPTS, **SERIAL)
     _assert_same_store(tmp_path / "serial", tmp_path / "default")
