@@ -18,8 +18,9 @@ Rows (each also prints the peak RSS of the process, from ``wait4``):
 4. ``files``: the region dump split into one file per frame, as LIGGGHTS writes
    ``dump*.liggghts`` by default / the same frames in one file (both collisio).
 5. ``cores``: the big dump pinned to one core (``taskset -c 0``) / on both cores.
-6. ``growth``: 1000 frames of the big dump against 200 (``--frames-long``):
-   marginal throughput (extra MB over extra seconds) and the ratio of peak RSS.
+6. ``growth``: 1000 frames of the big dump against 200 (``--big-long``):
+   marginal throughput (extra MB over extra seconds) and the ratio of peak RSS;
+   ``cores-long``: row 5 on the 1000 frames (less of the time is start-up there).
 
 Usage::
 
@@ -248,6 +249,10 @@ def main(argv: list[str] | None = None) -> None:
                   f"{rate:6.0f} MB/s (target >= 300; per CPU second {cpu_rate:6.0f} MB/s)  "
                   f"peak RSS 1000/200 frames {long_[1] / short[1]:4.2f} ({long_[1]:.0f} / "
                   f"{short[1]:.0f} MiB; target <= 1.1)  load {load_average()}", flush=True)
+            one = best(analyze_cmd([ns.big_long], out, BIG_FLAGS, pin="0"), 1, out)
+            print(f"{'cores-long':10s} {one[0]:8.2f} s {long_[0]:8.2f} s  speed-up 2 cores / "
+                  f"1 core {one[0] / long_[0]:5.2f}  CPU {one[2]:6.2f} / {long_[2]:6.2f} s  "
+                  f"(1000 frames; target >= 1.7)  load {load_average()}", flush=True)
     finally:
         shutil.rmtree(work, ignore_errors=True)
 
