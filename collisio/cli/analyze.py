@@ -80,7 +80,8 @@ def command(ctx: click.Context, dumps: tuple[str, ...], out_dir: str, sidecar: s
                  "skipped (pass --density)")
     quiet = bool((ctx.obj or {}).get("quiet"))
     show = progress_enabled(quiet=quiet, json_output=json_output)
-    total_bytes = sum(os.path.getsize(p) for p in paths)
+    # the bar's MB/s only (a stat a file: a series has a file a frame)
+    total_bytes = sum(os.path.getsize(p) for p in paths) if show else 0
     with ExtractionProgress(None, total_bytes, enabled=show) as bar:
         result = analyze_run(paths, out_dir, params, settings, extraction=extraction,
                              progress=bar, threads=threads)

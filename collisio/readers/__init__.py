@@ -19,6 +19,7 @@ from typing import Any
 __all__ = [
     "DumpTrajectory",
     "DumpWarning",
+    "FileHead",
     "Frame",
     "LocalDumpTrajectory",
     "LocalFrame",
@@ -31,6 +32,7 @@ __all__ = [
 _WHERE = {
     "DumpTrajectory": "dump",
     "DumpWarning": "dump",
+    "FileHead": "dump",
     "open_dump": "dump",
     "Frame": "frame",
     "LocalDumpTrajectory": "local",

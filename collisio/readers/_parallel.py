@@ -365,7 +365,9 @@ def worth_splitting(path: str) -> bool:
     short file, say one frame of a series, parses faster in the calling thread
     than through a pool of its own)."""
     size = os.path.getsize(path)
-    return size > (RANGE_BYTES if compression_of(path) is None else RANGE_BYTES // 8)
+    if size <= RANGE_BYTES // 8 or size > RANGE_BYTES:  # the same for plain or compressed:
+        return size > RANGE_BYTES  # no open to read the magic (a series has a file a frame)
+    return compression_of(path) is not None
 
 
 def parallel_items(

@@ -21,6 +21,7 @@ Policies for damaged input (each is tested):
 
 from __future__ import annotations
 
+import hashlib
 import os
 import warnings
 from collections import deque
@@ -37,6 +38,7 @@ from collisio.readers._header import FrameHeader, HeaderError, count_error, pars
 from collisio.readers._io import (
     DumpWarning,
     _kind,
+    _read_into,
     iter_raw_frames,
     line_of,
     open_bytes,
@@ -50,7 +52,54 @@ from collisio.readers.frame import Frame
 from collisio.readers.paths import PathArg, expand_paths
 from collisio.readers.units import DIMENSIONS, STYLES, UnitStyle, refusal
 
-__all__ = ["DumpTrajectory", "DumpWarning", "expand_paths", "open_dump"]
+__all__ = ["DumpTrajectory", "DumpWarning", "FileHead", "expand_paths", "open_dump"]
+
+#: Bytes read from the head of each file at open: its first header lies in them, and so do
+#: the bytes its :class:`FileHead` hashes (at most this many).
+_OPEN_READ = 1 << 16
+
+
+@dataclass(frozen=True, slots=True)
+class FileHead:
+    """What a file was at :func:`open_dump`: its size and a hash of its first bytes.
+
+    Attributes
+    ----------
+    path : str
+        The file, as given.
+    size : int
+        Its length in bytes (of the file on disk, compressed or not).
+    head_bytes : int
+        ``min(size, fingerprint_bytes)``: the bytes hashed.
+    head_sha256 : str
+        Hex SHA-256 of the file's first ``head_bytes`` bytes (as stored on disk).
+    """
+
+    path: str
+    size: int
+    head_bytes: int
+    head_sha256: str
+
+
+class _Ahead:
+    """A plain file whose first bytes were read already: ``head``, then the rest of ``f``
+    (nothing when ``f`` is None: the read of ``head`` met the end of the file)."""
+
+    __slots__ = ("_f", "_head")
+
+    def __init__(self, head: bytes, f: BinaryIO | None) -> None:
+        self._head = head
+        self._f = f  # None: `head` ends at the end of the file
+
+    def read(self, n: int = -1) -> bytes:
+        head = self._head
+        if not head:
+            return b"" if self._f is None else self._f.read(n)
+        if n is None or n < 0 or n >= len(head):  # fewer than asked: the caller reads on
+            self._head = b""
+            return head
+        self._head = head[n:]
+        return head[:n]
 
 
 
@@ -105,6 +154,7 @@ class DumpTrajectory(Sequence[Frame]):
         threads: int = 1,
         units: str | None = None,
         to_si: bool = True,
+        fingerprint_bytes: int = 0,
         _parent: DumpTrajectory | None = None,
         _selection: np.ndarray | None = None,
     ) -> None:
@@ -120,13 +170,20 @@ class DumpTrajectory(Sequence[Frame]):
             self._index = _parent._index_arrays()
             self._sel = _selection
             self._warned = _parent._warned
+            self.heads = _parent.heads
             return
         self._warned: set[tuple[str, object]] = set()  # warnings given once
         firsts = []
         raws: dict[str, bytes | None] = {}
+        heads: list[FileHead] = []
         for k, p in enumerate(files):
-            header, raws[p] = self._first_header(p)
+            header, raws[p], head = self._first_header(p, fingerprint_bytes)
             firsts.append((header, k, p))
+            if head is not None:
+                heads.append(head)
+        #: The :class:`FileHead` of each file, in the order given (empty unless
+        #: ``fingerprint_bytes``): taken from the bytes its first header was read from.
+        self.heads: tuple[FileHead, ...] = tuple(heads)
         firsts.sort(key=lambda t: (t[0].step, t[1]))
         self.files = tuple(p for _, _, p in firsts)
         self._first = tuple(h for h, _, _ in firsts)
@@ -192,23 +249,46 @@ class DumpTrajectory(Sequence[Frame]):
                 )
 
     # ------------------------------------------------------------------ headers
-    def _first_header(self, path: str) -> tuple[FrameHeader, bytes | None]:
-        """The header of the file's first frame, and the bytes it depends on when the frame
+    def _first_header(self, path: str, fingerprint_bytes: int = 0
+                      ) -> tuple[FrameHeader, bytes | None, FileHead | None]:
+        """The header of the file's first frame, the bytes it depends on when the frame
         starts the file and they fit in :data:`~collisio.readers._stream.HEADER_WINDOW`
-        (else None): its lines and the first data line (which tells text columns)."""
+        (else None): its lines and the first data line (which tells text columns), and
+        with `fingerprint_bytes` > 0 the file's :class:`FileHead`.
+
+        A plain file is opened once: its head is read in one piece, hashed, and the
+        header parsed from it (read on only when the first frame is longer)."""
+        with open(path, "rb", buffering=0) as raw_f:  # a series has a file a frame
+            size = os.fstat(raw_f.fileno()).st_size
+            want = max(_OPEN_READ, fingerprint_bytes)
+            head = raw_f.read(want)
+            if len(head) < want and len(head) != size:  # short, not at the end fstat told
+                head += _read_into(raw_f, want - len(head))
+            fhead = None
+            if fingerprint_bytes > 0:
+                nb = min(size, fingerprint_bytes)
+                fhead = FileHead(path, size, nb, hashlib.sha256(head[:nb]).hexdigest())
+            if _kind(head[:6]) is None:
+                # a short read met the end of the file: nothing more to read from it
+                rest = raw_f if len(head) == want else None
+                return (*self._first_of(path, _Ahead(head, rest)), fhead)
         with open_bytes(path) as f:
-            for off, data, last in iter_raw_frames(f, path, chunk=1 << 16):
-                header = self._header(path, off, data, last)
-                if header is None:
-                    raise DumpFormatError(
-                        path, 1, "the file holds no complete frame (truncated at its first frame)"
-                    )
-                raw = None
-                if off == 0:
-                    head = bytes(data[:HEADER_WINDOW])
-                    end = header.body if header.count == 0 else head.find(b"\n", header.body) + 1
-                    raw = head[:end] if 0 < end <= len(head) else None
-                return header, raw
+            return (*self._first_of(path, f), fhead)
+
+    def _first_of(self, path: str, f: BinaryIO) -> tuple[FrameHeader, bytes | None]:
+        """The first header of the stream `f` (see :meth:`_first_header`)."""
+        for off, data, last in iter_raw_frames(f, path, chunk=_OPEN_READ):
+            header = self._header(path, off, data, last)
+            if header is None:
+                raise DumpFormatError(
+                    path, 1, "the file holds no complete frame (truncated at its first frame)"
+                )
+            raw = None
+            if off == 0:
+                head = bytes(data[:HEADER_WINDOW])
+                end = header.body if header.count == 0 else head.find(b"\n", header.body) + 1
+                raw = head[:end] if 0 < end <= len(head) else None
+            return header, raw
         raise DumpFormatError(path, None, "the file is empty")
 
     def _header(self, path: str, off: int, data: bytes, last: bool) -> FrameHeader | None:
@@ -318,6 +398,10 @@ class DumpTrajectory(Sequence[Frame]):
                 # blanks after the final newline are not a truncated line
                 tail = bytes(data[-256:])
                 blank = len(tail) - len(tail.rstrip(b" \t\r"))
+                if cut_next is None and tail.rstrip(b" \t\r").endswith(b"\n"):
+                    # the file ends with a newline: nothing for _warn_unterminated to check
+                    # (it would open the file again: a series has a file a frame)
+                    self._warned.add(("unterminated", path))
                 if blank and tail[: len(tail) - blank].endswith(b"\n"):
                     data = data[: len(data) - blank]
                 elif not tail.endswith(b"\n"):
@@ -647,6 +731,7 @@ def open_dump(
     threads: int = 1,
     units: str | None = None,
     to_si: bool = True,
+    fingerprint_bytes: int = 0,
 ) -> DumpTrajectory:
     """Open one or many LIGGGHTS/LAMMPS ``dump custom`` text files as one trajectory.
 
@@ -677,6 +762,12 @@ def open_dump(
         Convert a non-SI style to SI (see :mod:`collisio.readers.units`): box,
         tilt, positions, radii, velocities, forces, masses, angular velocities,
         torques and ``ITEM: TIME``.  False keeps the dump's own units.
+    fingerprint_bytes : int
+        When > 0, record each file's size and the SHA-256 of its first
+        ``min(size, fingerprint_bytes)`` bytes (as on disk) in
+        :attr:`DumpTrajectory.heads` (:class:`FileHead`, in the order given),
+        from the same open and read that take its first header: an input
+        fingerprint costs no other open (a series has a file a frame).
 
     Returns
     -------
@@ -693,5 +784,6 @@ def open_dump(
         converted (``lj``, ``electron``) or disagree.
     """
     return DumpTrajectory(
-        expand_paths(paths), require=require, threads=threads, units=units, to_si=to_si
+        expand_paths(paths), require=require, threads=threads, units=units, to_si=to_si,
+        fingerprint_bytes=fingerprint_bytes,
     )

@@ -45,6 +45,24 @@ _LOCK = "lock"
 _MUTABLE_ATTRS = frozenset({"inputs", "collisio_version"})
 
 
+#: The separators of the manifest (compact: the C encoder, no indent).
+_COMPACT = (",", ":")
+#: ``json.dumps``'s own separators (no indent), those of :meth:`EventStore.fingerprint`.
+_DEFAULT = (", ", ": ")
+
+
+def _dumps_sorted(obj: dict[str, Any], separators: tuple[str, str],
+                  encoded: dict[str, str]) -> str:
+    """``json.dumps(obj, sort_keys=True, separators=separators)`` (str keys), except that
+    the values of the keys in `encoded` are taken as given there (their encodings with
+    the same options): the same text, without encoding those values again."""
+    item, key = separators
+    return "{" + item.join(
+        json.dumps(k) + key + (encoded[k] if k in encoded else
+                               json.dumps(obj[k], sort_keys=True, separators=separators))
+        for k in sorted(obj)) + "}"
+
+
 def _load_consolidated(path: Path, key: str, selection: dict[str, tuple[str, ...]]
                        ) -> dict[str, dict[str, np.ndarray]] | None:
     """The columns ``selection`` (table -> columns) of a consolidated ``.npz`` written with
@@ -83,6 +101,9 @@ class EventStore:
         self.mode = mode
         self._manifest = manifest
         self._lock_fd = lock_fd
+        # the JSON of the manifest's attrs by separators, for the attrs object it holds:
+        # encoded once, not at every commit (the inputs of a series: a record a file)
+        self._attrs_json: tuple[Any, dict[tuple[str, str], str]] = (None, {})
 
     # ------------------------------------------------------------ open/close
     @classmethod
@@ -315,10 +336,11 @@ class EventStore:
                 raise StoreError(f"{f}: segment listed in the manifest is missing ({exc}); "
                                  "delete the store and analyze again") from None
             segs.append({**seg, "size": st.st_size, "mtime_ns": st.st_mtime_ns})
-        return json.dumps({"path": str(self.path.resolve()),
-                           "store_version": self._manifest.get("store_version"),
-                           "attrs": self._manifest.get("attrs"), "segments": segs},
-                          sort_keys=True)
+        attrs = self._manifest.get("attrs")
+        return _dumps_sorted({"path": str(self.path.resolve()),
+                              "store_version": self._manifest.get("store_version"),
+                              "attrs": attrs, "segments": segs},
+                             _DEFAULT, {"attrs": self._encoded_attrs(attrs, _DEFAULT)})
 
     def _columns(self, names: tuple[str, ...],
                  cache: str | os.PathLike[str] | None = None,
@@ -456,11 +478,25 @@ class EventStore:
         if self._manifest["segments"]:
             self._write_manifest(self._manifest)
 
+    def _encoded_attrs(self, attrs: Any, separators: tuple[str, str]) -> str:
+        """``json.dumps(attrs, sort_keys=True, separators=separators)`` of the manifest's
+        attrs object, encoded once per object and separators (:meth:`set_attrs` and
+        :meth:`clear` replace the object; nothing changes it in place)."""
+        held, texts = self._attrs_json
+        if held is not attrs:
+            held, texts = attrs, {}
+            self._attrs_json = (held, texts)
+        text = texts.get(separators)
+        if text is None:
+            text = texts[separators] = json.dumps(attrs, sort_keys=True, separators=separators)
+        return text
+
     def _write_manifest(self, manifest: dict[str, Any]) -> None:
         # compact: the C encoder (indent= takes the pure-Python one, 0.1 s a commit for a
-        # store of 1500 one-frame input files)
-        write_bytes(self.path / MANIFEST,
-                    (json.dumps(manifest, sort_keys=True, separators=(",", ":")) + "\n").encode())
+        # store of 1500 one-frame input files); the attrs are encoded once, not per commit
+        text = _dumps_sorted(manifest, _COMPACT,
+                             {"attrs": self._encoded_attrs(manifest.get("attrs"), _COMPACT)})
+        write_bytes(self.path / MANIFEST, (text + "\n").encode())
         self._manifest = manifest
 
     def commit(self, tables: dict[str, dict[str, np.ndarray]], checkpoint: dict[str, Any],

@@ -472,22 +472,58 @@ def _loop(stream, ex, st, segment_frames, segment_grains, segment_bytes, progres
 HEAD_BYTES = 65536
 
 
+#: Paths in one folder from which its symbolic links are found by one ``os.scandir``
+#: (the entries' types) rather than an ``lstat`` each.
+SCAN_FROM = 32
+
+
+def _links_among(folder: str, names: set[str]) -> set[str] | None:
+    """Which of `names` are symbolic links in `folder`, from one ``os.scandir``; None
+    (``lstat`` each) when the folder cannot be listed or holds many more entries."""
+    limit = 16 * len(names) + 1024
+    links = set()
+    try:
+        with os.scandir(folder) as entries:
+            for n, entry in enumerate(entries):
+                if n > limit:
+                    return None
+                if entry.name in names and entry.is_symlink():
+                    links.add(entry.name)
+    except OSError:
+        return None
+    return links
+
+
 def resolved_paths(paths: Sequence[str | os.PathLike[str]]) -> list[str]:
     """``str(Path(p).resolve())`` of each path, resolving each folder once.
 
     A file that is not a symbolic link resolves to its resolved folder and its
     name, so a run of 1500 one-frame files costs one ``lstat`` each instead of
-    one per path component (0.2 s a call under load).
+    one per path component (0.2 s a call under load); from :data:`SCAN_FROM`
+    files in one folder, its links are found by listing it once instead.
     """
-    folders: dict[str, str] = {}
-    out = []
+    split: list[tuple[Any, str, str] | None] = []
+    groups: dict[str, set[str]] = {}
     for p in paths:
         s = os.fspath(p)
-        a = os.path.abspath(s)
-        if (".." in s and ".." in Path(s).parts) or os.path.islink(a):
-            out.append(str(Path(p).resolve()))  # what a lexical join could get wrong
+        if ".." in s and ".." in Path(s).parts:
+            split.append(None)  # what a lexical join could get wrong
             continue
-        folder, name = os.path.split(a)
+        folder, name = os.path.split(os.path.abspath(s))
+        split.append((p, folder, name))
+        groups.setdefault(folder, set()).add(name)
+    links = {f: _links_among(f, names) for f, names in groups.items() if len(names) >= SCAN_FROM}
+    folders: dict[str, str] = {}
+    out = []
+    for p, item in zip(paths, split, strict=True):
+        if item is None:
+            out.append(str(Path(p).resolve()))
+            continue
+        _, folder, name = item
+        known = links.get(folder)
+        if (name in known) if known is not None else os.path.islink(os.path.join(folder, name)):
+            out.append(str(Path(p).resolve()))
+            continue
         real = folders.get(folder)
         if real is None:
             real = folders[folder] = str(Path(folder).resolve())
@@ -498,6 +534,15 @@ def resolved_paths(paths: Sequence[str | os.PathLike[str]]) -> list[str]:
 def _head_hash(path: str | os.PathLike[str], nbytes: int) -> str:
     with open(path, "rb") as fh:
         return hashlib.sha256(fh.read(nbytes)).hexdigest()
+
+
+def _head_sha256(record: dict[str, Any], nbytes: int) -> str:
+    """SHA-256 of the first `nbytes` bytes of the file of a :func:`fingerprint` `record`:
+    the record's own hash when it hashed as many (no open: a resumed series of
+    one-frame files is opened once a file), else read from the file."""
+    if record.get("head_bytes") == nbytes and "head_sha256" in record:
+        return str(record["head_sha256"])
+    return _head_hash(record["path"], nbytes)
 
 
 def fingerprint(paths: Sequence[str | os.PathLike[str]]) -> list[dict[str, Any]]:
@@ -523,6 +568,20 @@ def fingerprint(paths: Sequence[str | os.PathLike[str]]) -> list[dict[str, Any]]
     return out
 
 
+def _fingerprint_of(paths: Sequence[str | os.PathLike[str]], traj: Any) -> list[dict[str, Any]]:
+    """:func:`fingerprint` of `paths`, from the heads `traj` read as it opened them
+    (``open_dump(fingerprint_bytes=HEAD_BYTES)``): the same records without a second
+    open a file; :func:`fingerprint` itself when the trajectory's files are not these
+    (a glob expanded)."""
+    heads = getattr(traj, "heads", ())
+    names = [os.fspath(p) for p in paths]
+    if len(heads) != len(names) or any(h.path != n for h, n in zip(heads, names, strict=True)):
+        return fingerprint(paths)
+    return [{"path": p, "size": h.size, "head_bytes": h.head_bytes,
+             "head_sha256": h.head_sha256}
+            for p, h in zip(resolved_paths(paths), heads, strict=True)]
+
+
 def _check_grown(store_path: Path, old: list[dict[str, Any]], new: list[dict[str, Any]]) -> None:
     if len(new) < len(old):
         raise StoreError(f"{store_path}: store was built from {len(old)} file(s), now given "
@@ -531,7 +590,7 @@ def _check_grown(store_path: Path, old: list[dict[str, Any]], new: list[dict[str
         if o["path"] != n["path"]:
             raise StoreError(f"{store_path}: store was built from {o['path']}, not "
                              f"{n['path']}; analyze into a new store (or rebuild=True)")
-        if n["size"] < o["size"] or _head_hash(n["path"], o["head_bytes"]) != o["head_sha256"]:
+        if n["size"] < o["size"] or _head_sha256(n, o["head_bytes"]) != o["head_sha256"]:
             raise StoreError(f"{store_path}: {n['path']} changed since the store was built "
                              "(shrunk or rewritten, not appended to); rebuild=True / --rebuild")
 
@@ -589,8 +648,10 @@ def run(dump_paths: Sequence[str | os.PathLike[str]], store_dir: str | os.PathLi
     else:
         sp = sidecar if sidecar is not None else find_sidecar(paths)
         info = load_sidecar(sp) if sp is not None else None
-    inputs = fingerprint(paths)
     with EventStore.open(store_dir, "a") as st:
+        # the fingerprint is read in the same open as each file's first header
+        traj = open_dump([str(p) for p in paths], fingerprint_bytes=HEAD_BYTES)
+        inputs = _fingerprint_of(paths, traj)
         if not st.is_empty:
             old = (st.attrs.get("inputs") or [])
             try:
@@ -599,7 +660,6 @@ def run(dump_paths: Sequence[str | os.PathLike[str]], store_dir: str | os.PathLi
                 if not rebuild:
                     raise
                 st.clear()
-        traj = open_dump([str(p) for p in paths])
         natoms = getattr(traj, "first_natoms", None)
         traj.threads = threads_for(natoms, threads)
         if traj.threads == 1 and small_frames(natoms):  # the whole pass in one thread

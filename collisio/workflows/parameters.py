@@ -362,9 +362,15 @@ def resolve_dumps(paths: list[str | os.PathLike[str]]) -> list[str]:
     from collisio.sidecar import is_foreign
 
     items = [os.fspath(p) for p in paths]
+    if len(items) != 1 or not os.path.isdir(items[0]):
+        # files (one stat each, in expand_paths: a series has a file a frame); a folder
+        # among them is told apart only when they do not all expand
+        try:
+            return expand_paths(items)
+        except DumpFormatError:
+            if not any(os.path.isdir(p) for p in items):
+                raise
     folders = [p for p in items if os.path.isdir(p)]
-    if not folders:
-        return expand_paths(items)
     if len(items) > 1:
         raise DumpFormatError(folders[0], None, "a run folder is one run: give it alone, or "
                               "give the dump files of the run instead")

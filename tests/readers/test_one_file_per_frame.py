@@ -2,19 +2,28 @@
 
 The per-file work is kept small: the stream takes each file's first header from the bytes
 it was parsed from at ``open_dump`` (no second parse), every frame still gets its own box
-arrays, and the unterminated-last-line warning is still given (and only then).
+arrays, and the unterminated-last-line warning is still given (and only then).  A file is
+opened twice in all by ``extraction.run``: at ``open_dump``, whose one read gives its first
+header and its input fingerprint (the same records as ``fingerprint``), and in the stream.
 """
 
 from __future__ import annotations
 
+import contextlib
 import gzip
+import hashlib
+import os
+import sys
 import warnings
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 import collisio.readers._stream as stream_module
+from collisio.errors import DumpFormatError, StoreError
 from collisio.readers import DumpWarning, open_dump
+from collisio.store import EventStore
 from collisio.workflows.extraction import HEAD_BYTES, fingerprint, run
 from tests.datafiles import D6_FLOW_SIDECAR, D6_FLOW_TRAJ
 
@@ -114,9 +123,6 @@ def test_unterminated_last_line_is_still_warned(tmp_path):
 
 
 def test_fingerprint_hashes_each_head(series):
-    import hashlib
-    from pathlib import Path
-
     files, single = series
     fp = fingerprint([*files[:3], single])
     for rec, p in zip(fp, [*files[:3], single], strict=True):
@@ -141,3 +147,131 @@ def test_series_gives_the_same_events_as_the_single_file(series, tmp_path):
             n += len(ta)
         assert n > N_FRAMES  # frames, samples and contacts, not just empty tables
         assert np.array_equal(a.table("frames")["step"], b.table("frames")["step"])
+
+
+# ----------------------------------------------------------- one open a file at open_dump
+_OPENS: list[str] | None = None
+
+
+def _audit(event: str, args: tuple) -> None:
+    if _OPENS is not None and event == "open" and isinstance(args[0], str):
+        _OPENS.append(args[0])
+
+
+sys.addaudithook(_audit)  # a process-wide hook: it records only inside _opens()
+
+
+@contextlib.contextmanager
+def _opens():
+    """The paths opened (``open``/``os.open``) inside the block."""
+    global _OPENS
+    _OPENS = seen = []
+    try:
+        yield seen
+    finally:
+        _OPENS = None
+
+
+def test_heads_are_the_fingerprint_of_each_file(series, tmp_path):
+    files, single = series
+    gz = tmp_path / "dump9.liggghts.gz"
+    gz.write_bytes(gzip.compress(Path(files[0]).read_bytes()))
+    given = [single, *files[:3], str(gz)]
+    heads = open_dump(given, fingerprint_bytes=HEAD_BYTES).heads
+    assert Path(single).stat().st_size > HEAD_BYTES  # the head of a longer file, too
+    assert [h.path for h in heads] == given  # in the order given, not by step
+    want = fingerprint(given)
+    assert [{"path": w["path"], "size": h.size, "head_bytes": h.head_bytes,
+             "head_sha256": h.head_sha256} for h, w in zip(heads, want, strict=True)] == want
+    few = open_dump(files[:1], fingerprint_bytes=100).heads[0]
+    raw = Path(files[0]).read_bytes()
+    assert (few.size, few.head_bytes) == (len(raw), 100)
+    assert few.head_sha256 == hashlib.sha256(raw[:100]).hexdigest()
+    assert open_dump(files).heads == ()
+
+
+@pytest.mark.parametrize("threads", [1, 2])
+def test_run_opens_each_file_of_a_series_twice(series, tmp_path, threads):
+    """At open_dump (fingerprint, first header) and in the stream: no third open for the
+    fingerprint nor, with threads, to tell whether a one-frame file is compressed."""
+    files, _ = series
+    with _opens() as seen:
+        run(files, tmp_path / "s", sidecar=D6_FLOW_SIDECAR, threads=threads)
+    counts = {f: seen.count(f) for f in files}
+    assert set(counts.values()) == {2}, counts
+    with EventStore.open(tmp_path / "s") as st:
+        assert st.attrs["inputs"] == fingerprint(files)  # the old definition, record by record
+    # unchanged inputs: recognised without hashing any file again, nothing to extract; a
+    # resume opens each file at open_dump and in the header-only pass that gives the steps
+    # (was 5: the fingerprint, the store's check of each head, and the end-of-file check)
+    with _opens() as seen:
+        res = run(files, tmp_path / "s", sidecar=D6_FLOW_SIDECAR, threads=threads)
+    assert res["frames"] == 0 and res["skipped"] == N_FRAMES
+    counts = sorted(seen.count(f) for f in files)
+    assert counts[:-1] == [2] * (N_FRAMES - 1) and counts[-1] <= 3, counts  # +1: 1st frame
+
+
+def test_appended_files_resume_and_a_rewritten_one_is_refused(series, tmp_path):
+    files, _ = series
+    ordered = sorted(files, key=lambda f: int(Path(f).stem[4:]))
+    run(ordered[:25], tmp_path / "grown", sidecar=D6_FLOW_SIDECAR, sample_every=5)
+    res = run(ordered, tmp_path / "grown", sidecar=D6_FLOW_SIDECAR, sample_every=5)
+    assert (res["skipped"], res["frames"]) == (25, N_FRAMES - 25)
+    run(ordered, tmp_path / "scratch", sidecar=D6_FLOW_SIDECAR, sample_every=5)
+    from collisio.schema import TABLE_NAMES
+
+    with EventStore.open(tmp_path / "grown") as a, EventStore.open(tmp_path / "scratch") as b:
+        assert a.attrs["inputs"] == b.attrs["inputs"] == fingerprint(ordered)
+        for name in TABLE_NAMES:
+            assert a.table(name).equals(b.table(name)), name
+    # a file rewritten in place (same size, other bytes) is a changed input
+    copies = tmp_path / "copies"
+    copies.mkdir()
+    mine = [str(copies / Path(f).name) for f in ordered]
+    for src, dst in zip(ordered, mine, strict=True):
+        Path(dst).write_bytes(Path(src).read_bytes())
+    run(mine, tmp_path / "mine", sidecar=D6_FLOW_SIDECAR)
+    raw = bytearray(Path(mine[3]).read_bytes())
+    at = raw.index(b"\n", raw.index(b"ITEM: ATOMS")) + 1
+    raw[at:at + 1] = b"9" if raw[at:at + 1] != b"9" else b"8"
+    Path(mine[3]).write_bytes(bytes(raw))
+    with pytest.raises(StoreError, match=f"{Path(mine[3]).name} changed since the store was"):
+        run(mine, tmp_path / "mine", sidecar=D6_FLOW_SIDECAR)
+    with pytest.raises(StoreError, match="built from 40 file"):
+        run(mine[:-1], tmp_path / "mine", sidecar=D6_FLOW_SIDECAR)
+
+
+def test_a_bad_file_of_a_series_names_its_file_and_line(series, tmp_path):
+    files, _ = series
+    ordered = sorted(files, key=lambda f: int(Path(f).stem[4:]))
+    bad = tmp_path / Path(ordered[5]).name
+    lines = Path(ordered[5]).read_bytes().split(b"\n")
+    lines[3] = b"fifty"  # the NUMBER OF ATOMS value
+    bad.write_bytes(b"\n".join(lines))
+    given = [*ordered[:5], str(bad), *ordered[6:]]
+    with pytest.raises(DumpFormatError, match=rf"{bad.name}:4: NUMBER OF ATOMS must be an int"):
+        run(given, tmp_path / "s", sidecar=D6_FLOW_SIDECAR)
+    with pytest.raises(DumpFormatError, match="no such file"):
+        run([*ordered[:3], str(tmp_path / "gone.liggghts")], tmp_path / "t",
+            sidecar=D6_FLOW_SIDECAR)
+
+
+def test_worth_splitting_opens_no_short_file(tmp_path, monkeypatch):
+    """The same answer as reading every file's magic, which only sizes between an eighth
+    of a range and a range need."""
+    import collisio.readers._parallel as par
+
+    monkeypatch.setattr(par, "RANGE_BYTES", 800)
+    body = (b"ITEM: TIMESTEP\n1\n" * 200)
+    for n in (50, 100, 101, 400, 800, 801, 3000):
+        for kind in ("plain", "gz"):
+            p = tmp_path / f"{kind}{n}"
+            if kind == "gz":  # a gz file of exactly n bytes (stored, incompressible tail)
+                data = gzip.compress(os.urandom(n), compresslevel=0)[:n]
+            else:
+                data = body[:n]
+            p.write_bytes(data)
+            old = n > (800 if par.compression_of(str(p)) is None else 100)
+            with _opens() as seen:
+                assert par.worth_splitting(str(p)) is old, (kind, n)
+            assert (str(p) in seen) is (100 < n <= 800), (kind, n)

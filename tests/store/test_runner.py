@@ -186,3 +186,51 @@ def test_resolved_paths_are_pathlib_resolve(tmp_path, monkeypatch):
     assert resolved_paths(cases) == [str(Path(c).resolve()) for c in cases]
     assert set(resolved_paths(cases)) == {str(tmp_path.resolve() / "real" / n)
                                           for n in ("a.dump", "missing.dump")}
+
+
+@pytest.mark.parametrize("crowded", [False, True])
+def test_resolved_paths_of_many_files_in_one_folder(tmp_path, monkeypatch, crowded):
+    """From SCAN_FROM files in a folder its links come from one listing (no lstat a file),
+    or from an lstat each when the folder holds many more entries: Path.resolve either way."""
+    import os
+    from pathlib import Path
+
+    import collisio.workflows.extraction as ex
+
+    d = tmp_path / "many"
+    d.mkdir()
+    (tmp_path / "elsewhere.dump").write_text("x")
+    names = [f"dump{k}.liggghts" for k in range(ex.SCAN_FROM + 8)]
+    for k, n in enumerate(names):
+        if k % 7 == 3:
+            os.symlink(tmp_path / "elsewhere.dump", d / n)
+        else:
+            (d / n).write_text("x")
+    if crowded:
+        monkeypatch.setattr(ex, "SCAN_FROM", 4)
+        for k in range(16 * 4 + 1100):
+            (d / f"other{k}").touch()
+    given = [str(d / n) for n in names[:ex.SCAN_FROM + 5]] + ["missing.dump"]
+    lstats = []
+    real_islink = os.path.islink
+    monkeypatch.setattr(os.path, "islink", lambda p: lstats.append(p) or real_islink(p))
+    got = ex.resolved_paths(given)
+    assert got == [str(Path(p).resolve()) for p in given]
+    assert sum("elsewhere" in g for g in got) == sum(k % 7 == 3 for k in range(len(given) - 1))
+    assert len(lstats) == (len(given) if crowded else 1)  # "missing.dump" is alone in its folder
+
+
+def test_resolve_dumps_errors_are_unchanged(tmp_path):
+    from collisio.errors import DumpFormatError
+    from collisio.workflows.parameters import resolve_dumps
+
+    (tmp_path / "run").mkdir()
+    a = tmp_path / "a.dump"
+    a.write_text("x")
+    assert resolve_dumps([str(a), str(a)]) == [str(a), str(a)]
+    with pytest.raises(DumpFormatError, match="a run folder is one run"):
+        resolve_dumps([str(tmp_path / "gone.dump"), str(a), str(tmp_path / "run")])
+    with pytest.raises(DumpFormatError, match=r"gone.dump: no such file"):
+        resolve_dumps([str(a), str(tmp_path / "gone.dump")])
+    with pytest.raises(DumpFormatError, match="no dump file given"):
+        resolve_dumps([])

@@ -308,3 +308,47 @@ def test_segments_concatenate_to_the_tables_and_project_alike(reference):
             np.testing.assert_array_equal(a[v].values, b[v].values, err_msg=v)
         assert {k: v for k, v in a.attrs.items() if k != "created"} == \
             {k: v for k, v in b.attrs.items() if k != "created"}
+
+
+def test_manifest_and_fingerprint_are_the_plain_json_encodings(tmp_path):
+    """The attrs are encoded once a store, not at every commit: the manifest is still,
+    byte for byte, the sorted compact ``json.dumps`` of its content, and ``fingerprint()``
+    the sorted ``json.dumps`` of the store version, attrs and segments."""
+    inputs = [{"path": f"/data/dump{k}.liggghts", "size": 10000 + k, "head_bytes": 10000 + k,
+               "head_sha256": hashlib.sha256(str(k).encode()).hexdigest()} for k in range(300)]
+    path = tmp_path / "s"
+    opts = {**OPTS, "geometry": {"base_z": 0.001, "name": "s\u00e9lo \u2603", "w": 0.1 + 0.2}}
+    extract(gas_frames(n_frames=30, n=200), path, inputs=inputs, **{**opts, "segment_frames": 10})
+    with EventStore.open(path, "a") as st:
+        for _ in range(2):  # the second time from the encoding kept by the first
+            text = (path / "manifest.json").read_text()
+            manifest = json.loads(text)
+            assert len(manifest["segments"]) == 3 and manifest["attrs"]["inputs"] == inputs
+            assert text == json.dumps(manifest, sort_keys=True, separators=(",", ":")) + "\n"
+            segs = [{**s, "size": (path / s["file"]).stat().st_size,
+                     "mtime_ns": (path / s["file"]).stat().st_mtime_ns}
+                    for s in manifest["segments"]]
+            assert st.fingerprint() == json.dumps(
+                {"path": str(path.resolve()), "store_version": manifest["store_version"],
+                 "attrs": manifest["attrs"], "segments": segs}, sort_keys=True)
+            st.set_attrs({**manifest["attrs"], "inputs": inputs[:-1]})  # rewritten
+            inputs = inputs[:-1]
+            assert json.loads((path / "manifest.json").read_text())["attrs"]["inputs"] == inputs
+        st.clear()
+        assert (path / "manifest.json").read_text() == (
+            '{"attrs":null,"segments":[],"store_version":1}\n')
+
+
+@pytest.mark.parametrize("obj", [
+    {}, {"b": 1, "a": [1.5, None, True, "x\u00e9\n"], "c": {"z": {}, "y": [[]]}},
+    {"attrs": {"k": float("nan"), "j": -0.0, "i": 1e300}, "segments": [{"f": 1}], "v": 2},
+])
+@pytest.mark.parametrize("separators", [(",", ":"), (", ", ": ")])
+def test_dumps_sorted_is_json_dumps(obj, separators):
+    from collisio.store.eventstore import _dumps_sorted
+
+    want = json.dumps(obj, sort_keys=True, separators=separators)
+    assert _dumps_sorted(obj, separators, {}) == want
+    for key in obj:  # a value given encoded is spliced in as it is
+        enc = json.dumps(obj[key], sort_keys=True, separators=separators)
+        assert _dumps_sorted(obj, separators, {key: enc}) == want
