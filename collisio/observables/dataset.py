@@ -280,13 +280,14 @@ def analyze_tables_plain(
         "lag_edges": lag_edges.tolist(),
         "duration_edges": duration_edges.tolist(),
     }
+    inputs_json = json.dumps(attrs.get("inputs", []), default=str)  # once: a record a file
     ds_attrs = {
         "title": "collisio observables of one silo discharge run",
         "Conventions": "CF-1.8",
         "collisio_version": __version__,
         "created": datetime.now(UTC).isoformat(timespec="seconds"),
-        "source": json.dumps(attrs.get("inputs", []), default=str),
-        "inputs": json.dumps(attrs.get("inputs", []), default=str),
+        "source": inputs_json,
+        "inputs": inputs_json,
         "store_attrs": json.dumps(attrs, default=str, sort_keys=True),
         "parameters": json.dumps(parameters, sort_keys=True),
         "window": json.dumps(box.to_dict(), sort_keys=True),

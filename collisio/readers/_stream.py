@@ -33,6 +33,7 @@ __all__ = ["HEADER_WINDOW", "Parsed", "stream_parsed"]
 
 _HEADER_WINDOW = 1 << 16
 _MIN_READ = 1 << 16
+_CONFIRM_READ = 1 << 12
 #: The bytes a header is first parsed from (more only for a longer header).
 HEADER_WINDOW = 2048
 _WS = b" \t\r\n"
@@ -144,7 +145,11 @@ def stream_parsed(
         if size is None:
             return chunk
         left = size - end
-        return min(chunk, left) if left > 0 else _MIN_READ  # then only the end to confirm
+        if left > 0:
+            return min(chunk, left)
+        # at the end `size` told, a page to confirm it (no 64 KiB buffer to clear for each
+        # one-frame file of a series); past it (the file grew since), reads of _MIN_READ
+        return _CONFIRM_READ if left == 0 else _MIN_READ
 
     data: bytes | bytearray = _fill(f, b"", 0, want(0))
     eof = not data

@@ -36,6 +36,8 @@ from collisio.errors import DumpFormatError
 from collisio.readers._build import build_frame, check_columns
 from collisio.readers._header import FrameHeader, HeaderError, count_error, parse_header
 from collisio.readers._io import (
+    _NL_MARKER,
+    MARKER,
     DumpWarning,
     _kind,
     _read_into,
@@ -271,6 +273,10 @@ class DumpTrajectory(Sequence[Frame]):
             if _kind(head[:6]) is None:
                 # a short read met the end of the file: nothing more to read from it
                 rest = raw_f if len(head) == want else None
+                if rest is None and head.startswith(MARKER) and _NL_MARKER not in head:
+                    # the whole file is its one frame (a series): what iter_raw_frames
+                    # would cut, without its reads
+                    return (*self._first_from(path, 0, head, True), fhead)
                 return (*self._first_of(path, _Ahead(head, rest)), fhead)
         with open_bytes(path) as f:
             return (*self._first_of(path, f), fhead)
@@ -278,18 +284,23 @@ class DumpTrajectory(Sequence[Frame]):
     def _first_of(self, path: str, f: BinaryIO) -> tuple[FrameHeader, bytes | None]:
         """The first header of the stream `f` (see :meth:`_first_header`)."""
         for off, data, last in iter_raw_frames(f, path, chunk=_OPEN_READ):
-            header = self._header(path, off, data, last)
-            if header is None:
-                raise DumpFormatError(
-                    path, 1, "the file holds no complete frame (truncated at its first frame)"
-                )
-            raw = None
-            if off == 0:
-                head = bytes(data[:HEADER_WINDOW])
-                end = header.body if header.count == 0 else head.find(b"\n", header.body) + 1
-                raw = head[:end] if 0 < end <= len(head) else None
-            return header, raw
+            return self._first_from(path, off, data, last)
         raise DumpFormatError(path, None, "the file is empty")
+
+    def _first_from(self, path: str, off: int, data: bytes | memoryview, last: bool
+                    ) -> tuple[FrameHeader, bytes | None]:
+        """The header of the first frame, `data` at `off` (see :meth:`_first_header`)."""
+        header = self._header(path, off, data, last)
+        if header is None:
+            raise DumpFormatError(
+                path, 1, "the file holds no complete frame (truncated at its first frame)"
+            )
+        raw = None
+        if off == 0:
+            head = bytes(data[:HEADER_WINDOW])
+            end = header.body if header.count == 0 else head.find(b"\n", header.body) + 1
+            raw = head[:end] if 0 < end <= len(head) else None
+        return header, raw
 
     def _header(self, path: str, off: int, data: bytes, last: bool) -> FrameHeader | None:
         """Parse and check a header; None for a truncated last frame (warned)."""

@@ -275,3 +275,22 @@ def test_worth_splitting_opens_no_short_file(tmp_path, monkeypatch):
             with _opens() as seen:
                 assert par.worth_splitting(str(p)) is old, (kind, n)
             assert (str(p) in seen) is (100 < n <= 800), (kind, n)
+
+
+@pytest.mark.parametrize("told", ["zero", "first", "mid", "all"])
+def test_a_file_grown_past_its_told_size_is_read_on(tmp_path, told):
+    """The stream reads what a plain file holds beyond the size it was told (the file grew
+    since its fstat): the confirming read at that size, then reads on, frame by frame."""
+    frames = _frames_bytes(3)
+    p = tmp_path / "grown.liggghts"
+    p.write_bytes(b"".join(frames))
+    size = {"zero": 0, "first": len(frames[0]), "mid": len(frames[0]) + 7,
+            "all": p.stat().st_size}[told]
+
+    def parse(size):
+        with open(p, "rb", buffering=0) as f:
+            return [(it.offset, it.header.step, it.table.values.tobytes())
+                    for it in stream_module.stream_parsed(f, size=size)]
+
+    got, want = parse(size), parse(None)
+    assert len(want) == 3 and got == want
