@@ -22,6 +22,7 @@ Policies for damaged input (each is tested):
 from __future__ import annotations
 
 import hashlib
+import io
 import os
 import warnings
 from collections import deque
@@ -59,6 +60,9 @@ __all__ = ["DumpTrajectory", "DumpWarning", "FileHead", "expand_paths", "open_du
 #: Bytes read from the head of each file at open: its first header lies in them, and so do
 #: the bytes its :class:`FileHead` hashes (at most this many).
 _OPEN_READ = 1 << 16
+#: Bytes of whole one-frame files (each read whole at open, a series) kept for the first
+#: pass over them, which then reads them from memory instead of opening them again.
+KEEP_BYTES = 64 << 20
 
 
 @dataclass(frozen=True, slots=True)
@@ -173,8 +177,12 @@ class DumpTrajectory(Sequence[Frame]):
             self._sel = _selection
             self._warned = _parent._warned
             self.heads = _parent.heads
+            self._whole, self._kept = {}, 0
             return
         self._warned: set[tuple[str, object]] = set()  # warnings given once
+        # the bytes of one-frame files read whole at open, until the stream takes them
+        self._whole: dict[str, bytes] = {}
+        self._kept = 0
         firsts = []
         raws: dict[str, bytes | None] = {}
         heads: list[FileHead] = []
@@ -275,8 +283,12 @@ class DumpTrajectory(Sequence[Frame]):
                 rest = raw_f if len(head) == want else None
                 if rest is None and head.startswith(MARKER) and _NL_MARKER not in head:
                     # the whole file is its one frame (a series): what iter_raw_frames
-                    # would cut, without its reads
-                    return (*self._first_from(path, 0, head, True), fhead)
+                    # would cut, without its reads; kept for the stream (within KEEP_BYTES)
+                    first = self._first_from(path, 0, head, True)
+                    if self._kept + len(head) <= KEEP_BYTES and path not in self._whole:
+                        self._whole[path] = head
+                        self._kept += len(head)
+                    return (*first, fhead)
                 return (*self._first_of(path, _Ahead(head, rest)), fhead)
         with open_bytes(path) as f:
             return (*self._first_of(path, f), fhead)
@@ -427,18 +439,20 @@ class DumpTrajectory(Sequence[Frame]):
             if cut_next is not None:
                 yield off + cut_next, None, None, True
 
-    def _parsed_items(self, f: BinaryIO, path: str, first: tuple | None = None
-                      ) -> Iterator[tuple]:
+    def _parsed_items(self, f: BinaryIO, path: str, first: tuple | None = None,
+                      whole: bytes | None = None) -> Iterator[tuple]:
         """(offset, header, ParsedTable, truncated) from the single-pass parser.
 
-        ``first``: ``(raw bytes, header)`` of the file's first frame, already parsed."""
-        size = plain_size(f)
+        ``first``: ``(raw bytes, header)`` of the file's first frame, already parsed;
+        ``whole``: the file's bytes, which `f` reads from memory (kept from the open)."""
+        size = plain_size(f) if whole is None else len(whole)
         for item in _with_dump_errors(stream_parsed(f, size=size, first=first), path):
             yield item.offset, item.header, item.table, item.truncated
         if size:
             # the file, still open, ends with a newline: nothing for _warn_unterminated to
             # check (it would open the file again: a series has a file a frame)
-            tail = os.pread(f.fileno(), 256, max(0, size - 256))
+            tail = (os.pread(f.fileno(), 256, max(0, size - 256)) if whole is None
+                    else whole[-256:])
             if tail.rstrip(b" \t\r").endswith(b"\n"):
                 self._warned.add(("unterminated", path))
 
@@ -468,6 +482,11 @@ class DumpTrajectory(Sequence[Frame]):
         else:
             raw = self._first_raw[k]
             first = None if raw is None else (raw, self._first[k])
+            whole = self._whole.pop(path, None)  # once: a later pass reads the file again
+            if whole is not None:
+                self._kept -= len(whole)
+                yield from self._parsed_items(io.BytesIO(whole), path, first, whole)
+                return
             with open_bytes(path) as f:
                 yield from self._parsed_items(f, path, first)
 

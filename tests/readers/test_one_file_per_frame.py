@@ -3,8 +3,9 @@
 The per-file work is kept small: the stream takes each file's first header from the bytes
 it was parsed from at ``open_dump`` (no second parse), every frame still gets its own box
 arrays, and the unterminated-last-line warning is still given (and only then).  A file is
-opened twice in all by ``extraction.run``: at ``open_dump``, whose one read gives its first
-header and its input fingerprint (the same records as ``fingerprint``), and in the stream.
+opened once by ``extraction.run``: at ``open_dump``, whose one read gives its first header,
+its input fingerprint (the same records as ``fingerprint``) and, kept, the bytes the stream
+parses (``KEEP_BYTES`` at most in all; a later pass reads the files again).
 """
 
 from __future__ import annotations
@@ -191,14 +192,15 @@ def test_heads_are_the_fingerprint_of_each_file(series, tmp_path):
 
 
 @pytest.mark.parametrize("threads", [1, 2])
-def test_run_opens_each_file_of_a_series_twice(series, tmp_path, threads):
-    """At open_dump (fingerprint, first header) and in the stream: no third open for the
-    fingerprint nor, with threads, to tell whether a one-frame file is compressed."""
+def test_run_opens_each_file_of_a_series_once(series, tmp_path, threads):
+    """At open_dump (fingerprint, first header, and the bytes the stream parses): no open
+    for the fingerprint, none in the stream, none, with threads, to tell whether a
+    one-frame file is compressed (there were 3 and 4)."""
     files, _ = series
     with _opens() as seen:
         run(files, tmp_path / "s", sidecar=D6_FLOW_SIDECAR, threads=threads)
     counts = {f: seen.count(f) for f in files}
-    assert set(counts.values()) == {2}, counts
+    assert set(counts.values()) == {1}, counts
     with EventStore.open(tmp_path / "s") as st:
         assert st.attrs["inputs"] == fingerprint(files)  # the old definition, record by record
     # unchanged inputs: recognised without hashing any file again, nothing to extract; a
@@ -294,3 +296,30 @@ def test_a_file_grown_past_its_told_size_is_read_on(tmp_path, told):
 
     got, want = parse(size), parse(None)
     assert len(want) == 3 and got == want
+
+
+def test_kept_bytes_are_taken_once_and_bounded(series, monkeypatch):
+    """The stream takes each kept file once (a second pass reads the files, the same
+    frames); past KEEP_BYTES the files are read again as before."""
+    import collisio.readers.dump as dump_module
+
+    files, single = series
+    want = list(open_dump(single).iter_frames())
+    traj = open_dump(files)
+    assert traj._kept == sum(Path(f).stat().st_size for f in files)
+    for _ in range(2):
+        with _opens() as seen:
+            got = list(traj.iter_frames())
+        for a, b in zip(got, want, strict=True):
+            _same(a, b)
+        assert traj._kept == 0 and traj._whole == {}
+    assert len(seen) == len(files)  # the second pass opened each file
+    monkeypatch.setattr(dump_module, "KEEP_BYTES", 3 * Path(files[0]).stat().st_size)
+    small = open_dump(files)
+    kept = len(small._whole)
+    assert 1 <= kept <= 3 and small._kept <= dump_module.KEEP_BYTES
+    with _opens() as seen:
+        got = list(small.iter_frames())
+    assert len(seen) == len(files) - kept
+    for a, b in zip(got, want, strict=True):
+        _same(a, b)
