@@ -240,8 +240,8 @@ def main(argv: list[str] | None = None) -> None:
         b = best(analyze_cmd([plain], out, side), ns.repeat, out)
         ratio_line("files", a, b, f"{len(files)} one-frame files / one file", "<= 1.2")
         if not ns.skip_long and ns.big_long is not None and ns.big_long.exists():
-            short = best(analyze_cmd([ns.big], out, BIG_FLAGS), 1, out)
-            long_ = best(analyze_cmd([ns.big_long], out, BIG_FLAGS), 1, out)
+            short = best(analyze_cmd([ns.big], out, BIG_FLAGS), ns.repeat, out)
+            long_ = best(analyze_cmd([ns.big_long], out, BIG_FLAGS), ns.repeat, out)
             extra_mb = (ns.big_long.stat().st_size - ns.big.stat().st_size) / 1e6
             rate = extra_mb / max(long_[0] - short[0], 1e-9)
             cpu_rate = extra_mb / max(long_[2] - short[2], 1e-9)
@@ -249,7 +249,7 @@ def main(argv: list[str] | None = None) -> None:
                   f"{rate:6.0f} MB/s (target >= 300; per CPU second {cpu_rate:6.0f} MB/s)  "
                   f"peak RSS 1000/200 frames {long_[1] / short[1]:4.2f} ({long_[1]:.0f} / "
                   f"{short[1]:.0f} MiB; target <= 1.1)  load {load_average()}", flush=True)
-            one = best(analyze_cmd([ns.big_long], out, BIG_FLAGS, pin="0"), 1, out)
+            one = best(analyze_cmd([ns.big_long], out, BIG_FLAGS, pin="0"), ns.repeat, out)
             print(f"{'cores-long':10s} {one[0]:8.2f} s {long_[0]:8.2f} s  speed-up 2 cores / "
                   f"1 core {one[0] / long_[0]:5.2f}  CPU {one[2]:6.2f} / {long_[2]:6.2f} s  "
                   f"(1000 frames; target >= 1.7)  load {load_average()}", flush=True)
