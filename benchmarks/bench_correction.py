@@ -41,9 +41,7 @@ Usage::
 from __future__ import annotations
 
 import argparse
-import os
 import shutil
-import subprocess
 import sys
 import tempfile
 import time
@@ -52,7 +50,14 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from bench_analyze import BIG_FLAGS, DATA, REPO, head_frames  # noqa: E402
+from bench_analyze import (  # noqa: E402
+    BIG_FLAGS,
+    DATA,
+    REPO,
+    head_frames,
+    load_average,
+    run_process,
+)
 
 CORRECTIONS = ("none", "kinematic")
 
@@ -121,16 +126,6 @@ def time_extraction(frames: list, args: dict, repeat: int) -> dict[str, float]:
     return best
 
 
-def run_process(cmd: list[str]) -> float:
-    """CPU seconds (user + system, from ``wait4``) of ``cmd`` run to completion."""
-    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-    _, status, usage = os.wait4(proc.pid, 0)
-    err = proc.stderr.read().decode(errors="replace") if proc.stderr else ""
-    if os.waitstatus_to_exitcode(status) != 0:
-        raise SystemExit(f"bench_correction: {' '.join(cmd)} failed:\n{err}")
-    return usage.ru_utime + usage.ru_stime
-
-
 def time_process(dump: Path, flags: list[str], work: Path, repeat: int) -> dict[str, float]:
     """Best CPU seconds of ``collisio analyze --json`` per correction (fresh output)."""
     exe = str(Path(sys.executable).with_name("collisio"))
@@ -141,7 +136,7 @@ def time_process(dump: Path, flags: list[str], work: Path, repeat: int) -> dict[
             shutil.rmtree(out, ignore_errors=True)
             cmd = [exe, "analyze", str(dump), "-o", str(out), "--json", "--correction", c,
                    *flags]
-            best[c] = min(best[c], run_process(cmd))
+            best[c] = min(best[c], run_process(cmd)[2])  # CPU seconds
     return best
 
 
@@ -153,7 +148,6 @@ def prepare(name: str, work: Path, ns) -> tuple[Path, list[str], Path | None] | 
             return None
         return head_frames(src, work / "big_g.liggghts", ns.big_frames), BIG_FLAGS, None
     if name == "steps":
-        sys.path.insert(0, str(Path(__file__).resolve().parent))
         from make_dumps import frames as synthetic
 
         from collisio.readers import write_dump
@@ -201,7 +195,7 @@ def main(argv: list[str] | None = None) -> None:
                 frames = list(open_dump(dump))
             nf = len(frames)
             natoms = sum(f.natoms for f in frames) / max(nf, 1)
-            load = " ".join(f"{x:.2f}" for x in os.getloadavg())
+            load = load_average()
             print(f"{name:8s} {nf} frames x {natoms:.0f} grains, {mb:.1f} MB %g text  "
                   f"(load {load})", flush=True)
             if not ns.no_extraction:
