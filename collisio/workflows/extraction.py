@@ -553,18 +553,12 @@ def fingerprint(paths: Sequence[str | os.PathLike[str]]) -> list[dict[str, Any]]
     out = []
     for p in resolved_paths(paths):
         # one open a file (its size from the open file): a series has a file a frame
-        with open(p, "rb", buffering=0) as fh:
+        with open(p, "rb") as fh:  # a buffered read(n) reads on to n bytes or the end
             size = os.fstat(fh.fileno()).st_size
             nb = min(size, HEAD_BYTES)
-            parts, got = [], 0
-            while got < nb:
-                b = fh.read(nb - got)
-                if not b:
-                    break
-                parts.append(b)
-                got += len(b)
+            head = fh.read(nb)
         out.append({"path": p, "size": size, "head_bytes": nb,
-                    "head_sha256": hashlib.sha256(b"".join(parts)).hexdigest()})
+                    "head_sha256": hashlib.sha256(head).hexdigest()})
     return out
 
 
