@@ -1,0 +1,115 @@
+"""The :class:`FrameBlock`: consecutive frames in flat arrays (CSR), for small frames.
+
+A dump of a few dozen grains per frame (an every-step region dump) costs far more
+in per-frame Python than in arithmetic.  A block holds many consecutive frames of
+one file as flat columns with row offsets per frame, so that a reader parses them
+and the events kernels process them in one compiled call each.  :meth:`FrameBlock.frame`
+gives back the :class:`~collisio.readers.frame.Frame` of any of its frames (views),
+and :meth:`FrameBlock.from_frames` builds a block from frames, so that every consumer
+of blocks can be checked against the frame-by-frame path.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from collisio.readers.frame import Frame
+
+__all__ = ["FrameBlock"]
+
+
+@dataclass(frozen=True, slots=True)
+class FrameBlock:
+    """Consecutive frames of one source, orthogonal box, flat by rows.
+
+    Frame ``k`` is rows ``offsets[k]:offsets[k + 1]`` of ``ids`` and of every column.
+
+    Attributes
+    ----------
+    steps : ndarray, shape (F,), int64
+        Timestep of each frame, in file order.
+    offsets : ndarray, shape (F + 1,), int64
+        Row offsets: ``offsets[0] == 0``, ``offsets[-1] == R`` (rows in all).
+    boxes : ndarray, shape (F, 3, 2), float64
+        Box bounds of each frame, m (as :attr:`Frame.box`).
+    periodic : tuple of bool, length 3
+        Periodicity per axis, the same for every frame of the block.
+    ids : ndarray, shape (R,), int64
+        Particle ids, strictly increasing within each frame.
+    columns : dict of str to ndarray, each shape (R,)
+        Every per-atom column as in :attr:`Frame.columns` (same names, dtypes, units).
+    precisions : ndarray, shape (F,), int64
+        :attr:`Frame.precision` of each frame, -1 for None.
+    source : str
+        File the frames were read from.
+    """
+
+    steps: np.ndarray
+    offsets: np.ndarray
+    boxes: np.ndarray
+    periodic: tuple[bool, bool, bool]
+    ids: np.ndarray
+    columns: dict[str, np.ndarray]
+    precisions: np.ndarray
+    source: str = ""
+
+    @property
+    def n_frames(self) -> int:
+        """Number of frames in the block."""
+        return int(self.steps.shape[0])
+
+    @property
+    def natoms(self) -> np.ndarray:
+        """Particles of each frame, shape (F,), int64."""
+        return np.diff(self.offsets)
+
+    def frame(self, k: int) -> Frame:
+        """The :class:`Frame` of frame `k` (its arrays are views of the block's)."""
+        a, b = int(self.offsets[k]), int(self.offsets[k + 1])
+        p = int(self.precisions[k])
+        return Frame(step=int(self.steps[k]), box=self.boxes[k], periodic=self.periodic,
+                     ids=self.ids[a:b], columns={c: v[a:b] for c, v in self.columns.items()},
+                     tilt=None, source=self.source, precision=None if p < 0 else p, time=None)
+
+    def frames(self):
+        """The frames of the block in order (:meth:`frame` of each)."""
+        return (self.frame(k) for k in range(self.n_frames))
+
+    @classmethod
+    def from_frames(cls, frames: Sequence[Frame]) -> FrameBlock:
+        """A block of `frames` (copies), which must share their source, periodicity
+        and columns, and have orthogonal boxes and no ``ITEM: TIME``.
+
+        Raises
+        ------
+        ValueError
+            If the frames cannot form one block (none, or they differ as above).
+        """
+        if not frames:
+            raise ValueError("a block needs at least one frame")
+        f0 = frames[0]
+        names = list(f0.columns)
+        for f in frames:
+            if f.tilt is not None or f.time is not None:
+                raise ValueError(f"frame at step {f.step}: a block holds orthogonal boxes "
+                                 "without ITEM: TIME")
+            if f.periodic != f0.periodic or f.source != f0.source or list(f.columns) != names:
+                raise ValueError(f"frame at step {f.step} differs from step {f0.step} in its "
+                                 "periodicity, source or columns")
+        offsets = np.zeros(len(frames) + 1, dtype=np.int64)
+        np.cumsum([f.natoms for f in frames], out=offsets[1:])
+        return cls(
+            steps=np.array([f.step for f in frames], dtype=np.int64),
+            offsets=offsets,
+            boxes=np.array([np.asarray(f.box, dtype=np.float64) for f in frames]
+                           ).reshape(len(frames), 3, 2),
+            periodic=tuple(bool(p) for p in f0.periodic),
+            ids=np.concatenate([np.asarray(f.ids, dtype=np.int64) for f in frames]),
+            columns={c: np.concatenate([f.columns[c] for f in frames]) for c in names},
+            precisions=np.array([-1 if f.precision is None else f.precision for f in frames],
+                                dtype=np.int64),
+            source=f0.source,
+        )

@@ -1,0 +1,45 @@
+"""FrameBlock: frames <-> one flat block, exactly (the contract of the block paths)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from collisio.readers import FrameBlock, open_dump
+
+FIXTURE = Path(__file__).resolve().parents[2] / "fixtures" / "silo_D3_clog" / "traj.dump.gz"
+
+
+def _frames(n: int):
+    t = open_dump(str(FIXTURE))
+    return [t[k] for k in range(n)]
+
+
+def test_round_trip_is_exact():
+    frames = _frames(5)
+    block = FrameBlock.from_frames(frames)
+    assert block.n_frames == 5
+    np.testing.assert_array_equal(block.natoms, [f.natoms for f in frames])
+    assert block.offsets[-1] == sum(f.natoms for f in frames)
+    for f, g in zip(frames, block.frames(), strict=True):
+        assert g.step == f.step and g.periodic == f.periodic and g.source == f.source
+        assert g.precision == f.precision and g.tilt is None and g.time is None
+        np.testing.assert_array_equal(g.box, f.box)
+        np.testing.assert_array_equal(g.ids, f.ids)
+        assert list(g.columns) == list(f.columns)
+        for c in f.columns:
+            assert g.columns[c].dtype == f.columns[c].dtype
+            np.testing.assert_array_equal(g.columns[c], f.columns[c])
+
+
+def test_frames_that_cannot_share_a_block_are_refused():
+    frames = _frames(2)
+    with pytest.raises(ValueError, match="at least one"):
+        FrameBlock.from_frames([])
+    f = frames[1]
+    other = type(f)(step=f.step, box=f.box, periodic=(True, True, True), ids=f.ids,
+                    columns=f.columns, source=f.source, precision=f.precision)
+    with pytest.raises(ValueError, match="periodicity"):
+        FrameBlock.from_frames([frames[0], other])
