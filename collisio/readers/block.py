@@ -74,6 +74,16 @@ class FrameBlock:
                      ids=self.ids[a:b], columns={c: v[a:b] for c, v in self.columns.items()},
                      tilt=None, source=self.source, precision=None if p < 0 else p, time=None)
 
+    def sub(self, k0: int, k1: int) -> FrameBlock:
+        """The block of frames ``k0:k1`` (views; ``0 <= k0 < k1 <= n_frames``)."""
+        if not 0 <= k0 < k1 <= self.n_frames:
+            raise ValueError(f"frames {k0}:{k1} of a block of {self.n_frames}")
+        a, b = int(self.offsets[k0]), int(self.offsets[k1])
+        return FrameBlock(steps=self.steps[k0:k1], offsets=self.offsets[k0:k1 + 1] - a,
+                          boxes=self.boxes[k0:k1], periodic=self.periodic, ids=self.ids[a:b],
+                          columns={c: v[a:b] for c, v in self.columns.items()},
+                          precisions=self.precisions[k0:k1], source=self.source)
+
     def frames(self):
         """The frames of the block in order (:meth:`frame` of each)."""
         return (self.frame(k) for k in range(self.n_frames))

@@ -34,6 +34,21 @@ def test_round_trip_is_exact():
             np.testing.assert_array_equal(g.columns[c], f.columns[c])
 
 
+def test_sub_block_is_the_block_of_those_frames():
+    frames = _frames(6)
+    whole = FrameBlock.from_frames(frames)
+    part = whole.sub(2, 5)
+    ref = FrameBlock.from_frames(frames[2:5])
+    np.testing.assert_array_equal(part.offsets, ref.offsets)
+    np.testing.assert_array_equal(part.steps, ref.steps)
+    np.testing.assert_array_equal(part.boxes, ref.boxes)
+    np.testing.assert_array_equal(part.ids, ref.ids)
+    for c in ref.columns:
+        np.testing.assert_array_equal(part.columns[c], ref.columns[c])
+    with pytest.raises(ValueError, match="frames 3:3"):
+        whole.sub(3, 3)
+
+
 def test_frames_that_cannot_share_a_block_are_refused():
     frames = _frames(2)
     with pytest.raises(ValueError, match="at least one"):
