@@ -23,7 +23,7 @@ __all__ = ["FrameBlock"]
 
 @dataclass(frozen=True, slots=True)
 class FrameBlock:
-    """Consecutive frames of one source, orthogonal box, flat by rows.
+    """Consecutive frames of one source, flat by rows.
 
     Frame ``k`` is rows ``offsets[k]:offsets[k + 1]`` of ``ids`` and of every column.
 
@@ -45,6 +45,10 @@ class FrameBlock:
         :attr:`Frame.precision` of each frame, -1 for None.
     source : str
         File the frames were read from.
+    tilts : ndarray, shape (F, 3), float64, or None
+        :attr:`Frame.tilt` of each frame (m), or None when every box is orthogonal.
+    times : ndarray, shape (F,), float64, or None
+        :attr:`Frame.time` of each frame (s), or None when the dump writes no ``ITEM: TIME``.
     """
 
     steps: np.ndarray
@@ -55,6 +59,8 @@ class FrameBlock:
     columns: dict[str, np.ndarray]
     precisions: np.ndarray
     source: str = ""
+    tilts: np.ndarray | None = None
+    times: np.ndarray | None = None
 
     @property
     def n_frames(self) -> int:
@@ -72,7 +78,9 @@ class FrameBlock:
         p = int(self.precisions[k])
         return Frame(step=int(self.steps[k]), box=self.boxes[k], periodic=self.periodic,
                      ids=self.ids[a:b], columns={c: v[a:b] for c, v in self.columns.items()},
-                     tilt=None, source=self.source, precision=None if p < 0 else p, time=None)
+                     tilt=None if self.tilts is None else self.tilts[k], source=self.source,
+                     precision=None if p < 0 else p,
+                     time=None if self.times is None else float(self.times[k]))
 
     def sub(self, k0: int, k1: int) -> FrameBlock:
         """The block of frames ``k0:k1`` (views; ``0 <= k0 < k1 <= n_frames``)."""
@@ -82,7 +90,9 @@ class FrameBlock:
         return FrameBlock(steps=self.steps[k0:k1], offsets=self.offsets[k0:k1 + 1] - a,
                           boxes=self.boxes[k0:k1], periodic=self.periodic, ids=self.ids[a:b],
                           columns={c: v[a:b] for c, v in self.columns.items()},
-                          precisions=self.precisions[k0:k1], source=self.source)
+                          precisions=self.precisions[k0:k1], source=self.source,
+                          tilts=None if self.tilts is None else self.tilts[k0:k1],
+                          times=None if self.times is None else self.times[k0:k1])
 
     def frames(self):
         """The frames of the block in order (:meth:`frame` of each)."""
@@ -91,7 +101,7 @@ class FrameBlock:
     @classmethod
     def from_frames(cls, frames: Sequence[Frame]) -> FrameBlock:
         """A block of `frames` (copies), which must share their source, periodicity
-        and columns, and have orthogonal boxes and no ``ITEM: TIME``.
+        and columns, and all have a tilt (or none) and a time (or none).
 
         Raises
         ------
@@ -103,12 +113,11 @@ class FrameBlock:
         f0 = frames[0]
         names = list(f0.columns)
         for f in frames:
-            if f.tilt is not None or f.time is not None:
-                raise ValueError(f"frame at step {f.step}: a block holds orthogonal boxes "
-                                 "without ITEM: TIME")
-            if f.periodic != f0.periodic or f.source != f0.source or list(f.columns) != names:
+            if (f.periodic != f0.periodic or f.source != f0.source or list(f.columns) != names
+                    or (f.tilt is None) != (f0.tilt is None)
+                    or (f.time is None) != (f0.time is None)):
                 raise ValueError(f"frame at step {f.step} differs from step {f0.step} in its "
-                                 "periodicity, source or columns")
+                                 "periodicity, source, columns, tilt or time")
         offsets = np.zeros(len(frames) + 1, dtype=np.int64)
         np.cumsum([f.natoms for f in frames], out=offsets[1:])
         return cls(
@@ -122,4 +131,8 @@ class FrameBlock:
             precisions=np.array([-1 if f.precision is None else f.precision for f in frames],
                                 dtype=np.int64),
             source=f0.source,
+            tilts=None if f0.tilt is None else np.array(
+                [np.asarray(f.tilt, dtype=np.float64) for f in frames]).reshape(len(frames), 3),
+            times=None if f0.time is None else np.array([f.time for f in frames],
+                                                         dtype=np.float64),
         )

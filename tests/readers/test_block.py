@@ -58,3 +58,20 @@ def test_frames_that_cannot_share_a_block_are_refused():
                     columns=f.columns, source=f.source, precision=f.precision)
     with pytest.raises(ValueError, match="periodicity"):
         FrameBlock.from_frames([frames[0], other])
+    timed = type(f)(step=f.step, box=f.box, periodic=f.periodic, ids=f.ids,
+                    columns=f.columns, source=f.source, precision=f.precision, time=0.5)
+    with pytest.raises(ValueError, match="time"):
+        FrameBlock.from_frames([frames[0], timed])
+
+
+def test_tilts_and_times_travel_with_the_frames():
+    f = _frames(1)[0]
+    made = [type(f)(step=f.step + k, box=f.box, periodic=f.periodic, ids=f.ids,
+                    columns=f.columns, source=f.source, precision=None,
+                    tilt=np.array([0.001 * k, 0.0, -0.002]), time=1e-5 * k)
+            for k in range(3)]
+    block = FrameBlock.from_frames(made)
+    assert block.times.shape == (3,) and block.tilts.shape == (3, 3)
+    for g, m in zip(block.sub(1, 3).frames(), made[1:], strict=True):
+        assert g.time == m.time and g.precision is None
+        np.testing.assert_array_equal(g.tilt, m.tilt)
