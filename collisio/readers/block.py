@@ -44,11 +44,14 @@ class FrameBlock:
     precisions : ndarray, shape (F,), int64
         :attr:`Frame.precision` of each frame, -1 for None.
     source : str
-        File the frames were read from.
+        File the (first) frame was read from.
     tilts : ndarray, shape (F, 3), float64, or None
         :attr:`Frame.tilt` of each frame (m), or None when every box is orthogonal.
     times : ndarray, shape (F,), float64, or None
         :attr:`Frame.time` of each frame (s), or None when the dump writes no ``ITEM: TIME``.
+    frame_sources : tuple of str, length F, or None
+        The file of each frame when they differ (a series of one-frame files), else None
+        (every frame is from `source`).
     """
 
     steps: np.ndarray
@@ -61,6 +64,7 @@ class FrameBlock:
     source: str = ""
     tilts: np.ndarray | None = None
     times: np.ndarray | None = None
+    frame_sources: tuple[str, ...] | None = None
 
     @property
     def n_frames(self) -> int:
@@ -78,7 +82,8 @@ class FrameBlock:
         p = int(self.precisions[k])
         return Frame(step=int(self.steps[k]), box=self.boxes[k], periodic=self.periodic,
                      ids=self.ids[a:b], columns={c: v[a:b] for c, v in self.columns.items()},
-                     tilt=None if self.tilts is None else self.tilts[k], source=self.source,
+                     tilt=None if self.tilts is None else self.tilts[k],
+                     source=self.source if self.frame_sources is None else self.frame_sources[k],
                      precision=None if p < 0 else p,
                      time=None if self.times is None else float(self.times[k]))
 
@@ -87,10 +92,12 @@ class FrameBlock:
         if not 0 <= k0 < k1 <= self.n_frames:
             raise ValueError(f"frames {k0}:{k1} of a block of {self.n_frames}")
         a, b = int(self.offsets[k0]), int(self.offsets[k1])
+        fs = None if self.frame_sources is None else self.frame_sources[k0:k1]
         return FrameBlock(steps=self.steps[k0:k1], offsets=self.offsets[k0:k1 + 1] - a,
                           boxes=self.boxes[k0:k1], periodic=self.periodic, ids=self.ids[a:b],
                           columns={c: v[a:b] for c, v in self.columns.items()},
-                          precisions=self.precisions[k0:k1], source=self.source,
+                          precisions=self.precisions[k0:k1],
+                          source=self.source if fs is None else fs[0], frame_sources=fs,
                           tilts=None if self.tilts is None else self.tilts[k0:k1],
                           times=None if self.times is None else self.times[k0:k1])
 
@@ -100,8 +107,8 @@ class FrameBlock:
 
     @classmethod
     def from_frames(cls, frames: Sequence[Frame]) -> FrameBlock:
-        """A block of `frames` (copies), which must share their source, periodicity
-        and columns, and all have a tilt (or none) and a time (or none).
+        """A block of `frames` (copies), which must share their periodicity and
+        columns, and all have a tilt (or none) and a time (or none).
 
         Raises
         ------
@@ -113,11 +120,12 @@ class FrameBlock:
         f0 = frames[0]
         names = list(f0.columns)
         for f in frames:
-            if (f.periodic != f0.periodic or f.source != f0.source or list(f.columns) != names
+            if (f.periodic != f0.periodic or list(f.columns) != names
                     or (f.tilt is None) != (f0.tilt is None)
                     or (f.time is None) != (f0.time is None)):
                 raise ValueError(f"frame at step {f.step} differs from step {f0.step} in its "
-                                 "periodicity, source, columns, tilt or time")
+                                 "periodicity, columns, tilt or time")
+        sources = tuple(f.source for f in frames)
         offsets = np.zeros(len(frames) + 1, dtype=np.int64)
         np.cumsum([f.natoms for f in frames], out=offsets[1:])
         return cls(
@@ -135,4 +143,5 @@ class FrameBlock:
                 [np.asarray(f.tilt, dtype=np.float64) for f in frames]).reshape(len(frames), 3),
             times=None if f0.time is None else np.array([f.time for f in frames],
                                                          dtype=np.float64),
+            frame_sources=None if len(set(sources)) == 1 else sources,
         )

@@ -64,6 +64,18 @@ def test_frames_that_cannot_share_a_block_are_refused():
         FrameBlock.from_frames([frames[0], timed])
 
 
+def test_frames_of_several_files_keep_their_source():
+    frames = _frames(4)
+    named = [type(f)(step=f.step, box=f.box, periodic=f.periodic, ids=f.ids,
+                     columns=f.columns, source=f"dump{f.step}.liggghts",
+                     precision=f.precision) for f in frames]
+    block = FrameBlock.from_frames(named)
+    assert [g.source for g in block.frames()] == [f.source for f in named]
+    assert [g.source for g in block.sub(1, 3).frames()] == [f.source for f in named[1:3]]
+    assert block.sub(2, 4).source == named[2].source
+    assert FrameBlock.from_frames(frames).frame_sources is None
+
+
 def test_tilts_and_times_travel_with_the_frames():
     f = _frames(1)[0]
     made = [type(f)(step=f.step + k, box=f.box, periodic=f.periodic, ids=f.ids,
