@@ -106,6 +106,45 @@ class FrameBlock:
         return (self.frame(k) for k in range(self.n_frames))
 
     @classmethod
+    def concat(cls, blocks: Sequence[FrameBlock]) -> FrameBlock:
+        """One block of the frames of `blocks`, in order (copies; a series of one-frame
+        files read file by file becomes one block).
+
+        Raises
+        ------
+        ValueError
+            If there is no block, or they differ in periodicity, columns, or in
+            having tilts or times.
+        """
+        if not blocks:
+            raise ValueError("a block needs at least one frame")
+        b0 = blocks[0]
+        if len(blocks) == 1:
+            return b0
+        names = list(b0.columns)
+        for b in blocks:
+            if (b.periodic != b0.periodic or list(b.columns) != names
+                    or (b.tilts is None) != (b0.tilts is None)
+                    or (b.times is None) != (b0.times is None)):
+                raise ValueError(f"block at step {int(b.steps[0])} differs from step "
+                                 f"{int(b0.steps[0])} in its periodicity, columns, tilts "
+                                 "or times")
+        offsets = np.zeros(sum(b.n_frames for b in blocks) + 1, dtype=np.int64)
+        np.cumsum(np.concatenate([b.natoms for b in blocks]), out=offsets[1:])
+        sources = tuple(s for b in blocks for s in (
+            b.frame_sources if b.frame_sources is not None else (b.source,) * b.n_frames))
+        return cls(
+            steps=np.concatenate([b.steps for b in blocks]), offsets=offsets,
+            boxes=np.concatenate([b.boxes for b in blocks]), periodic=b0.periodic,
+            ids=np.concatenate([b.ids for b in blocks]),
+            columns={c: np.concatenate([b.columns[c] for b in blocks]) for c in names},
+            precisions=np.concatenate([b.precisions for b in blocks]), source=b0.source,
+            tilts=None if b0.tilts is None else np.concatenate([b.tilts for b in blocks]),
+            times=None if b0.times is None else np.concatenate([b.times for b in blocks]),
+            frame_sources=None if len(set(sources)) == 1 else sources,
+        )
+
+    @classmethod
     def from_frames(cls, frames: Sequence[Frame]) -> FrameBlock:
         """A block of `frames` (copies), which must share their periodicity and
         columns, and all have a tilt (or none) and a time (or none).

@@ -74,6 +74,16 @@ def test_frames_of_several_files_keep_their_source():
     assert [g.source for g in block.sub(1, 3).frames()] == [f.source for f in named[1:3]]
     assert block.sub(2, 4).source == named[2].source
     assert FrameBlock.from_frames(frames).frame_sources is None
+    joined = FrameBlock.concat([FrameBlock.from_frames([f]) for f in named])
+    ref = FrameBlock.from_frames(named)
+    assert joined.frame_sources == ref.frame_sources
+    for name in ("steps", "offsets", "boxes", "ids", "precisions"):
+        np.testing.assert_array_equal(getattr(joined, name), getattr(ref, name))
+    for c in ref.columns:
+        assert joined.columns[c].dtype == ref.columns[c].dtype
+        np.testing.assert_array_equal(joined.columns[c], ref.columns[c])
+    with pytest.raises(ValueError, match="at least one"):
+        FrameBlock.concat([])
 
 
 def test_tilts_and_times_travel_with_the_frames():
