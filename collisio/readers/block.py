@@ -87,6 +87,13 @@ class FrameBlock:
                      precision=None if p < 0 else p,
                      time=None if self.times is None else float(self.times[k]))
 
+    def joins(self, other: FrameBlock) -> bool:
+        """Whether `other` may join this block in one (:meth:`concat`): the same
+        periodicity and columns, and tilts and times alike present or absent."""
+        return (self.periodic == other.periodic and list(self.columns) == list(other.columns)
+                and (self.tilts is None) == (other.tilts is None)
+                and (self.times is None) == (other.times is None))
+
     def sub(self, k0: int, k1: int) -> FrameBlock:
         """The block of frames ``k0:k1`` (views; ``0 <= k0 < k1 <= n_frames``)."""
         if not 0 <= k0 < k1 <= self.n_frames:
@@ -123,9 +130,7 @@ class FrameBlock:
             return b0
         names = list(b0.columns)
         for b in blocks:
-            if (b.periodic != b0.periodic or list(b.columns) != names
-                    or (b.tilts is None) != (b0.tilts is None)
-                    or (b.times is None) != (b0.times is None)):
+            if not b0.joins(b):
                 raise ValueError(f"block at step {int(b.steps[0])} differs from step "
                                  f"{int(b0.steps[0])} in its periodicity, columns, tilts "
                                  "or times")
