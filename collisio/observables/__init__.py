@@ -1,6 +1,7 @@
 """collisio.observables: pure projections of the event tables onto the paper's observables.
 
-Every function takes DataFrames and arrays and returns arrays or an
+Every function takes tables (DataFrames, or mappings of column name -> numpy
+array: pandas is imported only for DataFrames) and arrays, and returns arrays or an
 ``xarray.Dataset`` whose variables carry ``units`` and ``long_name``.  The
 schema is ``docs/observables.md``.
 """
@@ -15,7 +16,11 @@ from collisio.observables.dataset import (
     analyze_tables_plain,
 )
 from collisio.observables.flow import FlowIntervals, clog_intervals
-from collisio.observables.janssen import janssen_profile, wall_forces_from_frames
+from collisio.observables.janssen import (
+    janssen_profile,
+    wall_force_columns,
+    wall_forces_from_frames,
+)
 from collisio.observables.plain import PlainDataset
 from collisio.observables.sweep import combine, summary
 from collisio.observables.window import RunGeometry, Window, WindowBox, resolve_geometry
@@ -39,6 +44,7 @@ __all__ = [
     "janssen_profile",
     "resolve_geometry",
     "summary",
+    "wall_force_columns",
     "wall_forces_from_frames",
 ]
 

@@ -1,7 +1,9 @@
 """Assemble every observable of one run into one unit-carrying ``xarray.Dataset``.
 
 The core, :func:`analyze_tables`, is a pure function of the event tables (as
-DataFrames) and the store attrs; :func:`analyze` only reads them from a store.
+DataFrames, or as mappings of columns: the store's :meth:`~collisio.store.EventStore.arrays`,
+so that ``collisio analyze`` never imports pandas) and the store attrs;
+:func:`analyze` only reads them from a store.
 The variables are built family by family (:mod:`collisio.observables.families`)
 and laid out in one order (:data:`DATA_ORDER`, :data:`COORD_ORDER`).
 The schema (names, dims, units, definitions) is ``docs/observables.md``.
@@ -17,9 +19,9 @@ from datetime import UTC, datetime
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import pandas as pd
 
 from collisio.errors import CollisioError, ParameterError
+from collisio.observables._tables import Table, column, column_names, n_rows
 from collisio.observables.binning import DEFAULT_LOG_EDGES, DEFAULT_U_EDGES
 from collisio.observables.collisions import select_collisions_by_segment
 from collisio.observables.families import (
@@ -108,15 +110,17 @@ def _ordered(parts: list[dict[str, Any]], order: tuple[str, ...]) -> dict[str, A
     return out
 
 
-def analyze_tables(tables: dict[str, pd.DataFrame], attrs: dict[str, Any],
+def analyze_tables(tables: dict[str, Table], attrs: dict[str, Any],
                    **kwargs: Any) -> xr.Dataset:
     """Every observable of one run, as an ``xarray.Dataset``.
 
     Parameters
     ----------
-    tables : dict of str to DataFrame
+    tables : dict of str to DataFrame or to a mapping of str to ndarray
         ``contact_begin``, ``contact_end``, ``exit``, ``flow``, ``frames``,
-        ``samples`` (columns as in ``docs/ARCHITECTURE.md``); optional
+        ``samples`` (columns as in ``docs/ARCHITECTURE.md``), each a DataFrame
+        or its columns (name -> array, as :meth:`collisio.store.EventStore.arrays`
+        gives them; the results are the same); optional
         ``wall_forces`` (``step``, ``z``, ``fx``) for the Janssen profile.
         Missing tables give NaN observables and a warning.
     attrs : dict
@@ -153,7 +157,7 @@ def analyze_tables(tables: dict[str, pd.DataFrame], attrs: dict[str, Any],
 
 
 def analyze_tables_plain(
-    tables: dict[str, pd.DataFrame],
+    tables: dict[str, Table],
     attrs: dict[str, Any],
     *,
     window: Window | None = None,
@@ -172,7 +176,7 @@ def analyze_tables_plain(
     dt: float | None = None,
     friction: float | None = None,
     gravity: float | None = None,
-    contact_segments: Callable[[], Iterable[tuple[pd.DataFrame, pd.DataFrame | None]]]
+    contact_segments: Callable[[], Iterable[tuple[Table, Table | None]]]
     | None = None,
 ) -> PlainDataset:
     """:func:`analyze_tables` as plain arrays: the same variables, before xarray.
@@ -195,8 +199,9 @@ def analyze_tables_plain(
     warnings: list[str] = []
     samples_in = tables.get("samples")
     if (diameter is None and not (attrs.get("material") or {}).get("diameter")
-            and samples_in is not None and len(samples_in) and "radius" in samples_in.columns):
-        diameter = 2.0 * float(np.median(samples_in["radius"].to_numpy(np.float64)))
+            and samples_in is not None and n_rows(samples_in)
+            and "radius" in column_names(samples_in)):
+        diameter = 2.0 * float(np.median(column(samples_in, "radius", np.float64)))
         warnings.append(f"no particle diameter given: using 2 x median sample radius "
                         f"= {diameter:g} m")
     geo = resolve_geometry(
@@ -311,7 +316,7 @@ def analyze_tables_plain(
 
 
 def analyze(
-    store: Any, *, wall_forces: pd.DataFrame | None = None, **kwargs: Any
+    store: Any, *, wall_forces: Table | None = None, **kwargs: Any
 ) -> xr.Dataset:
     """Observables of the run in an event store.
 
@@ -319,9 +324,10 @@ def analyze(
     ----------
     store : collisio.store.EventStore
         Anything with ``table(name) -> DataFrame`` and ``attrs -> dict``.
-    wall_forces : DataFrame, optional
+    wall_forces : DataFrame or mapping of str to ndarray, optional
         Wall-force table (``step``, ``z``, ``fx``) for the Janssen profile, e.g.
-        :func:`collisio.observables.wall_forces_from_frames` of the run's
+        :func:`collisio.observables.wall_forces_from_frames` (or
+        :func:`~collisio.observables.janssen.wall_force_columns`) of the run's
         ``walls.dump``; the event store itself holds no wall data.
     **kwargs
         Passed to :func:`analyze_tables`.
@@ -334,7 +340,7 @@ def analyze(
 
 
 def analyze_plain(
-    store: Any, *, wall_forces: pd.DataFrame | None = None,
+    store: Any, *, wall_forces: Table | None = None,
     tables_cache: str | os.PathLike[str] | None = None, **kwargs: Any
 ) -> PlainDataset:
     """Observables of the run in an event store, as plain arrays (:func:`analyze_tables_plain`).
@@ -343,9 +349,10 @@ def analyze_plain(
     ----------
     store : collisio.store.EventStore
         Anything with ``table(name) -> DataFrame`` and ``attrs -> dict``.
-    wall_forces : DataFrame, optional
+    wall_forces : DataFrame or mapping of str to ndarray, optional
         Wall-force table (``step``, ``z``, ``fx``) for the Janssen profile, e.g.
-        :func:`collisio.observables.wall_forces_from_frames` of the run's
+        :func:`collisio.observables.wall_forces_from_frames` (or
+        :func:`~collisio.observables.janssen.wall_force_columns`) of the run's
         ``walls.dump``; the event store itself holds no wall data.
     tables_cache : path-like, optional
         Consolidated copy of the store's small tables (``.npz``: every table but
@@ -361,27 +368,28 @@ def analyze_plain(
 
     Notes
     -----
-    From an ``EventStore`` the contact tables are read segment by segment
-    (:meth:`~collisio.store.EventStore.iter_segments`) and reduced as they
-    come: the memory is that of one segment and the counted collisions, flat
-    in the number of frames and events.
+    From an ``EventStore`` the tables are read as numpy columns
+    (:meth:`~collisio.store.EventStore.arrays`; no pandas), and the contact
+    tables segment by segment (:meth:`~collisio.store.EventStore.iter_segment_arrays`),
+    reduced as they come: the memory is that of one segment and the counted
+    collisions, flat in the number of frames and events.
     """
-    tables: dict[str, pd.DataFrame] = {}
+    tables: dict[str, Table] = {}
     segments = None
-    if hasattr(store, "iter_segments"):  # an EventStore
+    if hasattr(store, "iter_segment_arrays"):  # an EventStore
         small = tuple(t for t in TABLE_NAMES if t not in COLUMNS_USED)
-        tables = store.tables(*small, cache=tables_cache)
+        tables = store.arrays(*small, cache=tables_cache)
 
-        def segments() -> Iterator[tuple[pd.DataFrame, pd.DataFrame | None]]:
+        def segments() -> Iterator[tuple[Table, Table | None]]:
             n = 0
-            for seg in store.iter_segments(*COLUMNS_USED, columns=COLUMNS_USED):
+            for seg in store.iter_segment_arrays(*COLUMNS_USED, columns=COLUMNS_USED):
                 n += 1
                 pair = seg.pop("contact_begin"), seg.pop("contact_end")
                 del seg
                 yield pair
                 del pair
             if not n:  # an empty store: its empty tables, typed
-                seg = store.tables(*COLUMNS_USED, columns=COLUMNS_USED)
+                seg = store.arrays(*COLUMNS_USED, columns=COLUMNS_USED)
                 yield seg["contact_begin"], seg["contact_end"]
     else:  # any object with .table(name) and .attrs
         for name in TABLE_NAMES:

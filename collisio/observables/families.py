@@ -22,9 +22,9 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-import pandas as pd
 
 from collisio.errors import ParameterError
+from collisio.observables._tables import Table, column, column_names, n_rows
 from collisio.observables.binning import bin_centres, pdf
 from collisio.observables.blocking import block_average
 from collisio.observables.collisions import (
@@ -106,10 +106,10 @@ def _ratio_stderr(value: float, parts: list[tuple[float, float]]) -> float:
     return float(abs(value) * np.sqrt(rel2))
 
 
-def _frame_steps(tables: dict[str, pd.DataFrame], attrs: dict[str, Any]) -> np.ndarray:
+def _frame_steps(tables: dict[str, Table], attrs: dict[str, Any]) -> np.ndarray:
     frames = tables.get("frames")
-    if frames is not None and len(frames):
-        steps = np.unique(frames["step"].to_numpy(np.int64))
+    if frames is not None and n_rows(frames):
+        steps = np.unique(column(frames, "step", np.int64))
         return steps
     first, last = attrs.get("first_step"), attrs.get("last_step")
     interval = attrs.get("dump_interval")
@@ -135,10 +135,10 @@ def _blocked_mean_rate(counts: np.ndarray, total_time: float) -> tuple[float, fl
     return rate, res.stderr
 
 
-def _empty_begin() -> pd.DataFrame:
+def _empty_begin() -> dict[str, np.ndarray]:
     cols = {c: np.empty(0, dtype=np.int64) for c in ("step", "i", "j", "flags")}
     cols.update({c: np.empty(0) for c in ("cx", "cy", "cz")})
-    return pd.DataFrame(cols)
+    return cols
 
 
 def _per_frame(steps: np.ndarray, frame_steps: np.ndarray) -> tuple[np.ndarray, int]:
@@ -159,8 +159,8 @@ def _mean_err(values: np.ndarray) -> tuple[float, float]:
 def _temperature(ss, flowing: np.ndarray):
     """Pooled component variances, (T_x + T_z)/2, its stderr and its per-frame series."""
     rows = ss.in_window
-    idx = np.searchsorted(ss.steps, rows["step"].to_numpy(np.int64))
-    vel = {c: rows[c].to_numpy(np.float64) for c in ("vx", "vy", "vz")}
+    idx = np.searchsorted(ss.steps, column(rows, "step", np.int64))
+    vel = {c: column(rows, c, np.float64) for c in ("vx", "vy", "vz")}
     # rows without velocities (NaN: a dump without vx vy vz) do not count
     use = flowing[idx] & np.isfinite(vel["vx"]) & np.isfinite(vel["vy"]) & np.isfinite(vel["vz"])
     n = int(use.sum())
@@ -205,7 +205,7 @@ def _clog_end_times(intervals: FlowIntervals, dt: float) -> np.ndarray:
     return ends
 
 
-def record_family(tables: dict[str, pd.DataFrame], attrs: dict[str, Any], geo: RunGeometry,
+def record_family(tables: dict[str, Table], attrs: dict[str, Any], geo: RunGeometry,
                   warnings: list[str]) -> tuple[Family, Record]:
     """Frames, clog intervals and flowing time of the record (``frames``, ``flow`` tables)."""
     frame_steps = _frame_steps(tables, attrs)
@@ -234,7 +234,7 @@ def record_family(tables: dict[str, pd.DataFrame], attrs: dict[str, Any], geo: R
     return fam, rec
 
 
-def collision_family(tables: dict[str, pd.DataFrame], attrs: dict[str, Any], box: WindowBox,
+def collision_family(tables: dict[str, Table], attrs: dict[str, Any], box: WindowBox,
                      rec: Record, geo: RunGeometry, include_flagged: bool,
                      warnings: list[str], size: WindowSize,
                      selection: CollisionSelection | None = None) -> Family:
@@ -257,7 +257,7 @@ def collision_family(tables: dict[str, pd.DataFrame], attrs: dict[str, Any], box
             "window rule 'centre' uses centres from samples taken every "
             f"{attrs.get('sample_every')} frames: membership is approximate"
         )
-    ev_steps = sel.events["step"].to_numpy(np.int64)
+    ev_steps = column(sel.events, "step", np.int64)
     n_coll = int(ev_steps.size)
     coll_per_frame, off = _per_frame(ev_steps, rec.frame_steps)
     if off:
@@ -296,7 +296,7 @@ def collision_family(tables: dict[str, pd.DataFrame], attrs: dict[str, Any], box
                 "steps": ev_steps})
 
 
-def exit_family(tables: dict[str, pd.DataFrame], rec: Record, geo: RunGeometry, band: float,
+def exit_family(tables: dict[str, Table], rec: Record, geo: RunGeometry, band: float,
                 exit_bins: int, warnings: list[str]) -> Family:
     """Exits (``exit`` table): V_c in the band, flow rate, exit profile, avalanches."""
     intervals = rec.intervals
@@ -308,18 +308,21 @@ def exit_family(tables: dict[str, pd.DataFrame], rec: Record, geo: RunGeometry, 
     x_edges = np.linspace(-0.5, 0.5, nb + 1)
     prof = (np.full(nb, np.nan), np.full(nb, np.nan), np.zeros(nb, dtype=np.int64))
     n_removal_exits = 0
-    if exits is not None and len(exits):
-        missing = [c for c in ("step", "x", "vz") if c not in exits.columns]
+    if exits is not None and n_rows(exits):
+        have = column_names(exits)
+        missing = [c for c in ("step", "x", "vz") if c not in have]
         if missing:
             raise ParameterError(f"table 'exit' lacks column(s) {missing}")
-        ex = exits.sort_values("step", kind="stable")
-        es = ex["step"].to_numpy(np.int64)
+        # the exits in step order, ties in their order (sort_values(kind="stable"))
+        order = np.argsort(column(exits, "step"), kind="stable")
+        es = column(exits, "step", np.int64)[order]
         removal = intervals.near_removal(es, rec.dump_interval)
         valid = intervals.is_flowing(es) & ~removal
         n_removal_exits = int((removal & (es >= rec.first) & (es <= rec.last)).sum())
         exit_valid_steps = es[valid]
-        xr_ = (ex["x"].to_numpy(np.float64)[valid] - geo.outlet_center_x) / geo.outlet_width
-        vz = ex["vz"].to_numpy(np.float64)[valid]
+        xr_ = (column(exits, "x", np.float64)[order][valid]
+               - geo.outlet_center_x) / geo.outlet_width
+        vz = column(exits, "vz", np.float64)[order][valid]
         moving = np.isfinite(vz)  # NaN for a dump without velocities
         xr_, vz = xr_[moving], vz[moving]
         in_band = np.abs(xr_ * geo.outlet_width) < band / 2
@@ -412,7 +415,7 @@ def window_size(window: Any, box: WindowBox, geo: RunGeometry) -> WindowSize:
     return WindowSize(box.area / MM**2, "mm-2", "the window area A (mm^2)")
 
 
-def sample_family(tables: dict[str, pd.DataFrame], box: WindowBox, rec: Record,
+def sample_family(tables: dict[str, Table], box: WindowBox, rec: Record,
                   geo: RunGeometry, band: float, u_edges: np.ndarray,
                   warnings: list[str], has_outlet: bool = True) -> Family:
     """Particle samples (``samples`` table): φ, temperature, velocity PDFs, the cell V_c.
@@ -431,11 +434,11 @@ def sample_family(tables: dict[str, pd.DataFrame], box: WindowBox, rec: Record,
     n_cell = 0
     temps = nan3
     pdfs = None
-    if samples is not None and len(samples):
+    if samples is not None and n_rows(samples):
         ss = sample_series(samples, box, default_radius=geo.diameter / 2)
-        if "radius" not in samples.columns:
+        if "radius" not in column_names(samples):
             warnings.append("samples have no radius: phi uses d/2 for every particle")
-        if not np.isfinite(samples["vz"].to_numpy(np.float64)).all():
+        if not np.isfinite(column(samples, "vz", np.float64)).all():
             warnings.append("samples without velocities (the dump has no vx vy vz): they "
                             "are left out of the granular temperature, the velocity PDFs "
                             "and V_c")
@@ -513,7 +516,7 @@ def sample_family(tables: dict[str, pd.DataFrame], box: WindowBox, rec: Record,
     }, values={"phi": phi, "phi_err": phi_err})
 
 
-def lag_family(tables: dict[str, pd.DataFrame], collisions: Family, rec: Record,
+def lag_family(tables: dict[str, Table], collisions: Family, rec: Record,
                geo: RunGeometry, lag_edges: np.ndarray, duration_edges: np.ndarray,
                warnings: list[str]) -> Family:
     """Time lags between the counted collisions, and the durations of their contacts.
@@ -524,7 +527,7 @@ def lag_family(tables: dict[str, pd.DataFrame], collisions: Family, rec: Record,
     events = collisions.values["events"]
     lags_w = window_time_lags(ev_steps, geo.dt, rec.intervals)
     lags_p = particle_time_lags(
-        ev_steps, events["i"].to_numpy(), events["j"].to_numpy(), geo.dt, rec.intervals
+        ev_steps, column(events, "i"), column(events, "j"), geo.dt, rec.intervals
     )
     tl, tl_err = _mean_err(lags_w)
     tlp, tlp_err = _mean_err(lags_p)
@@ -600,15 +603,17 @@ def derived_family(size: WindowSize, collisions: Family, samples: Family,
     })
 
 
-def janssen_family(tables: dict[str, pd.DataFrame], geo: RunGeometry,
+def janssen_family(tables: dict[str, Table], geo: RunGeometry,
                    janssen_bin: float | None, warnings: list[str]) -> Family:
     """The Janssen profile of the side-wall forces (``wall_forces`` table), if given."""
     wall = tables.get("wall_forces")
-    if wall is None or not len(wall):
+    if wall is None or not n_rows(wall):
         warnings.append("no wall-force data: no Janssen profile")
         return Family()
     step = geo.diameter if janssen_bin is None else float(janssen_bin)
-    top = float((wall["z"] - geo.base_z).max())
+    height = column(wall, "z") - geo.base_z
+    height = height[~np.isnan(height)]  # Series.max skips NaN
+    top = float(height.max()) if height.size else np.nan
     z_edges = np.arange(0.0, top + step, step)
     jf, jerr, jn = janssen_profile(wall, z_edges, base_z=geo.base_z)
     return Family(data={

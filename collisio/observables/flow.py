@@ -16,9 +16,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import pandas as pd
 
 from collisio.errors import ParameterError
+from collisio.observables._tables import Table, column, n_rows
 from collisio.schema import FLOW_KINDS
 
 __all__ = ["FlowIntervals", "clog_intervals"]
@@ -94,13 +94,14 @@ class FlowIntervals:
         return out
 
 
-def clog_intervals(flow: pd.DataFrame | None, first_step: int, last_step: int) -> FlowIntervals:
+def clog_intervals(flow: Table | None, first_step: int, last_step: int) -> FlowIntervals:
     """Merge the ``flow`` events into clogged intervals.
 
     Parameters
     ----------
-    flow : DataFrame or None
-        The ``flow`` table (columns ``step``, ``kind``); None or empty means no clog.
+    flow : DataFrame or mapping of str to ndarray, or None
+        The ``flow`` table (columns ``step``, ``kind``: the names, or the store's
+        int codes); None or empty means no clog.
     first_step, last_step : int
         The record's first and last frame (steps).
 
@@ -113,15 +114,16 @@ def clog_intervals(flow: pd.DataFrame | None, first_step: int, last_step: int) -
     starts: list[int] = []
     ends: list[int] = []
     open_start: int | None = None
-    if flow is not None and len(flow):
-        kind = flow["kind"]
-        if pd.api.types.is_integer_dtype(kind):
+    if flow is not None and n_rows(flow):
+        kind_col = column(flow, "kind")
+        if kind_col.dtype.kind in "iu":
             # The store's int8 codes (collisio.schema.FLOW_KINDS order).
-            codes = np.asarray(FLOW_KINDS, dtype=object)
-            if kind.min() < 0 or kind.max() >= len(FLOW_KINDS):
+            if kind_col.min() < 0 or kind_col.max() >= len(FLOW_KINDS):
                 raise ParameterError(f"flow table: kind codes must be 0..{len(FLOW_KINDS) - 1}")
-            kind = pd.Series(codes[kind.to_numpy(np.int64)], index=flow.index)
-        kinds = set(kind.astype(str))
+            kind = [FLOW_KINDS[c] for c in kind_col.astype(np.int64).tolist()]
+        else:
+            kind = [str(k) for k in kind_col.tolist()]
+        kinds = set(kind)
         bad = kinds - _STARTS - _ENDS
         if bad:
             raise ParameterError(
@@ -129,7 +131,7 @@ def clog_intervals(flow: pd.DataFrame | None, first_step: int, last_step: int) -
                 "arch_removal"
             )
         by_step: dict[int, set[str]] = {}
-        for step, k in zip(flow["step"].to_numpy(np.int64), kind.astype(str), strict=True):
+        for step, k in zip(column(flow, "step", np.int64).tolist(), kind, strict=True):
             by_step.setdefault(int(step), set()).add(k)
         for step in sorted(by_step):
             here = by_step[step]

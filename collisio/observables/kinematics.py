@@ -7,10 +7,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import pandas as pd
 
 from collisio.errors import ParameterError
 from collisio.observables._special import normal_cdf
+from collisio.observables._tables import Table, column, column_names, columns_of, like, take
 from collisio.observables.area import disk_rectangle_area, sphere_box_volume
 from collisio.observables.binning import pdf
 from collisio.observables.window import WindowBox
@@ -40,25 +40,26 @@ class SampleSeries:
         Particles whose centre is in the window.
     vz_mean : ndarray
         Mean vz of those particles (m/s); NaN when there are none.
-    in_window : DataFrame
-        The centre-in-window sample rows (``step``, ``vx``, ``vy``, ``vz``).
+    in_window : DataFrame or dict of str to ndarray
+        The centre-in-window sample rows (``step``, ``vx``, ``vy``, ``vz``), the
+        kind of table the samples were.
     """
 
     steps: np.ndarray
     phi: np.ndarray
     n_in_window: np.ndarray
     vz_mean: np.ndarray
-    in_window: pd.DataFrame
+    in_window: Table
 
 
 def sample_series(
-    samples: pd.DataFrame, box: WindowBox, *, default_radius: float | None = None
+    samples: Table, box: WindowBox, *, default_radius: float | None = None
 ) -> SampleSeries:
     """Packing fraction and window membership at every sampled frame.
 
     Parameters
     ----------
-    samples : DataFrame
+    samples : DataFrame or mapping of str to ndarray
         ``samples`` (``step``, ``x``, ``z``, ``vx``, ``vy``, ``vz``, and ``radius``).
     box : WindowBox
         The window.
@@ -70,23 +71,24 @@ def sample_series(
     SampleSeries
     """
     need = ["step", "x", "z", "vx", "vy", "vz"]
-    missing = [c for c in need if c not in samples.columns]
+    have = column_names(samples)
+    missing = [c for c in need if c not in have]
     if missing:
         raise ParameterError(f"table 'samples' lacks column(s) {missing}")
-    steps_all = samples["step"].to_numpy(np.int64)
+    steps_all = column(samples, "step", np.int64)
     uniq, inv = np.unique(steps_all, return_inverse=True)
-    if "radius" in samples.columns:
-        r = samples["radius"].to_numpy(np.float64)
+    if "radius" in have:
+        r = column(samples, "radius", np.float64)
     elif default_radius is not None:
-        r = np.full(len(samples), float(default_radius))
+        r = np.full(steps_all.size, float(default_radius))
     else:
         raise ParameterError("table 'samples' has no radius column; pass diameter=")
-    x = samples["x"].to_numpy(np.float64)
-    z = samples["z"].to_numpy(np.float64)
+    x = column(samples, "x", np.float64)
+    z = column(samples, "z", np.float64)
     if box.is_3d:  # a volume fraction
-        if "y" not in samples.columns:
+        if "y" not in have:
             raise ParameterError("table 'samples' lacks column 'y' for a 3D window box")
-        y = samples["y"].to_numpy(np.float64)
+        y = column(samples, "y", np.float64)
         vol = sphere_box_volume(x, y, z, r, box.xlo, box.xhi, box.ylo, box.yhi,
                                 box.zlo, box.zhi)
         phi = np.bincount(inv, weights=vol, minlength=uniq.size) / box.volume
@@ -96,12 +98,12 @@ def sample_series(
         phi = np.bincount(inv, weights=area, minlength=uniq.size) / box.area
         inside = box.contains(x, z)
     n_in = np.bincount(inv[inside], minlength=uniq.size).astype(np.int64)
-    vz = samples["vz"].to_numpy(np.float64)
+    vz = column(samples, "vz", np.float64)
     sum_vz = np.bincount(inv[inside], weights=vz[inside], minlength=uniq.size)
     with np.errstate(invalid="ignore", divide="ignore"):
         vz_mean = np.where(n_in > 0, sum_vz / np.maximum(n_in, 1), np.nan)
-    rows = samples.loc[inside, ["step", "vx", "vy", "vz"]].reset_index(drop=True)
-    return SampleSeries(uniq, phi, n_in, vz_mean, rows)
+    rows = take(columns_of(samples, ["step", "vx", "vy", "vz"]), inside)
+    return SampleSeries(uniq, phi, n_in, vz_mean, like(samples, rows))
 
 
 @dataclass(frozen=True)
@@ -194,10 +196,10 @@ def velocity_pdfs(
         minus its stationary (time) mean, over its std.
     """
     rows = series.in_window
-    frame_index = np.searchsorted(series.steps, rows["step"].to_numpy(np.int64))
+    frame_index = np.searchsorted(series.steps, column(rows, "step", np.int64))
     use = flowing[frame_index]
-    vx = rows["vx"].to_numpy(np.float64)[use]
-    vz = rows["vz"].to_numpy(np.float64)[use]
+    vx = column(rows, "vx", np.float64)[use]
+    vz = column(rows, "vz", np.float64)[use]
     vz_rel = vz - series.vz_mean[frame_index[use]]
     mean_series = series.vz_mean[flowing & (series.n_in_window > 0)]
     return (
@@ -246,7 +248,7 @@ def exit_speed_profile(
 
 
 def outlet_cell_speeds(
-    samples: pd.DataFrame, x_center: float, base_z: float, band: float
+    samples: Table, x_center: float, base_z: float, band: float
 ) -> tuple[np.ndarray, np.ndarray]:
     """Downward speeds of the sampled particles in the cell at the outlet centre.
 
@@ -259,7 +261,7 @@ def outlet_cell_speeds(
 
     Parameters
     ----------
-    samples : DataFrame
+    samples : DataFrame or mapping of str to ndarray
         ``samples`` with ``step``, ``x``, ``z`` and ``vz`` (m, m/s).
     x_center, base_z : float
         Outlet centre and base height (m).
@@ -273,13 +275,14 @@ def outlet_cell_speeds(
     speed : ndarray, shape (n,), float64
         Its ``-vz`` (m/s, positive downward).
     """
-    missing = [c for c in ("step", "x", "z", "vz") if c not in samples.columns]
+    have = column_names(samples)
+    missing = [c for c in ("step", "x", "z", "vz") if c not in have]
     if missing:
         raise ParameterError(f"table 'samples' lacks column(s) {missing}")
-    x = samples["x"].to_numpy(np.float64)
-    z = samples["z"].to_numpy(np.float64)
+    x = column(samples, "x", np.float64)
+    z = column(samples, "z", np.float64)
     cell = (np.abs(x - x_center) < band / 2) & (z >= base_z) & (z < base_z + band)
-    steps = samples["step"].to_numpy(np.int64)[cell]
-    speed = -samples["vz"].to_numpy(np.float64)[cell]
+    steps = column(samples, "step", np.int64)[cell]
+    speed = -column(samples, "vz", np.float64)[cell]
     order = np.argsort(steps, kind="stable")
     return steps[order], speed[order]

@@ -315,6 +315,34 @@ class EventStore:
             yield out
             del out
 
+    def iter_segment_arrays(self, *names: str, columns: dict[str, Any] | None = None
+                            ) -> Iterator[dict[str, dict[str, np.ndarray]]]:
+        """:meth:`iter_segments` as numpy columns: the same rows, without pandas.
+
+        Parameters
+        ----------
+        *names : str
+            Table names (of the schema).
+        columns : dict of str to sequence of str, optional
+            table -> the columns to read, as in :meth:`tables`.
+
+        Yields
+        ------
+        dict of str to dict of str to ndarray
+            Each of ``names`` with the segment's rows as ``column -> (n,) array``
+            (the schema's dtypes; empty arrays where the segment has none), the
+            columns of :meth:`iter_segments`'s tables (see :meth:`arrays`).
+        """
+        selection = self._selection(names, columns)
+        dtypes = {name: {c: dt for c, dt, *_ in TABLES[name]} for name in selection}
+        for seg in self._segment_columns(selection):
+            out = {name: self._named(name, seg.pop(name, None) or {
+                c: np.empty(0, dtype=dtypes[name][c]) for c in cols})
+                for name, cols in selection.items()}
+            del seg
+            yield out
+            del out
+
     def fingerprint(self) -> str:
         """What the committed tables depend on, as a JSON string.
 
@@ -393,12 +421,51 @@ class EventStore:
         return {name: self._frame(name, cols)
                 for name, cols in self._columns(names, cache, columns).items()}
 
+    def arrays(self, *names: str, cache: str | os.PathLike[str] | None = None,
+               columns: dict[str, Any] | None = None) -> dict[str, dict[str, np.ndarray]]:
+        """Several tables as numpy columns: :meth:`tables` without pandas.
+
+        The projection of ``collisio analyze`` reads the store this way, so that
+        it never imports pandas; the values are those of :meth:`tables`.
+
+        Parameters
+        ----------
+        *names : str
+            Table names (of :data:`collisio.schema.TABLES`).
+        cache, columns
+            As in :meth:`tables` (the same cache file serves both).
+
+        Returns
+        -------
+        dict of str to dict of str to ndarray
+            table -> column -> (n,) array, in schema order and dtypes, except
+            ``flow.kind`` and ``flow.source``: their names, as object arrays of
+            str (the values of :meth:`tables`'s columns).
+
+        Raises
+        ------
+        StoreError
+            For an unknown table or column.
+        """
+        return {name: self._named(name, cols)
+                for name, cols in self._columns(names, cache, columns).items()}
+
     def table(self, name: str):
         """One table as a :class:`pandas.DataFrame` (columns and units as in the schema).
 
         ``flow.kind`` and ``flow.source`` are returned as strings.
         """
         return self._frame(name, self._columns((name,))[name])
+
+    @staticmethod
+    def _named(name: str, cols: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+        """``cols`` with ``flow.kind`` and ``flow.source`` as their names (object arrays)."""
+        if name == "flow" and {"kind", "source"} <= set(cols):
+            cols = dict(cols)
+            cols["kind"] = np.asarray(FLOW_KINDS, dtype=object)[cols["kind"].astype(np.int64)]
+            cols["source"] = np.asarray(FLOW_SOURCES, dtype=object)[
+                cols["source"].astype(np.int64)]
+        return cols
 
     @staticmethod
     def _frame(name: str, cols: dict[str, np.ndarray]):

@@ -299,18 +299,19 @@ def _wall_files(sidecar: dict[str, Any] | None) -> list[Path]:
     return files if files and all(f.is_file() for f in files) else []
 
 
-def _wall_forces(sidecar: dict[str, Any] | None, cache: Path | None = None) -> Any:
-    """The wall-force table of a run with a wall dump in its sidecar (Janssen), else None.
+def _wall_forces(sidecar: dict[str, Any] | None,
+                 cache: Path | None = None) -> dict[str, np.ndarray] | None:
+    """The wall-force columns of a run with a wall dump in its sidecar (Janssen), else None.
 
-    With ``cache`` (``OUT/wall_forces.npz``), the table is kept there with the
-    wall dumps' fingerprint (paths, sizes, mtimes) and the first step, and read
+    The columns (name -> array) of :func:`collisio.observables.wall_force_columns`
+    (no pandas).  With ``cache`` (``OUT/wall_forces.npz``), they are kept there with
+    the wall dumps' fingerprint (paths, sizes, mtimes) and the first step, and read
     back instead of parsing the wall dumps again while they are unchanged.
     """
     files = _wall_files(sidecar)
     if not files:
         return None
     import numpy as np
-    import pandas as pd
 
     first = (sidecar.get("stages") or {}).get("open_step")
     key = json.dumps({"walls": input_fingerprint([str(f) for f in files]),
@@ -320,17 +321,17 @@ def _wall_forces(sidecar: dict[str, Any] | None, cache: Path | None = None) -> A
             with np.load(cache, allow_pickle=False) as npz:
                 if str(npz["key"]) == key:
                     names = [str(n) for n in npz["columns"]]
-                    return pd.DataFrame({n: npz[f"col_{n}"] for n in names})
+                    return {n: npz[f"col_{n}"] for n in names}
         except (OSError, ValueError, KeyError):
             log.info("ignoring an unreadable %s", cache)
-    from collisio.observables import wall_forces_from_frames
+    from collisio.observables import wall_force_columns
     from collisio.readers import open_dump
 
-    table = wall_forces_from_frames(open_dump([str(f) for f in files]), first_step=first)
+    table = wall_force_columns(open_dump([str(f) for f in files]), first_step=first)
     if cache is not None:
         with atomic_path(cache, suffix=".npz") as tmp:
-            np.savez(tmp, key=np.array(key), columns=np.array(list(table.columns)),
-                     **{f"col_{n}": table[n].to_numpy() for n in table.columns})
+            np.savez(tmp, key=np.array(key), columns=np.array(list(table)),
+                     **{f"col_{n}": np.asarray(table[n]) for n in table})
     return table
 
 
