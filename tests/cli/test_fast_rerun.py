@@ -184,7 +184,7 @@ def test_plain_netcdf_refuses_bad_attrs(tmp_path):
         clash.to_netcdf(tmp_path / "clash.nc")
 
 
-def test_rerun_imports_no_xarray_dask_scipy_or_numba(analyzed, tmp_path):
+def test_rerun_imports_no_xarray_dask_scipy_numba_or_pandas(analyzed, tmp_path):
     dump, out, _ = analyzed
     work = tmp_path / "out"
     shutil.copytree(out, work)
@@ -194,7 +194,7 @@ def test_rerun_imports_no_xarray_dask_scipy_or_numba(analyzed, tmp_path):
         f"rc = main(['-q', 'analyze', {str(dump)!r}, '-o', {str(work)!r}, *{FLAGS!r},"
         " '--window-height', '0.002', '--json'])\n"
         "heavy = sorted(m for m in ('xarray', 'dask', 'distributed',"
-        " 'scipy', 'matplotlib', 'numba')"
+        " 'scipy', 'matplotlib', 'numba', 'pandas')"
         " if m in sys.modules)\n"
         "print(json.dumps({'rc': rc, 'heavy': heavy}), file=sys.stderr)\n"
     )
@@ -203,6 +203,32 @@ def test_rerun_imports_no_xarray_dask_scipy_or_numba(analyzed, tmp_path):
     report = json.loads(proc.stderr.strip().splitlines()[-1])
     assert report == {"rc": 0, "heavy": []}, proc.stderr
     assert json.loads(proc.stdout)["n_frames"] == 30
+
+
+def test_fresh_analyze_imports_no_pandas(tmp_path):
+    """A fresh ``collisio analyze`` (extraction, projection with the Janssen profile of
+    the wall dump, every output file) and a replay with the centre rule never import
+    pandas: the store is read as numpy columns (``EventStore.arrays``)."""
+    from datafiles import D6_FLOW_SIDECAR, D6_FLOW_TRAJ
+
+    out = tmp_path / "out"
+    base = ["-q", "analyze", str(D6_FLOW_TRAJ), "--sidecar", str(D6_FLOW_SIDECAR), "-o",
+            str(out), "--json"]
+    code = (
+        "import sys, json\n"
+        "from collisio.cli.main import main\n"
+        f"rc = [main({base!r}), main([*{base!r}, '--window-rule', 'centre'])]\n"
+        "print(json.dumps({'rc': rc, 'pandas': 'pandas' in sys.modules}), file=sys.stderr)\n"
+    )
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          check=False)
+    report = json.loads(proc.stderr.strip().splitlines()[-1])
+    assert report == {"rc": [0, 0], "pandas": False}, proc.stderr
+    fresh, centre = (json.loads(line) for line in proc.stdout.strip().splitlines())
+    assert fresh["collisions_in_window"] > 0 and centre["collisions_in_window"] > 0
+    with netCDF4.Dataset(out / "observables.nc") as ds:
+        assert "janssen_force" in ds.variables
+        assert ds.getncattr("window_rule") == "centre"
 
 
 def test_rerun_equals_a_fresh_run(analyzed, tmp_path):
@@ -309,26 +335,36 @@ def test_dump_diameter_is_remembered_for_unchanged_dumps_only(analyzed, tmp_path
 
 
 def test_wall_forces_are_cached_while_the_wall_dumps_are_unchanged(tmp_path, monkeypatch):
-    import pandas as pd
     from datafiles import D6_FLOW_TRAJ
 
     import collisio.observables as obs
+    from collisio.readers import open_dump
     from collisio.workflows.parameters import resolve_run_parameters
-    from collisio.workflows.run import WALLS_NAME, _wall_forces
+    from collisio.workflows.run import WALLS_NAME, _wall_files, _wall_forces
+
+    def same(a, b):
+        assert list(a) == list(b) == ["step", "id", "z", "fx"]
+        for c in a:
+            assert a[c].dtype == b[c].dtype and np.array_equal(a[c], b[c]), c
 
     sidecar = resolve_run_parameters([str(D6_FLOW_TRAJ)]).sidecar
     cache = tmp_path / WALLS_NAME
     parsed = _wall_forces(sidecar)  # no cache: the wall dumps are parsed
-    assert len(parsed) > 0 and not cache.exists()
+    assert isinstance(parsed, dict) and parsed["step"].size > 0 and not cache.exists()
+    # the columns of the public DataFrame table
+    table = obs.wall_forces_from_frames(
+        open_dump([str(f) for f in _wall_files(sidecar)]),
+        first_step=(sidecar.get("stages") or {}).get("open_step"))
+    same({c: table[c].to_numpy() for c in table.columns}, parsed)
     first = _wall_forces(sidecar, cache)
     assert cache.is_file()
-    pd.testing.assert_frame_equal(first, parsed)
+    same(first, parsed)
 
     def _no_parse(*args, **kwargs):
         raise AssertionError("the wall dumps were parsed again")
 
-    monkeypatch.setattr(obs, "wall_forces_from_frames", _no_parse)
-    pd.testing.assert_frame_equal(_wall_forces(sidecar, cache), parsed)  # from the cache
+    monkeypatch.setattr(obs, "wall_force_columns", _no_parse)
+    same(_wall_forces(sidecar, cache), parsed)  # from the cache
     other = {**sidecar, "stages": {**(sidecar.get("stages") or {}), "open_step": 1}}
     with pytest.raises(AssertionError, match="parsed again"):
         _wall_forces(other, cache)  # another first step: the cache does not apply

@@ -352,3 +352,47 @@ def test_dumps_sorted_is_json_dumps(obj, separators):
     for key in obj:  # a value given encoded is spliced in as it is
         enc = json.dumps(obj[key], sort_keys=True, separators=separators)
         assert _dumps_sorted(obj, separators, {key: enc}) == want
+
+
+def test_arrays_are_the_tables_columns_without_pandas(tmp_path, reference):
+    """``arrays`` and ``iter_segment_arrays`` (the projection's pandas-free reads) hold
+    the columns of ``tables`` and ``iter_segments``: same names, order, dtypes, values;
+    ``flow.kind``/``source`` as their names; from the segments and from the cache."""
+    st = EventStore.open(reference)
+    full = st.tables(*TABLES)
+    cache = tmp_path / "t.npz"
+
+    def same(cols, df, name):
+        assert isinstance(cols, dict) and list(cols) == list(df.columns), name
+        for c, a in cols.items():
+            assert isinstance(a, np.ndarray), (name, c)
+            b = df[c].to_numpy()
+            if name == "flow" and c in ("kind", "source"):
+                assert a.dtype == object and list(a) == list(b), (name, c)
+            else:
+                assert a.dtype == b.dtype and a.tobytes() == b.tobytes(), (name, c)
+
+    for source in (None, cache, cache):  # the segments, a cold cache, a warm cache
+        arrays = st.arrays(*TABLES, cache=source)
+        assert list(arrays) == list(TABLES)
+        for name in TABLES:
+            same(arrays[name], full[name], name)
+    pick = {"contact_begin": ("cz", "step", "i")}
+    same(st.arrays("contact_begin", columns=pick)["contact_begin"],
+         full["contact_begin"][["step", "i", "cz"]], "contact_begin")
+    parts = list(st.iter_segments(*TABLES))
+    arrays = list(st.iter_segment_arrays(*TABLES))
+    assert len(arrays) == len(parts) == len(st.segments)
+    for seg_a, seg_p in zip(arrays, parts, strict=True):
+        for name in TABLES:
+            same(seg_a[name], seg_p[name], name)
+    # a flow table with rows: the codes become the names, as in the DataFrame
+    codes = {"step": np.array([5, 9], np.int64), "time": np.array([0.5, 0.9]),
+             "kind": np.array([0, 2], np.int8), "source": np.array([1, 0], np.int8)}
+    named = EventStore._named("flow", codes)
+    assert list(named["kind"]) == ["clog_start", "arch_removal"]
+    assert list(named["source"]) == ["sidecar", "trajectory"]
+    assert codes["kind"].dtype == np.int8  # the input is not changed
+    same(named, EventStore._frame("flow", codes), "flow")
+    with pytest.raises(StoreError, match=r"table 'exit' has no column\(s\) \['nope'\]"):
+        st.arrays("exit", columns={"exit": ("x", "nope")})
