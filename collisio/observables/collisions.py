@@ -217,6 +217,7 @@ def _empty_of(table: Table) -> Table:
 
 
 def _empty_like(columns: list[str], table: Table | None) -> Table:
+    """``table`` (a table without rows), or float64 ``columns`` without rows when None."""
     if table is not None:
         return table
     return like(None, {c: np.empty(0) for c in columns})
