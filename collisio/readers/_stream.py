@@ -16,6 +16,7 @@ from typing import BinaryIO
 import numpy as np
 
 from collisio.readers import _kernels as K
+from collisio.readers._blocks import END, BlockSink
 from collisio.readers._header import FrameHeader, HeaderError, count_error, parse_header
 from collisio.readers._io import _NL_MARKER, CHUNK, FRAME_STARTS, MARKER, _read_into
 from collisio.readers._parse import (
@@ -29,7 +30,7 @@ from collisio.readers._parse import (
     text_mask,
 )
 
-__all__ = ["HEADER_WINDOW", "Parsed", "stream_parsed"]
+__all__ = ["HEADER_WINDOW", "Parsed", "Taken", "stream_parsed"]
 
 _HEADER_WINDOW = 1 << 16
 _MIN_READ = 1 << 16
@@ -52,6 +53,19 @@ class Parsed:
     table: ParsedTable | None
     truncated: bool = False
     rows: int = 0  # lines read of a truncated frame
+
+
+@dataclass(frozen=True, slots=True)
+class Taken:
+    """Frames out of :func:`stream_parsed` that its `sink` (a
+    :class:`~collisio.readers._blocks.BlockSink`) parsed into its block arrays.
+
+    ``offset`` is the first one's; ``last_step`` the last one's step.
+    """
+
+    offset: int
+    frames: int
+    last_step: int
 
 
 def _marker_ahead(f: BinaryIO, data: bytes | bytearray) -> bool:
@@ -115,8 +129,8 @@ READ_AHEAD = 1 << 24
 
 def stream_parsed(
     f: BinaryIO, *, chunk: int = CHUNK, size: int | None = None,
-    first: tuple[bytes, FrameHeader] | None = None,
-) -> Iterator[Parsed]:
+    first: tuple[bytes, FrameHeader] | None = None, sink: BlockSink | None = None,
+) -> Iterator[Parsed | Taken]:
     """Parse every frame of a byte stream in one pass.
 
     A frame's ``NUMBER OF ATOMS`` is checked against the bytes the stream can
@@ -129,6 +143,10 @@ def stream_parsed(
     When the stream starts with exactly those bytes the header is taken from it (with
     its own box arrays) instead of being parsed again: the bytes a header depends on
     are the same, so is the header.
+
+    ``sink``: a :class:`~collisio.readers._blocks.BlockSink` whose kernel reads the frames
+    it can at each frame start (yielded as :class:`Taken`); the frames it leaves are parsed
+    here as without it (and shown to it: they give it its template).
 
     Raises
     ------
@@ -156,6 +174,7 @@ def stream_parsed(
     base = 0  # absolute offset of data[0]
     pos = 0
     ended = -1  # absolute offset of the last line when the stream lacked its final newline
+    refilled_at = -1  # the frame start the sink's kernel last read more bytes for
 
     def refill(keep: int) -> None:
         nonlocal data, base, pos, eof, ended
@@ -180,6 +199,17 @@ def stream_parsed(
             refill(pos)
         if pos >= len(data):
             return
+        # ---- the sink's kernel: as many frames of its template as the complete lines hold
+        if sink is not None and sink.active:
+            status, p2, took = sink.take(data, pos, data.rfind(b"\n") + 1)
+            if took:
+                yield Taken(base + pos, took, sink.last_step)
+                pos = p2
+                continue
+            if status == END and not eof and refilled_at != base + pos:
+                refilled_at = base + pos  # once: a frame longer than a chunk is read below
+                refill(pos)
+                continue
         # ---- header
         window = HEADER_WINDOW
         while True:
@@ -216,6 +246,8 @@ def stream_parsed(
                     return
                 refill(pos)
         frame_offset = base + pos
+        # (a refill below moves `pos` off the header: its bytes are taken now)
+        header_raw = bytes(data[pos : pos + header.body]) if sink is not None else b""
         need = min_bytes(header)
         have = len(data) - pos - header.body
         if need > have and size is not None and need > size - (base + pos + header.body):
@@ -276,5 +308,7 @@ def stream_parsed(
             refill(keep)
             p -= keep
         digits = np.maximum(digits, digits_of(maxmant))
+        if sink is not None:
+            sink.learn(header_raw, header)
         yield Parsed(frame_offset, header, ParsedTable(out, nrows, ncols, digits, int(nfb)))
         pos = p

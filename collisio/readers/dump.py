@@ -34,6 +34,7 @@ from typing import Any, BinaryIO, overload
 import numpy as np
 
 from collisio.errors import DumpFormatError
+from collisio.readers._blocks import BlockSink
 from collisio.readers._build import build_frame, check_columns
 from collisio.readers._header import FrameHeader, HeaderError, count_error, parse_header
 from collisio.readers._io import (
@@ -50,7 +51,8 @@ from collisio.readers._io import (
 )
 from collisio.readers._parallel import parallel_items, worth_splitting
 from collisio.readers._parse import BodyError, ParsedTable, min_bytes, parse_body
-from collisio.readers._stream import HEADER_WINDOW, HeaderAt, stream_parsed
+from collisio.readers._stream import HEADER_WINDOW, HeaderAt, Taken, stream_parsed
+from collisio.readers.block import FrameBlock
 from collisio.readers.frame import Frame
 from collisio.readers.paths import PathArg, expand_paths
 from collisio.readers.units import DIMENSIONS, STYLES, UnitStyle, refusal
@@ -440,14 +442,19 @@ class DumpTrajectory(Sequence[Frame]):
                 yield off + cut_next, None, None, True
 
     def _parsed_items(self, f: BinaryIO, path: str, first: tuple | None = None,
-                      whole: bytes | None = None) -> Iterator[tuple]:
+                      whole: bytes | None = None, sink: BlockSink | None = None
+                      ) -> Iterator[tuple]:
         """(offset, header, ParsedTable, truncated) from the single-pass parser.
 
         ``first``: ``(raw bytes, header)`` of the file's first frame, already parsed;
         ``whole``: the file's bytes, which `f` reads from memory (kept from the open)."""
         size = plain_size(f) if whole is None else len(whole)
-        for item in _with_dump_errors(stream_parsed(f, size=size, first=first), path):
-            yield item.offset, item.header, item.table, item.truncated
+        items = stream_parsed(f, size=size, first=first, sink=sink)
+        for item in _with_dump_errors(items, path):
+            if isinstance(item, Taken):
+                yield item.offset, None, item, False
+            else:
+                yield item.offset, item.header, item.table, item.truncated
         if size:
             # the file, still open, ends with a newline: nothing for _warn_unterminated to
             # check (it would open the file again: a series has a file a frame)
@@ -472,12 +479,13 @@ class DumpTrajectory(Sequence[Frame]):
 
         yield from _with_dump_errors(parallel_items(path, threads, build), path)
 
-    def _items(self, k: int, mode: str, threads: int = 1) -> Iterator[tuple]:
+    def _items(self, k: int, mode: str, threads: int = 1, sink: BlockSink | None = None
+               ) -> Iterator[tuple]:
         path = self.files[k]
         if mode == "raw":
             with open_bytes(path) as f:
                 yield from self._raw_items(f, path)
-        elif threads > 1 and worth_splitting(path):
+        elif sink is None and threads > 1 and worth_splitting(path):
             yield from self._parallel_items(k, threads)
         else:
             raw = self._first_raw[k]
@@ -485,26 +493,33 @@ class DumpTrajectory(Sequence[Frame]):
             whole = self._whole.pop(path, None)  # once: a later pass reads the file again
             if whole is not None:
                 self._kept -= len(whole)
-                yield from self._parsed_items(io.BytesIO(whole), path, first, whole)
+                yield from self._parsed_items(io.BytesIO(whole), path, first, whole, sink)
                 return
             with open_bytes(path) as f:
-                yield from self._parsed_items(f, path, first)
+                yield from self._parsed_items(f, path, first, sink=sink)
 
     def _iter_file(
-        self, k: int, mode: str, threads: int = 1
-    ) -> Iterator[tuple[int, FrameHeader, object]]:
+        self, k: int, mode: str, threads: int = 1, sink: BlockSink | None = None
+    ) -> Iterator[tuple[int, FrameHeader | None, object]]:
         """Frames of file `k` kept in the trajectory, with the damage policies applied.
 
         Yields (offset, header, payload): with ``mode="raw"`` the frame's bytes;
         with ``mode="parsed"`` a ParsedTable, or (``threads > 1`` on a plain
-        file) the frame already built by a worker, or the BodyError it raised.
+        file) the frame already built by a worker, or the BodyError it raised;
+        with a `sink`, also :class:`~collisio.readers._stream.Taken` (header None):
+        frames its kernel read into its block, which checked their steps (increasing,
+        below the cut) and their headers (those of a frame checked here before).
         """
         path = self.files[k]
         cut = self._cut(k)
         prev: int | None = None
         dropped: list[int] = []
-        items = self._items(k, mode, threads)
+        items = self._items(k, mode, threads, sink)
         for off, header, payload, truncated in items:
+            if isinstance(payload, Taken):
+                prev = payload.last_step
+                yield off, None, payload
+                continue
             if truncated:
                 self._warn_truncated(path, off, header.step if header else None)
                 break
@@ -684,6 +699,75 @@ class DumpTrajectory(Sequence[Frame]):
             return self._stream(t)
         return self._records(self._sel, threads=t)
 
+    def iter_blocks(self, max_rows: int = 65536, max_frames: int = 4096, skip: int = 0
+                    ) -> Iterator[FrameBlock]:
+        """Iterate in timestep order by blocks of consecutive frames (flat arrays).
+
+        The blocks, one after the other, hold exactly the frames :meth:`iter_frames`
+        yields (the same steps, boxes, ids, columns with their dtypes, precisions), but
+        the first `skip`; a frame's errors and warnings are those of :meth:`iter_frames`,
+        raised after the blocks of the frames before it.  Frames whose header has the
+        layout of the frame before (the usual case: one ``dump custom`` command) are
+        parsed many at a time by one compiled call, without Python per frame; the
+        others (each file's first frame, a changed header, ``ITEM: UNITS``, CRLF, a
+        triclinic box, a damaged or cut frame) frame by frame.  Reading is one pass
+        in the calling thread, memory a chunk plus about two blocks.
+
+        Parameters
+        ----------
+        max_rows : int
+            Rows (particles, all frames together) of a block at most; a frame of more
+            rows is a block of its own.
+        max_frames : int
+            Frames of a block at most.
+        skip : int
+            Frames left out at the start (still read: their steps and headers are checked).
+
+        Yields
+        ------
+        FrameBlock
+            Frames of one file, of one periodicity and one column layout, sorted by id
+            within each frame, in SI units as :meth:`iter_frames` gives them.
+
+        Raises
+        ------
+        DumpFormatError
+            As :meth:`iter_frames`.
+        ValueError
+            For frames a :class:`~collisio.readers.block.FrameBlock` cannot hold (a
+            triclinic box, ``ITEM: TIME``), or bounds below 1.
+        """
+        if max_rows < 1 or max_frames < 1 or skip < 0:
+            raise ValueError(f"max_rows={max_rows} and max_frames={max_frames} must be at "
+                             f"least 1, skip={skip} at least 0")
+        seen = 0
+        for block in self._blocks(int(max_rows), int(max_frames)):
+            n = block.n_frames
+            if seen >= skip:
+                yield block
+            elif seen + n > skip:
+                yield block.sub(skip - seen, n)
+            seen += n
+
+    def _blocks(self, max_rows: int, max_frames: int) -> Iterator[FrameBlock]:
+        if self._sel is not None:  # a selection: its frames, gathered
+            yield from _gather(self._records(self._sel, threads=1), max_rows, max_frames)
+            return
+        for k in range(len(self.files)):
+            sink = BlockSink(max_rows, max_frames, self.files[k], self._scale, self._cut(k))
+            try:
+                for off, header, payload in self._iter_file(k, "parsed", 1, sink):
+                    if header is not None:
+                        assert isinstance(payload, ParsedTable)
+                        frame = self._build(k, off, header, payload)
+                        _blockable(frame)
+                        sink.add(frame)
+                    yield from sink.pop()
+            except DumpFormatError:
+                yield from sink.finish()  # the frames before the error, then the error
+                raise
+            yield from sink.finish()
+
     def close(self) -> None:
         """Nothing stays open between reads; kept for API symmetry (and ``with``)."""
 
@@ -752,6 +836,33 @@ class DumpTrajectory(Sequence[Frame]):
                     yield pending.popleft().result()
             while pending:
                 yield pending.popleft().result()
+
+
+def _blockable(frame: Frame) -> None:
+    """Raise ValueError for a frame no :class:`FrameBlock` holds."""
+    if frame.tilt is not None or frame.time is not None:
+        raise ValueError(
+            f"{frame.source}: the frame at step {frame.step} has a triclinic box or an ITEM: "
+            "TIME, which a FrameBlock does not hold; read it with iter_frames()"
+        )
+
+
+def _gather(frames: Iterable[Frame], max_rows: int, max_frames: int) -> Iterator[FrameBlock]:
+    """Blocks of consecutive `frames` of one source and layout, within the bounds."""
+    run: list[Frame] = []
+    rows = 0
+    for f in frames:
+        _blockable(f)
+        if run and (len(run) >= max_frames or rows + f.natoms > max_rows
+                    or f.source != run[0].source or f.periodic != run[0].periodic
+                    or [(c, v.dtype) for c, v in f.columns.items()]
+                    != [(c, v.dtype) for c, v in run[0].columns.items()]):
+            yield FrameBlock.from_frames(run)
+            run, rows = [], 0
+        run.append(f)
+        rows += f.natoms
+    if run:
+        yield FrameBlock.from_frames(run)
 
 
 def open_dump(
