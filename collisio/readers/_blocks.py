@@ -76,9 +76,9 @@ def _count_line(buf, p):
 
 
 @njit(cache=True, nogil=True)
-def take_frames(buf, pos, lit_step, lit_count, lit_box, lit_atoms, ncols, text, intcol, id_col,
-                prev_step, cut, frames_left, rows_left, f0, r0, steps, offsets, boxes, cols,
-                maxmant, scratch, fb_start, fb_end, fb_flat):
+def take_frames(buf, pos, final, row_bytes, lit_step, lit_count, lit_box, lit_atoms, ncols,
+                text, intcol, id_col, prev_step, cut, frames_left, rows_left, f0, r0, steps,
+                offsets, boxes, cols, maxmant, scratch, fb_start, fb_end, fb_flat):
     """Parse consecutive frames of the template's layout into flat arrays.
 
     Parameters
@@ -87,6 +87,12 @@ def take_frames(buf, pos, lit_step, lit_count, lit_box, lit_atoms, ncols, text, 
         Complete lines (its last byte is a newline).
     pos : int
         Offset in `buf` where a frame (or blank space before one) starts.
+    final : bool
+        Whether `buf` ends where the stream does (else a frame whose table is unlikely to
+        fit in the bytes left is not parsed: it is :data:`END` at once, and the caller
+        reads more rather than parse most of the frame twice).
+    row_bytes : float
+        Bytes per data line of the frames before (0 when unknown): the estimate.
     lit_step, lit_count, lit_box, lit_atoms : ndarray of uint8
         The template's ``ITEM: TIMESTEP``, ``ITEM: NUMBER OF ATOMS``, ``ITEM: BOX BOUNDS ...``
         and ``ITEM: ATOMS ...`` lines, each with its newline.
@@ -134,6 +140,8 @@ def take_frames(buf, pos, lit_step, lit_count, lit_box, lit_atoms, ncols, text, 
         Offset after the last frame taken (`pos` when none was).
     last_step : int
         Step of the last frame taken (`prev_step` when none was).
+    row_bytes : float
+        Bytes per data line of the last frame taken (`row_bytes` when none was).
     """
     n = buf.shape[0]
     p = pos
@@ -147,55 +155,57 @@ def take_frames(buf, pos, lit_step, lit_count, lit_box, lit_atoms, ncols, text, 
         while p < n and (buf[p] == 32 or buf[p] == 9 or buf[p] == 13 or buf[p] == 10):
             p += 1
         if p >= n:
-            return END, f, r, done, prev_step
+            return END, f, r, done, prev_step, row_bytes
         if frames_left <= 0:
-            return FULL, f, r, done, prev_step
+            return FULL, f, r, done, prev_step, row_bytes
         q = _literal(buf, p, lit_step)
         if q < 0:
-            return -1 - q, f, r, done, prev_step
+            return -1 - q, f, r, done, prev_step, row_bytes
         step, q = _count_line(buf, q)
         if q < 0:
-            return -1 - q, f, r, done, prev_step
+            return -1 - q, f, r, done, prev_step, row_bytes
         if step <= prev_step or (cut >= 0 and step >= cut):
-            return OTHER, f, r, done, prev_step
+            return OTHER, f, r, done, prev_step, row_bytes
         q = _literal(buf, q, lit_count)
         if q < 0:
-            return -1 - q, f, r, done, prev_step
+            return -1 - q, f, r, done, prev_step, row_bytes
         count, q = _count_line(buf, q)
         if q < 0:
-            return -1 - q, f, r, done, prev_step
+            return -1 - q, f, r, done, prev_step, row_bytes
         q = _literal(buf, q, lit_box)
         if q < 0:
-            return -1 - q, f, r, done, prev_step
+            return -1 - q, f, r, done, prev_step, row_bytes
         for k in range(3):
             st, _, q2, nfb = K.parse_table(buf, q, 0, 1, 2, box2, mm2, fb_start, fb_end,
                                            fb_flat, 0, text2)
             if st == K.ERR_EOF:
-                return END, f, r, done, prev_step
+                return END, f, r, done, prev_step, row_bytes
             if st != K.OK or nfb > 0:
-                return OTHER, f, r, done, prev_step
+                return OTHER, f, r, done, prev_step, row_bytes
             lo = box2[0]
             hi = box2[1]
             if not (math.isfinite(lo) and math.isfinite(hi) and math.isfinite(hi - lo)
                     and hi >= lo):
-                return OTHER, f, r, done, prev_step
+                return OTHER, f, r, done, prev_step, row_bytes
             boxes[f, k, 0] = lo
             boxes[f, k, 1] = hi
             q = q2
         q = _literal(buf, q, lit_atoms)
         if q < 0:
-            return -1 - q, f, r, done, prev_step
+            return -1 - q, f, r, done, prev_step, row_bytes
         if count > rows_left:
-            return FULL, f, r, done, prev_step
+            return FULL, f, r, done, prev_step, row_bytes
+        if not final and n - q < 0.9 * row_bytes * count:
+            return END, f, r, done, prev_step, row_bytes
         mm = maxmant[f]
         for c in range(ncols):
             mm[c] = 0
         st, _, q2, nfb = K.parse_table(buf, q, 0, count, ncols, scratch, mm, fb_start, fb_end,
                                        fb_flat, 0, text)
         if st == K.ERR_EOF:
-            return END, f, r, done, prev_step
+            return END, f, r, done, prev_step, row_bytes
         if st != K.OK or nfb > 0:
-            return OTHER, f, r, done, prev_step
+            return OTHER, f, r, done, prev_step, row_bytes
         # integer columns: what build_frame would refuse is left to it
         for c in range(ncols):
             if intcol[c]:
@@ -203,7 +213,7 @@ def take_frames(buf, pos, lit_step, lit_count, lit_box, lit_atoms, ncols, text, 
                 for i in range(count):
                     v = scratch[b + i]
                     if not (v == math.floor(v) and v >= -_TWO63 and v < _TWO63):
-                        return OTHER, f, r, done, prev_step
+                        return OTHER, f, r, done, prev_step, row_bytes
         # order by id (distinct integers: one order, however found)
         ib = id_col * count
         ordered = True
@@ -227,7 +237,7 @@ def take_frames(buf, pos, lit_step, lit_count, lit_box, lit_atoms, ncols, text, 
                 for i in range(count):
                     s = int(ids[i] - lo_id)
                     if slot[s] >= 0:
-                        return OTHER, f, r, done, prev_step
+                        return OTHER, f, r, done, prev_step, row_bytes
                     slot[s] = i
                 j = 0
                 for s in range(slot.shape[0]):
@@ -238,7 +248,7 @@ def take_frames(buf, pos, lit_step, lit_count, lit_box, lit_atoms, ncols, text, 
                 perm[:] = np.argsort(ids, kind="mergesort")
                 for i in range(1, count):
                     if ids[perm[i]] == ids[perm[i - 1]]:
-                        return OTHER, f, r, done, prev_step
+                        return OTHER, f, r, done, prev_step, row_bytes
             for c in range(ncols):
                 b = c * count
                 dst = cols[c]
@@ -251,6 +261,8 @@ def take_frames(buf, pos, lit_step, lit_count, lit_box, lit_atoms, ncols, text, 
         frames_left -= 1
         rows_left -= count
         prev_step = step
+        if count > 0:
+            row_bytes = (q2 - q) / count
         p = q2
         done = q2
 
@@ -417,6 +429,7 @@ class BlockSink:
         self.scale = scale
         self.cut = -1 if cut is None else int(cut)
         self.last_step = -1
+        self._row_bytes = 0.0
         self._tpl: _Template | None = None
         self._key: tuple | None = None
         self._arrays: tuple[np.ndarray, ...] | None = None
@@ -450,8 +463,10 @@ class BlockSink:
         self._tpl = template_of(raw, header)
         self._arrays = None  # another column count: new arrays (pieces keep the old ones)
 
-    def take(self, data: bytes | bytearray, pos: int, end: int) -> tuple[int, int, int]:
-        """Run the kernel on ``data[:end]`` (complete lines) from `pos`.
+    def take(self, data: bytes | bytearray, pos: int, end: int, final: bool
+             ) -> tuple[int, int, int]:
+        """Run the kernel on ``data[:end]`` (complete lines) from `pos`; `final` when
+        they end where the stream does.
 
         Returns
         -------
@@ -472,8 +487,8 @@ class BlockSink:
                 self._allocate(len(tpl.header.columns))
             steps, offsets, boxes, cols, maxmant = self._arrays  # type: ignore[misc]
             scratch, fb_start, fb_end, fb_flat = self._work  # type: ignore[misc]
-            status, f, r, pos2, last = take_frames(
-                buf, pos, _LIT_STEP_A, _LIT_COUNT_A, tpl.box_line, tpl.atoms_line,
+            status, f, r, pos2, last, self._row_bytes = take_frames(
+                buf, pos, final, self._row_bytes, _LIT_STEP_A, _LIT_COUNT_A, tpl.box_line, tpl.atoms_line,
                 len(tpl.header.columns), tpl.text, tpl.intcol, tpl.id_col, self.last_step,
                 self.cut, self.max_frames - self._frames, self.max_rows - self._rows,
                 self._af, self._ar, steps, offsets, boxes, cols, maxmant, scratch, fb_start,

@@ -201,10 +201,13 @@ def stream_parsed(
             return
         # ---- the sink's kernel: as many frames of its template as the complete lines hold
         if sink is not None and sink.active:
-            status, p2, took = sink.take(data, pos, data.rfind(b"\n") + 1)
+            status, p2, took = sink.take(data, pos, data.rfind(b"\n") + 1, eof)
             if took:
                 yield Taken(base + pos, took, sink.last_step)
                 pos = p2
+                if status == END and not eof:  # the next frame goes on in the next bytes
+                    refilled_at = base + pos
+                    refill(pos)
                 continue
             if status == END and not eof and refilled_at != base + pos:
                 refilled_at = base + pos  # once: a frame longer than a chunk is read below
