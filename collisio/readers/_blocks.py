@@ -488,8 +488,9 @@ class BlockSink:
             steps, offsets, boxes, cols, maxmant = self._arrays  # type: ignore[misc]
             scratch, fb_start, fb_end, fb_flat = self._work  # type: ignore[misc]
             status, f, r, pos2, last, self._row_bytes = take_frames(
-                buf, pos, final, self._row_bytes, _LIT_STEP_A, _LIT_COUNT_A, tpl.box_line, tpl.atoms_line,
-                len(tpl.header.columns), tpl.text, tpl.intcol, tpl.id_col, self.last_step,
+                buf, pos, final, self._row_bytes, _LIT_STEP_A, _LIT_COUNT_A, tpl.box_line,
+                tpl.atoms_line, len(tpl.header.columns), tpl.text, tpl.intcol, tpl.id_col,
+                self.last_step,
                 self.cut, self.max_frames - self._frames, self.max_rows - self._rows,
                 self._af, self._ar, steps, offsets, boxes, cols, maxmant, scratch, fb_start,
                 fb_end, fb_flat,

@@ -14,7 +14,7 @@ from collisio.readers import DumpWarning, _parallel, open_dump, write_dump
 
 from ._data import COLS, reference_frames
 
-MODES = ["stream", "threads", "threads_gz", "index"]
+MODES = ["stream", "threads", "threads_gz", "index", "blocks", "blocks_small"]
 
 
 def _gzip_in_place(paths) -> None:
@@ -37,6 +37,11 @@ def read_all(paths, mode: str, **kw):
     traj = open_dump(paths, **kw)
     if mode == "stream":
         return list(traj.iter_frames(threads=1))
+    if mode.startswith("blocks"):
+        # the block reader: its kernel takes frames 1.. (the damage is in a later frame);
+        # small blocks: frames and rows bounds met in every block
+        bounds = {"max_rows": 40, "max_frames": 3} if mode == "blocks_small" else {}
+        return [f for b in traj.iter_blocks(**bounds) for f in b.frames()]
     if mode == "threads":
         # byte ranges of ~300 bytes: most frames start a range of their own
         with mock.patch.object(_parallel, "RANGE_BYTES", 300):
