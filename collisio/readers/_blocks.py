@@ -229,8 +229,12 @@ def take_frames(buf, pos, final, row_bytes, lit_step, lit_count, lit_box, lit_at
                     dst[r + i] = scratch[b + i]
         else:
             ids = scratch[ib:ib + count]
-            lo_id = ids.min()
-            span = ids.max() - lo_id
+            lo_id = ids[0]
+            hi_id = ids[0]
+            for i in range(1, count):  # (not ids.min(): its module would load with the cache)
+                lo_id = min(lo_id, ids[i])
+                hi_id = max(hi_id, ids[i])
+            span = hi_id - lo_id
             perm = np.empty(count, dtype=np.int64)
             if span <= 8.0 * count:
                 slot = np.full(int(span) + 1, -1, dtype=np.int64)
