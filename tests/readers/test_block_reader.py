@@ -352,3 +352,27 @@ def test_precision_is_that_of_the_positions_of_each_frame(tmp_path):
     assert c.taken == 11
     assert [f.precision for f in frames] == [3 + k % 7 for k in range(12)]
     assert_blocks_equal(blocks, frames, max_frames=5)
+
+
+def test_a_warm_process_loads_the_block_kernel_without_numbas_registries(tmp_path):
+    """Every numpy function the kernel calls must load with the cache alone: one whose
+    module is imported on load (``ids.min()``: ``numba.np.arraymath``, and ``scipy.linalg``
+    with it) costs a fresh process 0.3-0.4 s."""
+    import json
+    import subprocess
+    import sys
+
+    code = ("import json, sys\n"
+            "from collisio.readers import open_dump\n"
+            "n = sum(b.n_frames for b in open_dump(sys.argv[1]).iter_blocks(max_frames=7))\n"
+            "print(json.dumps({'n': n, 'refreshed': 'numba.np.arraymath' in sys.modules}))\n")
+    path = _write(tmp_path / "d.dump", [shuffled(f, k) for k, f in
+                                        enumerate(reference_frames(n_frames=20, seed=14))])
+
+    def run() -> dict:
+        out = subprocess.run([sys.executable, "-c", code, path], capture_output=True,
+                             text=True, check=True, cwd=tmp_path)
+        return json.loads(out.stdout.strip().splitlines()[-1])
+
+    run()  # warms the cache if it was cold
+    assert run() == {"n": 20, "refreshed": False}
