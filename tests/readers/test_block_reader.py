@@ -376,3 +376,66 @@ def test_a_warm_process_loads_the_block_kernel_without_numbas_registries(tmp_pat
 
     run()  # warms the cache if it was cold
     assert run() == {"n": 20, "refreshed": False}
+
+
+@pytest.mark.parametrize(("old", "new"), [
+    ("ITEM: NUMBER OF ATOMS\n{n}\n", "ITEM: NUMBER OF ATOMS\n1000000000000000\n"),
+    ("ITEM: NUMBER OF ATOMS\n{n}\n", "ITEM: NUMBER OF ATOMS\n99999999999999999999\n"),
+    ("ITEM: NUMBER OF ATOMS\n{n}\n", "ITEM: NUMBER OF ATOMS\n{n}x\n"),
+    ("ITEM: NUMBER OF ATOMS\n{n}\n", "ITEM: NUMBER OF ATOMS\n +{n} \n"),
+    ("ITEM: TIMESTEP\n{step}\n", "ITEM: TIMESTEP\n-{step}\n"),
+    ("ITEM: TIMESTEP\n{step}\n", "ITEM: TIMESTEP\n{step}.5\n"),
+    ("ITEM: TIMESTEP\n{step}\n", "ITEM: TIMESTEP\n0{step}\n"),
+    ("ITEM: TIMESTEP\n{step}\n", "ITEM: TIMESTEP\n{step}0\n"),
+    ("ITEM: TIMESTEP\n{step}\n", "ITEM: TIME\n0.25\nITEM: TIMESTEP\n{step}\n"),
+    ("ITEM: TIMESTEP\n{step}\n", "ITEM: UNITS\nsi\nITEM: TIMESTEP\n{step}\n"),
+    ("-0.01 0.050000000000000003\n", "0.05 -0.01\n"),
+    ("-0.01 0.050000000000000003\n", "-0.01 nan\n"),
+    ("-0.01 0.050000000000000003\n", "-0.01 1e999\n"),
+    ("-0.01 0.050000000000000003\n", "-0.01\n"),
+    ("-0.01 0.050000000000000003\n", "\t-0.01   0.050 \n"),
+    ("-0.01 0.050000000000000003\n", "-0.01 0.05 0.001\n"),
+    ("-0.01 0.050000000000000003\n", "-0.01 0.050000000000000003000000001\n"),
+    ("-0.01 0.050000000000000003\n", "-0.01 +.05\n"),
+    ("ITEM: BOX BOUNDS ff ff pp\n", "ITEM: BOX BOUNDS pp pp pp\n"),
+    ("ITEM: BOX BOUNDS ff ff pp\n", "ITEM: BOX BOUNDS\n"),
+    ("ITEM: ATOMS id", "ITEM: ATOMS  id"),
+    ("ITEM: ATOMS id type", "ITEM: ATOMS id mol"),
+    ("ITEM: ATOMS id type", "ITEM: ATOMS id id"),
+    ("ITEM: ATOMS id type", "ITEM: ATOMS id element"),
+    ("\nITEM: ATOMS", "\nITEM: FOO\nbar\nITEM: ATOMS"),
+])
+@pytest.mark.parametrize("which", [1, 7, 19])
+def test_a_changed_or_damaged_header_after_good_frames(tmp_path, old, new, which):
+    """The kernel leaves the frame to the per-frame path: the same frames, or the same error
+    and warnings."""
+    frames = reference_frames(n_frames=20, seed=15, steps=list(range(100, 2100, 100)))
+    path = tmp_path / "d.dump"
+    write_dump(path, frames, fmt="%.17g", columns=COLS)
+    text = path.read_text()
+    starts = [i for i in range(len(text)) if text.startswith("ITEM: TIMESTEP", i)] + [len(text)]
+    a, b = starts[which], starts[which + 1]
+    fields = {"n": frames[which].natoms, "step": frames[which].step}
+    old, new = old.format(**fields), new.format(**fields)
+    assert old in text[a:b]
+    path.write_text(text[:a] + text[a:b].replace(old, new, 1) + text[b:])
+
+    def outcome(fn):
+        with warnings.catch_warnings(record=True) as w:
+            warnings.simplefilter("always")
+            try:
+                return fn(), None, [str(x.message) for x in w]
+            except DumpFormatError as e:
+                return None, (e.path, e.line, e.reason), [str(x.message) for x in w]
+            except ValueError as e:
+                return None, ("ValueError", str(e)), [str(x.message) for x in w]
+
+    frames_out, err1, w1 = outcome(lambda: list(open_dump(str(path)).iter_frames()))
+    blocks_out, err2, w2 = outcome(lambda: list(open_dump(str(path)).iter_blocks(max_frames=6)))
+    if err1 is None and any(f.time is not None for f in frames_out):
+        assert err2 is not None and err2[0] == "ValueError"  # a block holds no ITEM: TIME
+        return
+    assert err2 == err1
+    assert w2 == w1
+    if err1 is None:
+        assert_blocks_equal(blocks_out, frames_out, max_frames=6)
