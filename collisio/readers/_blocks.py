@@ -381,6 +381,22 @@ def build_block(header: FrameHeader, steps: np.ndarray, offsets: np.ndarray, box
                       ids=cols["id"], columns=cols, precisions=precisions, source=source)
 
 
+def _copy(block: FrameBlock) -> FrameBlock:
+    """`block` with arrays of its own (a column that is another's, ``x`` of ``xu`` or
+    ``ids`` of ``id``, stays that column)."""
+    memo: dict[int, np.ndarray] = {}
+
+    def own(a: np.ndarray) -> np.ndarray:
+        if id(a) not in memo:
+            memo[id(a)] = a.copy()
+        return memo[id(a)]
+
+    columns = {c: own(v) for c, v in block.columns.items()}
+    return FrameBlock(steps=block.steps.copy(), offsets=block.offsets.copy(),
+                      boxes=block.boxes.copy(), periodic=block.periodic, ids=own(block.ids),
+                      columns=columns, precisions=block.precisions.copy(), source=block.source)
+
+
 def _layout(block: FrameBlock) -> tuple:
     return (block.periodic, block.source,
             tuple((c, v.dtype.str) for c, v in block.columns.items()))
@@ -509,6 +525,8 @@ class BlockSink:
             if status != FULL or self._frames == 0:
                 return status, pos, taken
             self._close_block()
+            if taken:  # the consumer takes the block before the kernel fills the next
+                return status, pos, taken
 
     def _allocate(self, ncols: int) -> None:
         nf, nr = self.max_frames, self.max_rows
@@ -537,16 +555,25 @@ class BlockSink:
         offsets[f1] = r1
 
     def _close_block(self) -> None:
+        """The block is complete: to :meth:`pop`.  Its arrays are views of the kernel's when
+        it fills most of them (new ones are made for the next block), else copies (the
+        kernel's arrays are then filled again: a block bounded by its frames, or mostly of
+        per-frame pieces, holds no more memory than its own)."""
         self._close_segment()
         pieces, self._pieces = self._pieces, []
         self._frames = self._rows = 0
-        self._arrays = None
+        keep = self._arrays is not None and 2 * self._ar < self.max_rows
+        if keep:
+            self._af = self._ar = self._sf = self._sr = 0
+        else:
+            self._arrays = None
         i = 0
         while i < len(pieces):  # consecutive pieces of one layout form one block
             j = i + 1
             while j < len(pieces) and _layout(pieces[j]) == _layout(pieces[i]):
                 j += 1
-            self._ready.append(concat_blocks(pieces[i:j]))
+            block = concat_blocks(pieces[i:j])
+            self._ready.append(_copy(block) if keep and j == i + 1 else block)
             i = j
 
     # ---------------------------------------------------------- consumer side
