@@ -588,8 +588,6 @@ class BlockSink:
         self._pieces.append(piece)
         self._frames += 1
         self._rows += frame.natoms
-        if self._arrays is not None:
-            self._arrays[1][self._af] = self._ar
         if self._frames >= self.max_frames or self._rows >= self.max_rows:
             self._close_block()
 
