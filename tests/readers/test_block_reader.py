@@ -439,3 +439,15 @@ def test_a_changed_or_damaged_header_after_good_frames(tmp_path, old, new, which
     assert w2 == w1
     if err1 is None:
         assert_blocks_equal(blocks_out, frames_out, max_frames=6)
+
+
+@pytest.mark.parametrize("suffix", [".gz", ".bz2", ".xz"])
+def test_compressed_dumps(tmp_path, suffix):
+    frames = [shuffled(f, k) for k, f in enumerate(reference_frames(n_frames=30, seed=16))]
+    path = tmp_path / f"d.dump{suffix}"
+    write_dump(path, frames, fmt="%g", columns=COLS)
+    assert path.read_bytes()[:2] != b"IT"  # compressed
+    with Counting() as c:
+        blocks, got = read_both(str(path), 101, 7)
+    assert c.taken == 29
+    assert_blocks_equal(blocks, got, 101, 7)
