@@ -142,6 +142,9 @@ def take_frames(buf, pos, final, row_bytes, lit_step, lit_count, lit_box, lit_at
         Step of the last frame taken (`prev_step` when none was).
     row_bytes : float
         Bytes per data line of the last frame taken (`row_bytes` when none was).
+    need : int
+        On :data:`END` for a frame not parsed (the estimate), the bytes from `pos` (the
+        offset returned) that should hold it; else 0.
     """
     n = buf.shape[0]
     p = pos
@@ -155,57 +158,58 @@ def take_frames(buf, pos, final, row_bytes, lit_step, lit_count, lit_box, lit_at
         while p < n and (buf[p] == 32 or buf[p] == 9 or buf[p] == 13 or buf[p] == 10):
             p += 1
         if p >= n:
-            return END, f, r, done, prev_step, row_bytes
+            return END, f, r, done, prev_step, row_bytes, 0
         if frames_left <= 0:
-            return FULL, f, r, done, prev_step, row_bytes
+            return FULL, f, r, done, prev_step, row_bytes, 0
         q = _literal(buf, p, lit_step)
         if q < 0:
-            return -1 - q, f, r, done, prev_step, row_bytes
+            return -1 - q, f, r, done, prev_step, row_bytes, 0
         step, q = _count_line(buf, q)
         if q < 0:
-            return -1 - q, f, r, done, prev_step, row_bytes
+            return -1 - q, f, r, done, prev_step, row_bytes, 0
         if step <= prev_step or (cut >= 0 and step >= cut):
-            return OTHER, f, r, done, prev_step, row_bytes
+            return OTHER, f, r, done, prev_step, row_bytes, 0
         q = _literal(buf, q, lit_count)
         if q < 0:
-            return -1 - q, f, r, done, prev_step, row_bytes
+            return -1 - q, f, r, done, prev_step, row_bytes, 0
         count, q = _count_line(buf, q)
         if q < 0:
-            return -1 - q, f, r, done, prev_step, row_bytes
+            return -1 - q, f, r, done, prev_step, row_bytes, 0
         q = _literal(buf, q, lit_box)
         if q < 0:
-            return -1 - q, f, r, done, prev_step, row_bytes
+            return -1 - q, f, r, done, prev_step, row_bytes, 0
         for k in range(3):
             st, _, q2, nfb = K.parse_table(buf, q, 0, 1, 2, box2, mm2, fb_start, fb_end,
                                            fb_flat, 0, text2)
             if st == K.ERR_EOF:
-                return END, f, r, done, prev_step, row_bytes
+                return END, f, r, done, prev_step, row_bytes, 0
             if st != K.OK or nfb > 0:
-                return OTHER, f, r, done, prev_step, row_bytes
+                return OTHER, f, r, done, prev_step, row_bytes, 0
             lo = box2[0]
             hi = box2[1]
             if not (math.isfinite(lo) and math.isfinite(hi) and math.isfinite(hi - lo)
                     and hi >= lo):
-                return OTHER, f, r, done, prev_step, row_bytes
+                return OTHER, f, r, done, prev_step, row_bytes, 0
             boxes[f, k, 0] = lo
             boxes[f, k, 1] = hi
             q = q2
         q = _literal(buf, q, lit_atoms)
         if q < 0:
-            return -1 - q, f, r, done, prev_step, row_bytes
+            return -1 - q, f, r, done, prev_step, row_bytes, 0
         if count > rows_left:
-            return FULL, f, r, done, prev_step, row_bytes
-        if not final and n - q < 0.9 * row_bytes * count:
-            return END, f, r, done, prev_step, row_bytes
+            return FULL, f, r, done, prev_step, row_bytes, 0
+        need = 1.05 * row_bytes * count
+        if not final and n - q < need:
+            return END, f, r, done, prev_step, row_bytes, int(need) + 1 + q - done
         mm = maxmant[f]
         for c in range(ncols):
             mm[c] = 0
         st, _, q2, nfb = K.parse_table(buf, q, 0, count, ncols, scratch, mm, fb_start, fb_end,
                                        fb_flat, 0, text)
         if st == K.ERR_EOF:
-            return END, f, r, done, prev_step, row_bytes
+            return END, f, r, done, prev_step, row_bytes, 0
         if st != K.OK or nfb > 0:
-            return OTHER, f, r, done, prev_step, row_bytes
+            return OTHER, f, r, done, prev_step, row_bytes, 0
         # integer columns: what build_frame would refuse is left to it
         for c in range(ncols):
             if intcol[c]:
@@ -213,7 +217,7 @@ def take_frames(buf, pos, final, row_bytes, lit_step, lit_count, lit_box, lit_at
                 for i in range(count):
                     v = scratch[b + i]
                     if not (v == math.floor(v) and v >= -_TWO63 and v < _TWO63):
-                        return OTHER, f, r, done, prev_step, row_bytes
+                        return OTHER, f, r, done, prev_step, row_bytes, 0
         # order by id (distinct integers: one order, however found)
         ib = id_col * count
         ordered = True
@@ -241,7 +245,7 @@ def take_frames(buf, pos, final, row_bytes, lit_step, lit_count, lit_box, lit_at
                 for i in range(count):
                     s = int(ids[i] - lo_id)
                     if slot[s] >= 0:
-                        return OTHER, f, r, done, prev_step, row_bytes
+                        return OTHER, f, r, done, prev_step, row_bytes, 0
                     slot[s] = i
                 j = 0
                 for s in range(slot.shape[0]):
@@ -252,7 +256,7 @@ def take_frames(buf, pos, final, row_bytes, lit_step, lit_count, lit_box, lit_at
                 perm[:] = np.argsort(ids, kind="mergesort")
                 for i in range(1, count):
                     if ids[perm[i]] == ids[perm[i - 1]]:
-                        return OTHER, f, r, done, prev_step, row_bytes
+                        return OTHER, f, r, done, prev_step, row_bytes, 0
             for c in range(ncols):
                 b = c * count
                 dst = cols[c]
@@ -450,6 +454,8 @@ class BlockSink:
         self.cut = -1 if cut is None else int(cut)
         self.last_step = -1
         self._row_bytes = 0.0
+        #: After :data:`END`: bytes from the stop that should hold the next frame (0: a chunk)
+        self.need = 0
         self._tpl: _Template | None = None
         self._key: tuple | None = None
         self._arrays: tuple[np.ndarray, ...] | None = None
@@ -469,9 +475,12 @@ class BlockSink:
         return self._tpl is not None
 
     # ------------------------------------------------------------ kernel side
-    def learn(self, raw: bytes, header: FrameHeader) -> None:
-        """The per-frame path read a frame: its header lines `raw` give the template."""
+    def learn(self, raw: bytes, header: FrameHeader, body_bytes: int) -> None:
+        """The per-frame path read a frame: its header lines `raw` give the template, its
+        `body_bytes` (the bytes of its data lines) the size of the frames to come."""
         self.last_step = header.step
+        if header.count > 0:
+            self._row_bytes = body_bytes / header.count
         lines = raw.split(b"\n", 9)
         key = (len(lines), lines[4] if len(lines) > 8 else None,
                lines[8] if len(lines) > 8 else None, header.text, header.tilt is None,
@@ -507,7 +516,7 @@ class BlockSink:
                 self._allocate(len(tpl.header.columns))
             steps, offsets, boxes, cols, maxmant = self._arrays  # type: ignore[misc]
             scratch, fb_start, fb_end, fb_flat = self._work  # type: ignore[misc]
-            status, f, r, pos2, last, self._row_bytes = take_frames(
+            status, f, r, pos2, last, self._row_bytes, self.need = take_frames(
                 buf, pos, final, self._row_bytes, _LIT_STEP_A, _LIT_COUNT_A, tpl.box_line,
                 tpl.atoms_line, len(tpl.header.columns), tpl.text, tpl.intcol, tpl.id_col,
                 self.last_step,

@@ -35,6 +35,9 @@ __all__ = ["HEADER_WINDOW", "Parsed", "Taken", "stream_parsed"]
 _HEADER_WINDOW = 1 << 16
 _MIN_READ = 1 << 16
 _CONFIRM_READ = 1 << 12
+#: Bytes read beyond twice the estimate of a frame's size, for the kernel of a sink (a read of
+#: two frames when they are longer than a chunk; the last line may be cut by the read).
+_LINE_ROOM = 1 << 16
 #: The bytes a header is first parsed from (more only for a longer header).
 HEADER_WINDOW = 2048
 _WS = b" \t\r\n"
@@ -176,10 +179,10 @@ def stream_parsed(
     ended = -1  # absolute offset of the last line when the stream lacked its final newline
     refilled_at = -1  # the frame start the sink's kernel last read more bytes for
 
-    def refill(keep: int) -> None:
+    def refill(keep: int, at_least: int = 0) -> None:
         nonlocal data, base, pos, eof, ended
         kept = len(data) - keep
-        data = _fill(f, data, keep, want(base + len(data)))
+        data = _fill(f, data, keep, max(want(base + len(data)), at_least - kept))
         if len(data) == kept:
             eof = True
             if data and data[-1] != 10:  # a last line without its newline: end it
@@ -207,11 +210,13 @@ def stream_parsed(
                 pos = p2
                 if status == END and not eof:  # the next frame goes on in the next bytes
                     refilled_at = base + pos
-                    refill(pos)
+                    refill(pos, 2 * sink.need + _LINE_ROOM)
                 continue
             if status == END and not eof and refilled_at != base + pos:
-                refilled_at = base + pos  # once: a frame longer than a chunk is read below
-                refill(pos)
+                # once, with the bytes the frame should need (from the frames before): a
+                # frame that still does not fit is read below
+                refilled_at = base + pos
+                refill(pos, 2 * sink.need + _LINE_ROOM)
                 continue
         # ---- header
         window = HEADER_WINDOW
@@ -312,6 +317,6 @@ def stream_parsed(
             p -= keep
         digits = np.maximum(digits, digits_of(maxmant))
         if sink is not None:
-            sink.learn(header_raw, header)
+            sink.learn(header_raw, header, base + p - frame_offset - header.body)
         yield Parsed(frame_offset, header, ParsedTable(out, nrows, ncols, digits, int(nfb)))
         pos = p

@@ -332,7 +332,7 @@ def test_frames_larger_than_a_read_chunk(tmp_path):
     with (mock.patch.dict(_stream.stream_parsed.__kwdefaults__, {"chunk": 1024}),
           Counting() as c):
         blocks = list(open_dump(path).iter_blocks(max_rows=90, max_frames=5))
-    assert c.taken > 0
+    assert c.taken == 11  # each frame after the first: read whole (the size of those before)
     assert_blocks_equal(blocks, list(open_dump(path)), 90, 5)
 
 
