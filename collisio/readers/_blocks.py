@@ -214,10 +214,12 @@ def take_frames(buf, pos, final, row_bytes, lit_step, lit_count, lit_box, lit_at
         for c in range(ncols):
             if intcol[c]:
                 b = c * count
-                for i in range(count):
+                bad = False
+                for i in range(count):  # (no early exit: the loop vectorizes)
                     v = scratch[b + i]
-                    if not (v == math.floor(v) and v >= -_TWO63 and v < _TWO63):
-                        return OTHER, f, r, done, prev_step, row_bytes, 0
+                    bad |= not (v == math.floor(v) and v >= -_TWO63 and v < _TWO63)
+                if bad:
+                    return OTHER, f, r, done, prev_step, row_bytes, 0
         # order by id (distinct integers: one order, however found)
         ib = id_col * count
         ordered = True
@@ -228,9 +230,7 @@ def take_frames(buf, pos, final, row_bytes, lit_step, lit_count, lit_box, lit_at
         if ordered:
             for c in range(ncols):
                 b = c * count
-                dst = cols[c]
-                for i in range(count):
-                    dst[r + i] = scratch[b + i]
+                cols[c, r:r + count] = scratch[b:b + count]
         else:
             ids = scratch[ib:ib + count]
             lo_id = ids[0]
