@@ -19,6 +19,7 @@ completed; :func:`~collisio.readers._stream.stream_parsed` calls it at every fra
 from __future__ import annotations
 
 import math
+import sys
 from dataclasses import dataclass
 
 import numpy as np
@@ -468,6 +469,7 @@ class BlockSink:
         self._frames = 0  # in the block: pieces and open segment
         self._rows = 0
         self._ready: list[FrameBlock] = []
+        self._spares: list[tuple[np.ndarray, ...]] = []
 
     @property
     def active(self) -> bool:
@@ -538,10 +540,21 @@ class BlockSink:
                 return status, pos, taken
 
     def _allocate(self, ncols: int) -> None:
+        """Arrays for the next block: those of an earlier block that nothing holds any more
+        (the consumer dropped it and every view of it), else new ones."""
         nf, nr = self.max_frames, self.max_rows
-        offsets = np.zeros(nf + 1, dtype=np.int64)
-        self._arrays = (np.empty(nf, dtype=np.int64), offsets, np.empty((nf, 3, 2)),
-                        np.empty((ncols, nr)), np.empty((nf, ncols), dtype=np.uint64))
+        for k, spare in enumerate(self._spares):
+            # each array referenced by the tuple and by getrefcount's argument only
+            if spare[3].shape[0] == ncols and all(
+                    sys.getrefcount(spare[i]) == 2 for i in range(len(spare))):
+                del self._spares[k]
+                spare[1][0] = 0
+                self._arrays = spare
+                break
+        else:
+            offsets = np.zeros(nf + 1, dtype=np.int64)
+            self._arrays = (np.empty(nf, dtype=np.int64), offsets, np.empty((nf, 3, 2)),
+                            np.empty((ncols, nr)), np.empty((nf, ncols), dtype=np.uint64))
         cap = max(nr * ncols, 2)
         if self._work is None or self._work[0].shape[0] < cap:
             self._work = (np.empty(cap), np.empty(cap, dtype=np.int64),
@@ -575,6 +588,8 @@ class BlockSink:
         if keep:
             self._af = self._ar = self._sf = self._sr = 0
         else:
+            if self._arrays is not None:  # filled again once nothing holds the block
+                self._spares = [*self._spares[-1:], self._arrays]
             self._arrays = None
         i = 0
         while i < len(pieces):  # consecutive pieces of one layout form one block

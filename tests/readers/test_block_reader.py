@@ -451,3 +451,31 @@ def test_compressed_dumps(tmp_path, suffix):
         blocks, got = read_both(str(path), 101, 7)
     assert c.taken == 29
     assert_blocks_equal(blocks, got, 101, 7)
+
+
+def test_blocks_dropped_by_the_consumer_lend_their_arrays_to_later_ones(tmp_path):
+    """A block nothing holds any more is filled again: each block, checked as it comes and
+    dropped, is still exact; a block (or a view of it) still held is never written over."""
+    frames = [shuffled(f, k) for k, f in enumerate(reference_frames(n_frames=200, seed=17))]
+    path = _write(tmp_path / "d.dump", frames)
+    want = list(open_dump(path).iter_frames())
+    reused = []
+    allocate = _blocks.BlockSink._allocate
+
+    def spy(sink, ncols):
+        n = len(sink._spares)
+        allocate(sink, ncols)
+        reused.append(len(sink._spares) < n)
+
+    held = []
+    with mock.patch.object(_blocks.BlockSink, "_allocate", spy):
+        k = 0
+        for i, b in enumerate(open_dump(path).iter_blocks(max_rows=300, max_frames=50)):
+            assert_blocks_equal([b], want[k : k + b.n_frames], 300, 50)
+            if i % 4 == 0:
+                held.append((k, b.frame(0)))  # a view of the block, kept
+            k += b.n_frames
+            del b
+    assert k == 200 and any(reused)
+    for k, f in held:  # not written over by the blocks after them
+        assert_blocks_equal([FrameBlock.from_frames([f])], want[k : k + 1])
