@@ -9,7 +9,9 @@
    that loads the kernels), then the wall and CPU time of a fresh process that opens the
    dump and reads every frame, or every block (start-up, imports and kernel loads
    included; best of ``--repeat``);
-2. the first ``--big-frames`` frames of the 10,000-grain ``%g`` dump (plain): the same
+2. the same region dump decompressed to a temporary plain file (the parse without the
+   gz decompression);
+3. the first ``--big-frames`` frames of the 10,000-grain ``%g`` dump (plain): the same
    two readers, which should be equally fast there (the time is in the parse).
 
 The machine is shared: the load average is printed with each section.
@@ -18,9 +20,12 @@ The machine is shared: the load average is printed with each section.
 from __future__ import annotations
 
 import argparse
+import gzip
 import os
+import shutil
 import subprocess
 import sys
+import tempfile
 import time
 from collections.abc import Callable
 from itertools import islice
@@ -133,13 +138,22 @@ def main(argv: list[str] | None = None) -> None:
         print(f"  {mode:8s} wall {wall:6.2f} s  CPU {cpu:6.2f} s")
     print(f"  blocks: {walls['frames'] / walls['blocks']:.2f}x faster end to end")
 
+    with tempfile.TemporaryDirectory() as tmp:
+        plain = Path(tmp) / "traj.dump"
+        with gzip.open(region, "rb") as src, open(plain, "wb") as dst:
+            shutil.copyfileobj(src, dst, 1 << 22)
+        rows = best_of({"frames": lambda: read_frames(plain, None),
+                        "blocks": lambda: read_blocks(plain, None)}, args.repeat)
+        report(f"2. the same, decompressed ({plain.stat().st_size / 1e6:.0f} MB plain text)",
+               rows)
+
     if args.big.exists():
         k = args.big_frames
         rows = best_of({"frames": lambda: read_frames(args.big, k),
                         "blocks": lambda: read_blocks(args.big, k)}, args.repeat)
-        report(f"2. {args.big}, first ~{k} frames (best of {args.repeat})", rows)
+        report(f"3. {args.big}, first ~{k} frames (best of {args.repeat})", rows)
     else:
-        print(f"2. skipped: {args.big} is missing (benchmarks/make_dumps.py)")
+        print(f"3. skipped: {args.big} is missing (benchmarks/make_dumps.py)")
 
 
 if __name__ == "__main__":
