@@ -711,7 +711,9 @@ class DumpTrajectory(Sequence[Frame]):
         parsed many at a time by one compiled call, without Python per frame; the
         others (each file's first frame, a changed header, ``ITEM: UNITS``, CRLF, a
         triclinic box, a damaged or cut frame) frame by frame.  Reading is one pass
-        in the calling thread, memory a chunk plus about two blocks.
+        in the calling thread; memory is a read chunk (or two frames of text, when
+        longer) and the arrays of a few blocks: the one being filled, the one the consumer
+        holds, and up to two of blocks it dropped (filled again).
 
         Parameters
         ----------
