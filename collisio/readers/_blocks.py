@@ -33,7 +33,7 @@ from collisio.readers.block import FrameBlock
 from collisio.readers.frame import Frame
 from collisio.readers.units import DIMENSIONS, UnitStyle
 
-__all__ = ["END", "FULL", "OTHER", "BlockSink", "concat_blocks", "take_frames"]
+__all__ = ["END", "FULL", "OTHER", "BlockSink", "layout", "take_frames"]
 
 END = 0  #: the complete lines ran out (more bytes may hold the next frame)
 FULL = 1  #: the next frame does not fit in the rows or frames left
@@ -399,31 +399,19 @@ def _copy(block: FrameBlock) -> FrameBlock:
     columns = {c: own(v) for c, v in block.columns.items()}
     return FrameBlock(steps=block.steps.copy(), offsets=block.offsets.copy(),
                       boxes=block.boxes.copy(), periodic=block.periodic, ids=own(block.ids),
-                      columns=columns, precisions=block.precisions.copy(), source=block.source)
+                      columns=columns, precisions=block.precisions.copy(), source=block.source,
+                      tilts=None if block.tilts is None else block.tilts.copy(),
+                      times=None if block.times is None else block.times.copy(),
+                      frame_sources=block.frame_sources)
 
 
-def _layout(block: FrameBlock) -> tuple:
-    return (block.periodic, block.source,
-            tuple((c, v.dtype.str) for c, v in block.columns.items()))
+def layout(block: FrameBlock) -> tuple:
+    """What blocks of one layout share (their frames may form one block): periodicity,
+    source, column names and dtypes, tilts and times present or not."""
+    return (block.periodic, block.source, block.frame_sources is None,
+            tuple((c, v.dtype.str) for c, v in block.columns.items()),
+            block.tilts is None, block.times is None)
 
-
-def concat_blocks(blocks: list[FrameBlock]) -> FrameBlock:
-    """One block of consecutive blocks of the same layout (copies; the block itself when one)."""
-    if len(blocks) == 1:
-        return blocks[0]
-    b0 = blocks[0]
-    offsets = np.zeros(sum(b.n_frames for b in blocks) + 1, dtype=np.int64)
-    np.cumsum(np.concatenate([b.natoms for b in blocks]), out=offsets[1:])
-    return FrameBlock(
-        steps=np.concatenate([b.steps for b in blocks]),
-        offsets=offsets,
-        boxes=np.concatenate([b.boxes for b in blocks]),
-        periodic=b0.periodic,
-        ids=np.concatenate([b.ids for b in blocks]),
-        columns={c: np.concatenate([b.columns[c] for b in blocks]) for c in b0.columns},
-        precisions=np.concatenate([b.precisions for b in blocks]),
-        source=b0.source,
-    )
 
 
 class BlockSink:
@@ -594,9 +582,9 @@ class BlockSink:
         i = 0
         while i < len(pieces):  # consecutive pieces of one layout form one block
             j = i + 1
-            while j < len(pieces) and _layout(pieces[j]) == _layout(pieces[i]):
+            while j < len(pieces) and layout(pieces[j]) == layout(pieces[i]):
                 j += 1
-            block = concat_blocks(pieces[i:j])
+            block = FrameBlock.concat(pieces[i:j])
             self._ready.append(_copy(block) if keep and j == i + 1 else block)
             i = j
 
@@ -607,7 +595,7 @@ class BlockSink:
         piece = FrameBlock.from_frames([frame])
         if self._frames and (self._frames >= self.max_frames
                              or self._rows + frame.natoms > self.max_rows
-                             or _layout(piece) != _layout(self._pieces[-1])):
+                             or layout(piece) != layout(self._pieces[-1])):
             self._close_block()
         self._pieces.append(piece)
         self._frames += 1

@@ -34,7 +34,7 @@ from typing import Any, BinaryIO, overload
 import numpy as np
 
 from collisio.errors import DumpFormatError
-from collisio.readers._blocks import BlockSink
+from collisio.readers._blocks import BlockSink, layout
 from collisio.readers._build import build_frame, check_columns
 from collisio.readers._header import FrameHeader, HeaderError, count_error, parse_header
 from collisio.readers._io import (
@@ -710,7 +710,8 @@ class DumpTrajectory(Sequence[Frame]):
         layout of the frame before (the usual case: one ``dump custom`` command) are
         parsed many at a time by one compiled call, without Python per frame; the
         others (each file's first frame, a changed header, ``ITEM: UNITS``, CRLF, a
-        triclinic box, a damaged or cut frame) frame by frame.  Reading is one pass
+        damaged or cut frame, and every frame with ``ITEM: TIME`` or a triclinic box,
+        which its block holds in ``times``/``tilts``) frame by frame.  Reading is one pass
         in the calling thread; memory is a read chunk (or two frames of text, when
         longer) and the arrays of a few blocks: the one being filled, the one the consumer
         holds, and up to two of blocks it dropped (filled again).
@@ -736,8 +737,7 @@ class DumpTrajectory(Sequence[Frame]):
         DumpFormatError
             As :meth:`iter_frames`.
         ValueError
-            For frames a :class:`~collisio.readers.block.FrameBlock` cannot hold (a
-            triclinic box, ``ITEM: TIME``), or bounds below 1.
+            For bounds below 1.
         """
         if max_rows < 1 or max_frames < 1 or skip < 0:
             raise ValueError(f"max_rows={max_rows} and max_frames={max_frames} must be at "
@@ -762,7 +762,6 @@ class DumpTrajectory(Sequence[Frame]):
                     if header is not None:
                         assert isinstance(payload, ParsedTable)
                         frame = self._build(k, off, header, payload)
-                        _blockable(frame)
                         sink.add(frame)
                     yield from sink.pop()
             except DumpFormatError:
@@ -840,31 +839,20 @@ class DumpTrajectory(Sequence[Frame]):
                 yield pending.popleft().result()
 
 
-def _blockable(frame: Frame) -> None:
-    """Raise ValueError for a frame no :class:`FrameBlock` holds."""
-    if frame.tilt is not None or frame.time is not None:
-        raise ValueError(
-            f"{frame.source}: the frame at step {frame.step} has a triclinic box or an ITEM: "
-            "TIME, which a FrameBlock does not hold; read it with iter_frames()"
-        )
-
-
 def _gather(frames: Iterable[Frame], max_rows: int, max_frames: int) -> Iterator[FrameBlock]:
     """Blocks of consecutive `frames` of one source and layout, within the bounds."""
-    run: list[Frame] = []
+    run: list[FrameBlock] = []
     rows = 0
     for f in frames:
-        _blockable(f)
+        piece = FrameBlock.from_frames([f])
         if run and (len(run) >= max_frames or rows + f.natoms > max_rows
-                    or f.source != run[0].source or f.periodic != run[0].periodic
-                    or [(c, v.dtype) for c, v in f.columns.items()]
-                    != [(c, v.dtype) for c, v in run[0].columns.items()]):
-            yield FrameBlock.from_frames(run)
+                    or layout(piece) != layout(run[0])):
+            yield FrameBlock.concat(run)
             run, rows = [], 0
-        run.append(f)
+        run.append(piece)
         rows += f.natoms
     if run:
-        yield FrameBlock.from_frames(run)
+        yield FrameBlock.concat(run)
 
 
 def open_dump(

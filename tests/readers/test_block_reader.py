@@ -40,8 +40,12 @@ def assert_blocks_equal(blocks: list[FrameBlock], frames: list[Frame], max_rows:
         ref = FrameBlock.from_frames(frames[k : k + b.n_frames])
         k += b.n_frames
         assert b.periodic == ref.periodic and b.source == ref.source
-        for name in ("steps", "offsets", "boxes", "ids", "precisions"):
+        assert b.frame_sources is None and ref.frame_sources is None  # one file
+        for name in ("steps", "offsets", "boxes", "ids", "precisions", "tilts", "times"):
             got, want = getattr(b, name), getattr(ref, name)
+            if want is None:
+                assert got is None, name
+                continue
             assert got.dtype == want.dtype and got.shape == want.shape, name
             np.testing.assert_array_equal(got, want, err_msg=name, strict=True)
         assert list(b.columns) == list(ref.columns)
@@ -122,12 +126,17 @@ def test_bounds_on_the_scaled_series_and_the_small_series(max_rows, max_frames):
 
 
 @pytest.mark.parametrize("name", ["si_units_time.dump", "real.dump", "triclinic.dump"])
-def test_frames_a_block_cannot_hold_are_refused_as_from_frames_refuses_them(name):
+@pytest.mark.parametrize(("max_rows", "max_frames"), BOUNDS)
+def test_time_items_and_triclinic_boxes_frame_by_frame(name, max_rows, max_frames):
+    """The kernel takes neither (``ITEM: TIME`` on every frame, a tilted box): the
+    per-frame path gives them, with their times and tilts, in blocks all the same."""
     path = str(FEATURES / name)
-    with pytest.raises(ValueError):
-        FrameBlock.from_frames(list(open_dump(path)))
-    with pytest.raises(ValueError, match="iter_frames"):
-        list(open_dump(path).iter_blocks())
+    with Counting() as c:
+        blocks, frames = read_both(path, max_rows, max_frames)
+    assert c.taken == 0
+    assert (frames[0].time is not None) == (name != "triclinic.dump")
+    assert (frames[0].tilt is not None) == (name == "triclinic.dump")
+    assert_blocks_equal(blocks, frames, max_rows, max_frames)
 
 
 def test_a_selection_gives_its_frames():
@@ -427,14 +436,9 @@ def test_a_changed_or_damaged_header_after_good_frames(tmp_path, old, new, which
                 return fn(), None, [str(x.message) for x in w]
             except DumpFormatError as e:
                 return None, (e.path, e.line, e.reason), [str(x.message) for x in w]
-            except ValueError as e:
-                return None, ("ValueError", str(e)), [str(x.message) for x in w]
 
     frames_out, err1, w1 = outcome(lambda: list(open_dump(str(path)).iter_frames()))
     blocks_out, err2, w2 = outcome(lambda: list(open_dump(str(path)).iter_blocks(max_frames=6)))
-    if err1 is None and any(f.time is not None for f in frames_out):
-        assert err2 is not None and err2[0] == "ValueError"  # a block holds no ITEM: TIME
-        return
     assert err2 == err1
     assert w2 == w1
     if err1 is None:
