@@ -14,9 +14,9 @@ from collisio.readers import DumpWarning, _parallel, open_dump, write_dump
 
 from ._data import COLS, reference_frames
 
-MODES = ["stream", "threads", "threads_gz", "index"]
-#: ... and the block reader (``iter_blocks``), on the damage cases here
-DAMAGE_MODES = [*MODES, "blocks", "blocks_small"]
+#: the read paths: streaming, threads (plain and gz), the index, and the block reader
+#: (``iter_blocks``, default and small bounds)
+MODES = ["stream", "threads", "threads_gz", "index", "blocks", "blocks_small"]
 
 
 def _gzip_in_place(paths) -> None:
@@ -72,7 +72,7 @@ def frames():
     return reference_frames(n_frames=6, seed=5, steps=[0, 100, 200, 300, 400, 500])
 
 
-@pytest.mark.parametrize("mode", DAMAGE_MODES)
+@pytest.mark.parametrize("mode", MODES)
 def test_restart_duplicates_keep_later_file_and_warn_once(tmp_path, frames, mode):
     later = reference_frames(n_frames=6, seed=6, steps=[300, 400, 500, 600, 700, 800])
     a, b = tmp_path / "a.dump", tmp_path / "b.dump"
@@ -95,7 +95,7 @@ def test_restart_duplicates_keep_later_file_and_warn_once(tmp_path, frames, mode
     ]
 
 
-@pytest.mark.parametrize("mode", DAMAGE_MODES)
+@pytest.mark.parametrize("mode", MODES)
 def test_steps_backwards_in_one_file_is_an_error(tmp_path, frames, mode):
     frames[3] = type(frames[3])(
         150, frames[3].box, frames[3].periodic, frames[3].ids, frames[3].columns
@@ -111,7 +111,7 @@ def test_steps_backwards_in_one_file_is_an_error(tmp_path, frames, mode):
     )
 
 
-@pytest.mark.parametrize("mode", DAMAGE_MODES)
+@pytest.mark.parametrize("mode", MODES)
 @pytest.mark.parametrize("cut", ["mid_body", "mid_line", "mid_header", "gz"])
 def test_truncated_last_frame_warns_and_keeps_complete_frames(tmp_path, frames, mode, cut):
     path = tmp_path / "d.dump"
@@ -142,7 +142,7 @@ def test_truncated_last_frame_warns_and_keeps_complete_frames(tmp_path, frames, 
     )
 
 
-@pytest.mark.parametrize("mode", DAMAGE_MODES)
+@pytest.mark.parametrize("mode", MODES)
 def test_last_line_without_newline_is_read_with_a_warning(tmp_path, frames, mode):
     path = tmp_path / "d.dump"
     text = write_text(path, frames)
@@ -177,7 +177,7 @@ def _corrupt(tmp_path, frames, edit, frame: int = 2):
     return str(path), text[:line_start].count("\n") + 1
 
 
-@pytest.mark.parametrize("mode", DAMAGE_MODES)
+@pytest.mark.parametrize("mode", MODES)
 def test_malformed_number(tmp_path, frames, mode):
     path, line = _corrupt(tmp_path, frames, lambda r: " ".join(r[:3] + ["12abc"] + r[4:]))
     with pytest.raises(DumpFormatError) as e:
@@ -186,7 +186,7 @@ def test_malformed_number(tmp_path, frames, mode):
     assert e.value.reason == "'12abc' is not a decimal number (frame at step 200)"
 
 
-@pytest.mark.parametrize("mode", DAMAGE_MODES)
+@pytest.mark.parametrize("mode", MODES)
 @pytest.mark.parametrize("bad", ["nan", "-nan", "inf", "-inf", "NaN"])
 def test_nan_and_inf_are_errors(tmp_path, frames, mode, bad):
     path, line = _corrupt(tmp_path, frames, lambda r: " ".join(r[:4] + [bad] + r[5:]))
@@ -199,7 +199,7 @@ def test_nan_and_inf_are_errors(tmp_path, frames, mode, bad):
     )
 
 
-@pytest.mark.parametrize("mode", DAMAGE_MODES)
+@pytest.mark.parametrize("mode", MODES)
 def test_overflowing_value_is_an_error(tmp_path, frames, mode):
     path, line = _corrupt(tmp_path, frames, lambda r: " ".join(r[:5] + ["1e999"] + r[6:]))
     with pytest.raises(DumpFormatError) as e:
@@ -208,7 +208,7 @@ def test_overflowing_value_is_an_error(tmp_path, frames, mode):
     assert e.value.reason.startswith("value '1e999' overflows binary64 (inf)")
 
 
-@pytest.mark.parametrize("mode", DAMAGE_MODES)
+@pytest.mark.parametrize("mode", MODES)
 def test_line_with_a_missing_column(tmp_path, frames, mode):
     path, line = _corrupt(tmp_path, frames, lambda r: " ".join(r[:-1]))
     with pytest.raises(DumpFormatError) as e:
@@ -219,7 +219,7 @@ def test_line_with_a_missing_column(tmp_path, frames, mode):
     )
 
 
-@pytest.mark.parametrize("mode", DAMAGE_MODES)
+@pytest.mark.parametrize("mode", MODES)
 def test_line_with_an_extra_column(tmp_path, frames, mode):
     path, line = _corrupt(tmp_path, frames, lambda r: " ".join(r + ["7"]))
     with pytest.raises(DumpFormatError) as e:
@@ -230,7 +230,7 @@ def test_line_with_an_extra_column(tmp_path, frames, mode):
     )
 
 
-@pytest.mark.parametrize("mode", DAMAGE_MODES)
+@pytest.mark.parametrize("mode", MODES)
 @pytest.mark.parametrize(
     ("require", "columns", "missing"),
     [
@@ -251,7 +251,7 @@ def test_missing_required_column(tmp_path, frames, mode, require, columns, missi
     )
 
 
-@pytest.mark.parametrize("mode", DAMAGE_MODES)
+@pytest.mark.parametrize("mode", MODES)
 def test_diameter_satisfies_radius(tmp_path, frames, mode):
     for f in frames:
         f.columns["diameter"] = 2 * f.columns.pop("radius")
@@ -261,7 +261,7 @@ def test_diameter_satisfies_radius(tmp_path, frames, mode):
     np.testing.assert_array_equal(got[1].radius, frames[1].columns["diameter"] / 2)
 
 
-@pytest.mark.parametrize("mode", DAMAGE_MODES)
+@pytest.mark.parametrize("mode", MODES)
 def test_more_lines_than_the_atom_count(tmp_path, frames, mode):
     path = tmp_path / "d.dump"
     text = write_text(path, frames)
@@ -278,7 +278,7 @@ def test_more_lines_than_the_atom_count(tmp_path, frames, mode):
     assert "more data lines than" in e.value.reason
 
 
-@pytest.mark.parametrize("mode", DAMAGE_MODES)
+@pytest.mark.parametrize("mode", MODES)
 def test_short_frame_followed_by_another_is_an_error(tmp_path, frames, mode):
     path = tmp_path / "d.dump"
     text = write_text(path, frames)
@@ -296,7 +296,7 @@ def test_short_frame_followed_by_another_is_an_error(tmp_path, frames, mode):
     assert e.value.reason.startswith(f"the frame at step 200 ends after {n} of its {n + 1}")
 
 
-@pytest.mark.parametrize("mode", DAMAGE_MODES)
+@pytest.mark.parametrize("mode", MODES)
 def test_repeated_id_in_a_frame(tmp_path, frames, mode):
     ids = frames[2].columns["id"]
     ids[1] = ids[0]
@@ -346,7 +346,7 @@ def test_dump_local_given_to_open_dump(tmp_path):
     assert "read it with collisio.readers.open_local_dump" in e.value.reason
 
 
-@pytest.mark.parametrize("mode", DAMAGE_MODES)
+@pytest.mark.parametrize("mode", MODES)
 def test_crlf_tabs_and_trailing_spaces_read_normally(tmp_path, frames, mode):
     path = tmp_path / "d.dump"
     text = write_text(path, frames)
