@@ -29,7 +29,7 @@ from __future__ import annotations
 
 import warnings
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -45,6 +45,7 @@ from collisio.events.kernels import (
     take_pairs,
     update_contacts,
 )
+from collisio.events.kernels.block import BlockContacts, block_contacts
 from collisio.events.kernels.kinematic import STATE_COLUMNS, kinematic_bounds
 from collisio.events.kernels.kinmerge import kinematic_update_contacts
 from collisio.events.precision import DEFAULT_WIDTH, max_quantum
@@ -57,6 +58,9 @@ from collisio.schema import (
     TABLES,
     empty_table,
 )
+
+if TYPE_CHECKING:
+    from collisio.readers.block import FrameBlock
 
 __all__ = ["EventExtractor", "ExtractorConfig"]
 
@@ -348,6 +352,133 @@ class EventExtractor:
         ke = self._flow_step(frame, f, n_exits)
         self._record_step(f, keys, ke)
 
+    def process_block(self, block: FrameBlock) -> None:
+        """Consume the frames of a block, as ``for f in block.frames(): self.process(f)``.
+
+        The buffered rows (every table, column, dtype and row order), the state
+        afterwards, the errors and the warnings are those of the per-frame path;
+        with ``correction="none"`` the frame checks, contacts, begins, ends and
+        exits of all the frames are one compiled call
+        (:func:`~collisio.events.kernels.block.block_contacts`), and the rest (the
+        kinetic energy, clogs, sidecar rows, samples and frames rows) a short
+        loop over the frames.  Other corrections take the per-frame path.
+
+        Parameters
+        ----------
+        block : FrameBlock
+            Consecutive frames (:class:`collisio.readers.block.FrameBlock`),
+            after the last frame processed.
+
+        Raises
+        ------
+        DumpFormatError
+            As :meth:`process`, at the first frame that fails its checks (the
+            frames before it are processed).
+        """
+        cols = block.columns
+        if (self.config.correction != "none" or block.n_frames == 0
+                or not all(c in cols for c in ("x", "y", "z"))
+                or ("radius" not in cols and self.config.radius is None)):
+            for f in block.frames():  # the per-frame path, its errors included
+                self.process(f)
+            return
+        nrows = block.ids.shape[0]
+        pos = np.column_stack([cols["x"], cols["y"], cols["z"]])
+        rad = (np.asarray(cols["radius"], dtype=np.float64) if "radius" in cols
+               else np.full(nrows, float(self.config.radius)))
+        if all(c in cols for c in ("vx", "vy", "vz")):
+            vel = tuple(np.asarray(cols[c], dtype=np.float64) for c in ("vx", "vy", "vz"))
+        else:
+            nan = np.full(nrows, np.nan)
+            vel = (nan, nan, nan)
+        blk = _BlockView(block=block, pos=pos, rad=rad, vel=vel,
+                         mass=self._block_masses(block, rad))
+        k = 0
+        while k < block.n_frames:
+            res = block_contacts(
+                block.steps, block.offsets, block.boxes, block.periodic, block.ids, pos, rad,
+                vel, start=k, last_step=self.last_step, dump_interval=self.config.dump_interval,
+                dt=self.config.dt, base_z=self.config.base_z, prev_ids=self.prev_ids,
+                prev_z=self.prev_z, open_keys=self.open_keys, open_begin=self.open_begin,
+                open_peak=self.open_peak, open_flags=self.open_flags, gap_flag=FLAG_GAP,
+                member_flag=FLAG_MEMBERSHIP, open_flag=FLAG_OPEN_AT_START)
+            self._commit_block(blk, k, res)
+            k = res.stop
+            if k < block.n_frames:  # a frame that failed a check: process() raises its error
+                self.process(block.frame(k))
+                k += 1
+
+    def _block_masses(self, block: FrameBlock, rad: np.ndarray) -> np.ndarray | None:
+        """Masses of every row of the block, kg, shape (R,) (as :meth:`_masses` per frame)."""
+        if "mass" in block.columns:
+            return np.asarray(block.columns["mass"], dtype=np.float64)
+        if self.config.density is not None:
+            return self.config.density * (4.0 / 3.0) * np.pi * rad**3
+        return None
+
+    def _commit_block(self, blk: _BlockView, k0: int, res: BlockContacts) -> None:
+        """Buffer the rows of frames ``k0 .. res.stop - 1`` of a block and advance the state."""
+        cfg = self.config
+        block = blk.block
+        k1 = res.stop
+        if k1 == k0:
+            return
+        dt = cfg.dt
+        if res.begin_int.shape[1]:
+            bi, bf = res.begin_int, res.begin_float
+            self._emit("contact_begin", step=bi[0], time=bi[0] * dt, i=bi[1], j=bi[2],
+                       cx=bf[0], cy=bf[1], cz=bf[2], overlap=bf[3], vn=bf[4], flags=bi[3])
+        if res.end_int.shape[1]:
+            ei, ef = res.end_int, res.end_float
+            self._emit("contact_end", step=ei[0], time=ei[0] * dt, i=ei[1], j=ei[2],
+                       begin_step=ei[3], duration=ef[0], peak_overlap=ef[1], flags=ei[4])
+        if res.exit_int.shape[1]:
+            xi, xf = res.exit_int, res.exit_float
+            self._emit("exit", step=xi[0], time=xi[0] * dt, id=xi[1], x=xf[0], y=xf[1],
+                       z=xf[2], vx=xf[3], vy=xf[4], vz=xf[5])
+        off = block.offsets.tolist()
+        steps = block.steps[k0:k1].tolist()
+        n_exits = res.n_exits[k0:k1].tolist()
+        n_open = res.n_open[k0:k1].tolist()
+        gaps = res.gap[k0:k1].tolist()
+        same = res.same_set[k0:k1].tolist()
+        ids, pos, rad, vel, m = block.ids, blk.pos, blk.rad, blk.vel, blk.mass
+        x, y, z = blk.columns_xyz()
+        if m is not None:
+            vv = [v * v for v in vel]
+        every = cfg.sample_every
+        prev = (self.prev_ids, self.prev_x, self.prev_y, self.prev_z)
+        rows = self._frame_rows
+        for t in range(k1 - k0):
+            k = k0 + t
+            a, b = off[k], off[k + 1]
+            step = steps[t]
+            time = step * dt
+            first = self.last_step is None
+            if m is None:
+                ke = float("nan")
+            else:
+                mk = m[a:b]
+                ke = float(0.5 * (np.dot(mk, vv[0][a:b]) + np.dot(mk, vv[1][a:b])
+                                  + np.dot(mk, vv[2][a:b])))
+            n_removed = 0
+            if self.clogs.clogged and not first and n_exits[t] == 0:
+                n_removed = self._arch_removed(ids[a:b], pos[a:b], rad[a:b], block.boxes[k],
+                                               block.periodic, same[t], *prev)
+            self._flow_rows(step, time, first, ke, n_exits[t], b - a, n_removed)
+            rows.append((step, time, b - a, n_open[t], ke, int(gaps[t])))
+            if every and self.n_frames % every == 0:
+                self._emit("samples", step=step, time=time, id=ids[a:b], x=pos[a:b, 0],
+                           y=pos[a:b, 1], z=pos[a:b, 2], vx=vel[0][a:b], vy=vel[1][a:b],
+                           vz=vel[2][a:b], radius=rad[a:b])
+            prev = (ids[a:b], x[a:b], y[a:b], z[a:b])
+            self.last_step = step
+            self.n_frames += 1
+            self.buffered_frames += 1
+        self.prev_ids, self.prev_x, self.prev_y, self.prev_z = (p.copy() for p in prev)
+        self.open_keys, self.open_begin = res.open_keys, res.open_begin
+        self.open_peak, self.open_flags = res.open_peak, res.open_flags
+
     def _frame_view(self, frame) -> _FrameView:
         """Check the frame against the previous one and read its columns."""
         cfg = self.config
@@ -529,24 +660,31 @@ class EventExtractor:
         ke = self._kinetic_energy(frame, f.rad, f.vel)
         n_removed = 0
         if self.clogs.clogged and not f.first and n_exits == 0:
-            n_removed = self._arch_removed(f.ids, f.pos, f.rad, frame, f.same_set)
-        kinds = self.clogs.update(ke, n_exits, f.ids.shape[0], n_removed)
+            n_removed = self._arch_removed(f.ids, f.pos, f.rad, frame.box, frame.periodic,
+                                           f.same_set, self.prev_ids, self.prev_x,
+                                           self.prev_y, self.prev_z)
+        self._flow_rows(f.step, f.time, f.first, ke, n_exits, f.ids.shape[0], n_removed)
+        return ke
+
+    def _flow_rows(self, step: int, time: float, first: bool, ke: float, n_exits: int,
+                   natoms: int, n_removed: int) -> None:
+        """The clog detector's update and the flow rows of one frame (trajectory, sidecar)."""
+        kinds = self.clogs.update(ke, n_exits, natoms, n_removed)
         if kinds:
-            self._emit("flow", step=f.step, time=f.time, kind=np.array(kinds),
+            self._emit("flow", step=step, time=time, kind=np.array(kinds),
                        source=SOURCE_TRAJECTORY)
         sc = self._sidecar
-        if f.first:  # clogs logged before the record are outside it
-            while self.sidecar_next < sc.shape[0] and sc[self.sidecar_next, 0] < f.step:
+        if first:  # clogs logged before the record are outside it
+            while self.sidecar_next < sc.shape[0] and sc[self.sidecar_next, 0] < step:
                 self.sidecar_next += 1
         k0 = self.sidecar_next
         k1 = k0
-        while k1 < sc.shape[0] and sc[k1, 0] <= f.step:
+        while k1 < sc.shape[0] and sc[k1, 0] <= step:
             k1 += 1
         if k1 > k0:
             self._emit("flow", step=sc[k0:k1, 0], time=sc[k0:k1, 0] * self.config.dt,
                        kind=sc[k0:k1, 1], source=SOURCE_SIDECAR)
             self.sidecar_next = k1
-        return ke
 
     def _record_step(self, f: _FrameView, keys: np.ndarray, ke: float) -> None:
         """The frames row and (every ``sample_every`` frames) the particle samples."""
@@ -564,37 +702,60 @@ class EventExtractor:
         self.n_frames += 1
         self.buffered_frames += 1
 
-    def _arch_removed(self, ids: np.ndarray, pos: np.ndarray, rad: np.ndarray, frame,
-                      same_set: bool) -> int:
+    def _arch_removed(self, ids: np.ndarray, pos: np.ndarray, rad: np.ndarray,
+                      box: np.ndarray, periodic, same_set: bool, prev_ids: np.ndarray,
+                      prev_x: np.ndarray, prev_y: np.ndarray, prev_z: np.ndarray) -> int:
         """Grains displaced by an arch removal since the previous frame (while clogged).
 
         A grain present in both frames that moved by more than its diameter
         (minimum image on periodic axes, so a wrap is no jump), plus the grains
         over the outlet, at or above the base, that vanished from the dump.
+        ``ids`` (N,), ``pos`` (N, 3, m), ``rad`` (N,, m) are the frame's, ``box``
+        (3, 2, m) and ``periodic`` (3 bool) its box, ``prev_*`` (P,) the previous frame's
+        ids and coordinates (m).
         """
         cfg = self.config
-        prev = np.column_stack([self.prev_x, self.prev_y, self.prev_z])
+        prev = np.column_stack([prev_x, prev_y, prev_z])
         if same_set:
             here = np.arange(ids.shape[0])
             there = here
         else:
-            loc = np.minimum(np.searchsorted(self.prev_ids, ids), self.prev_ids.shape[0] - 1)
-            here = np.flatnonzero(self.prev_ids[loc] == ids)
+            loc = np.minimum(np.searchsorted(prev_ids, ids), prev_ids.shape[0] - 1)
+            here = np.flatnonzero(prev_ids[loc] == ids)
             there = loc[here]
         d = pos[here] - prev[there]
-        box = np.asarray(frame.box, dtype=np.float64)
+        box = np.asarray(box, dtype=np.float64)
         for a in range(3):
-            if frame.periodic[a]:
+            if periodic[a]:
                 length = box[a, 1] - box[a, 0]
                 d[:, a] -= length * np.round(d[:, a] / length)
         n = int(np.count_nonzero(np.einsum("ij,ij->i", d, d) > (2.0 * rad[here]) ** 2))
         if (not same_set and cfg.base_z is not None and cfg.outlet_center_x is not None
                 and cfg.outlet_width is not None):
-            gone = ~_isin_sorted(self.prev_ids, ids)
-            over = (np.abs(self.prev_x - cfg.outlet_center_x) < 0.5 * cfg.outlet_width) & (
-                self.prev_z >= cfg.base_z)
+            gone = ~_isin_sorted(prev_ids, ids)
+            over = (np.abs(prev_x - cfg.outlet_center_x) < 0.5 * cfg.outlet_width) & (
+                prev_z >= cfg.base_z)
             n += int(np.count_nonzero(gone & over))
         return n
+
+
+@dataclass(frozen=True)
+class _BlockView:
+    """A block's columns as :meth:`EventExtractor.process_block` reads them.
+
+    ``pos`` (R, 3, m), ``rad`` (R,, m), ``vel`` three (R,) arrays (m/s, NaN when
+    not dumped), ``mass`` (R,, kg) or None.
+    """
+
+    block: FrameBlock
+    pos: np.ndarray
+    rad: np.ndarray
+    vel: tuple[np.ndarray, np.ndarray, np.ndarray]
+    mass: np.ndarray | None
+
+    def columns_xyz(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The ``x``, ``y``, ``z`` columns, each (R,), float64, contiguous, m."""
+        return tuple(np.ascontiguousarray(self.pos[:, a]) for a in range(3))
 
 
 @dataclass(frozen=True)
