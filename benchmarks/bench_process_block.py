@@ -9,14 +9,14 @@ times, best of ``--repeat``, CPU time of this process:
 
 * ``process``: ``for f in frames: ex.process(f)`` then ``ex.flush()``;
 * ``process_block``: the frames as :class:`~collisio.readers.block.FrameBlock`
-  blocks of ``--block`` frames (built beforehand, not timed), ``ex.process_block(b)``
+  blocks of each ``--block`` size (built beforehand, not timed), ``ex.process_block(b)``
   for each, then ``ex.flush()``;
 
 and checks that both give the same tables, bit for bit.  It prints µs per frame.
 
 Usage::
 
-    .venv/bin/python benchmarks/bench_process_block.py [--repeat 3] [--block 4096]
+    .venv/bin/python benchmarks/bench_process_block.py [--repeat 3] [--block 4096 256 16]
         [--dump benchmarks/data/region_D5_flow300000_rec4000/traj.dump.gz]
 """
 
@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import time
 from pathlib import Path
 from typing import Any
 
@@ -69,9 +70,8 @@ def workflow_config(sidecar: dict[str, Any], dump_interval: int) -> ExtractorCon
 
 
 def cpu() -> float:
-    """CPU seconds (user + system) of this process."""
-    t = os.times()
-    return t.user + t.system
+    """CPU seconds (user + system) of this process (``clock_gettime``, not clock ticks)."""
+    return time.process_time()
 
 
 def run_frames(config: ExtractorConfig, frames: list) -> tuple[float, dict]:
@@ -107,31 +107,35 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--dump", type=Path, default=DEFAULT)
     ap.add_argument("--repeat", type=int, default=3)
-    ap.add_argument("--block", type=int, default=4096)
+    ap.add_argument("--block", type=int, nargs="+", default=[4096, 256, 16])
     args = ap.parse_args()
     frames = list(open_dump(args.dump).iter_frames())
     sidecar = load_sidecar(args.dump.parent / "run.json")
     steps = np.array([f.step for f in frames])
     interval = (sidecar.get("dumps", {}).get("trajectory", {}) or {}).get("interval")
     config = workflow_config(sidecar, interval or int(steps[1] - steps[0]))
-    blocks = [FrameBlock.from_frames(frames[k: k + args.block])
-              for k in range(0, len(frames), args.block)]
     nat = np.array([f.natoms for f in frames])
     print(f"{args.dump}: {len(frames)} frames, {nat.mean():.1f} grains per frame; "
-          f"blocks of {args.block}; load average {os.getloadavg()[0]:.2f} (2 cores shared)")
+          f"load average {os.getloadavg()[0]:.2f} (2 cores shared); CPU time, best of "
+          f"{args.repeat}")
     run_frames(config, frames[:50])  # compile / load the kernels
     run_blocks(config, [FrameBlock.from_frames(frames[:50])])
-    best_f = best_b = np.inf
+    n = len(frames)
+    best_f = np.inf
     for _ in range(args.repeat):
         tf, ta = run_frames(config, frames)
-        tb, tbl = run_blocks(config, blocks)
-        best_f, best_b = min(best_f, tf), min(best_b, tb)
-    if not same_tables(ta, tbl):
-        raise SystemExit("process_block's tables differ from process's")
-    n = len(frames)
-    print(f"process        {best_f / n * 1e6:8.1f} us/frame  ({best_f:.3f} s CPU)")
-    print(f"process_block  {best_b / n * 1e6:8.1f} us/frame  ({best_b:.3f} s CPU)  "
-          f"x{best_f / best_b:.1f}")
+        best_f = min(best_f, tf)
+    print(f"process                    {best_f / n * 1e6:8.1f} us/frame  ({best_f:.3f} s)")
+    for size in args.block:
+        blocks = [FrameBlock.from_frames(frames[k: k + size]) for k in range(0, n, size)]
+        best_b = np.inf
+        for _ in range(args.repeat):
+            tb, tbl = run_blocks(config, blocks)
+            best_b = min(best_b, tb)
+        if not same_tables(ta, tbl):
+            raise SystemExit(f"process_block's tables (blocks of {size}) differ from process's")
+        print(f"process_block (block {size:5d}) {best_b / n * 1e6:8.1f} us/frame  "
+              f"({best_b:.3f} s)  x{best_f / best_b:.1f}")
     print("tables identical; rows: " + ", ".join(
         f"{t} {len(next(iter(c.values())))}" for t, c in ta.items()))
     print(f"load average after: {os.getloadavg()[0]:.2f}")

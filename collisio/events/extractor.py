@@ -444,8 +444,6 @@ class EventExtractor:
         same = res.same_set[k0:k1].tolist()
         ids, pos, rad, vel, m = block.ids, blk.pos, blk.rad, blk.vel, blk.mass
         x, y, z = blk.columns_xyz()
-        if m is not None:
-            vv = [v * v for v in vel]
         every = cfg.sample_every
         prev = (self.prev_ids, self.prev_x, self.prev_y, self.prev_z)
         rows = self._frame_rows
@@ -458,9 +456,10 @@ class EventExtractor:
             if m is None:
                 ke = float("nan")
             else:
-                mk = m[a:b]
-                ke = float(0.5 * (np.dot(mk, vv[0][a:b]) + np.dot(mk, vv[1][a:b])
-                                  + np.dot(mk, vv[2][a:b])))
+                # _kinetic_energy's expression on the frame's rows (its floats, its warnings)
+                mk, vx, vy, vz = m[a:b], vel[0][a:b], vel[1][a:b], vel[2][a:b]
+                ke = float(0.5 * (np.dot(mk, vx * vx) + np.dot(mk, vy * vy)
+                                  + np.dot(mk, vz * vz)))
             n_removed = 0
             if self.clogs.clogged and not first and n_exits[t] == 0:
                 n_removed = self._arch_removed(ids[a:b], pos[a:b], rad[a:b], block.boxes[k],

@@ -273,18 +273,21 @@ def test_open_at_start_gap_and_membership(how):
         frame(7, [1, 3], [0.0, 1.8]),                  # 2 leaves: both contacts end, flag 2
         frame(8, [1, 3, 4], [0.0, 1.8, 2.7]),
         frame(20, [3, 4], [1.8, 3.0]),                 # gap, 1 leaves, 3-4 ends
+        frame(21, [], []),                             # nobody
+        frame(22, [3, 4], [1.8, 2.7]),                 # 3-4 again, both entered: flag 2
     ]
     cfg = ExtractorConfig(dt=0.5, dump_interval=1, sample_every=0)
     t = both(cfg, fr, how)
     cb, ce = t["contact_begin"], t["contact_end"]
     assert list(zip(cb["step"].tolist(), cb["i"].tolist(), cb["j"].tolist(),
                     cb["flags"].tolist(), strict=True)) == [
-        (5, 1, 2, 1), (6, 2, 3, 2), (8, 3, 4, 2)]
+        (5, 1, 2, 1), (6, 2, 3, 2), (8, 3, 4, 2), (22, 3, 4, 2)]
     assert list(zip(ce["step"].tolist(), ce["i"].tolist(), ce["j"].tolist(),
                     ce["begin_step"].tolist(), ce["flags"].tolist(), strict=True)) == [
         (2, 1, 2, -1, 4), (7, 1, 2, 5, 2), (7, 2, 3, 6, 2), (20, 3, 4, 8, 1)]
     assert np.isnan(ce["duration"][0]) and ce["duration"][1:].tolist() == [1.0, 0.5, 6.0]
-    assert t["frames"]["gap"].tolist() == [0, 0, 0, 1, 0, 0, 0, 1]
+    assert t["frames"]["gap"].tolist() == [0, 0, 0, 1, 0, 0, 0, 1, 0, 0]
+    assert t["frames"]["natoms"].tolist() == [2, 2, 2, 2, 3, 2, 3, 2, 0, 2]
     assert np.isnan(t["frames"]["kinetic_energy"]).all()  # no density, no velocities
 
 
