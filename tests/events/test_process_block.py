@@ -437,14 +437,19 @@ def test_bad_values_raise_the_per_frame_error(what):
     errors_agree(ExtractorConfig(dt=1.0, dump_interval=1), good, [[bad] + after], expect)
 
 
-def test_no_radius_at_all_raises_as_per_frame():
+@pytest.mark.parametrize("missing", ["radius", "z"])
+def test_no_radius_or_no_positions_raise_as_per_frame(missing):
     fr = [frame(k, [1, 2], [0.0, 0.9], radius_column=False) for k in range(2)]
-    cfg = ExtractorConfig(dt=1.0, dump_interval=1)
+    cfg = ExtractorConfig(dt=1.0, dump_interval=1, radius=None if missing == "radius" else 0.5)
+    if missing == "z":
+        fr = [dataclasses.replace(f, columns={c: v for c, v in f.columns.items() if c != "z"})
+              for f in fr]
     a, b = EventExtractor(cfg), EventExtractor(cfg)
     block = FrameBlock.from_frames(fr)
     ea = outcome(lambda: [a.process(f) for f in block.frames()])
     eb = outcome(lambda: b.process_block(block))
-    assert ea == eb and "radius" in ea[1]
+    assert ea == eb and ea is not None and missing in ea[1]
+    assert_same(a, b)
 
 
 # -------------------------------------------------- the other corrections
