@@ -444,6 +444,13 @@ class EventExtractor:
         same = res.same_set[k0:k1].tolist()
         ids, pos, rad, vel, m = block.ids, blk.pos, blk.rad, blk.vel, blk.mass
         x, y, z = blk.columns_xyz()
+        vv = None
+        if m is not None:
+            try:  # the squares at once, unless one warns (then per frame, as process() does)
+                with np.errstate(over="raise", under="raise", invalid="raise", divide="raise"):
+                    vv = [v[off[k0]:off[k1]] * v[off[k0]:off[k1]] for v in vel]
+            except FloatingPointError:
+                vv = None
         every = cfg.sample_every
         prev = (self.prev_ids, self.prev_x, self.prev_y, self.prev_z)
         rows = self._frame_rows
@@ -453,10 +460,15 @@ class EventExtractor:
             step = steps[t]
             time = step * dt
             first = self.last_step is None
+            # _kinetic_energy's expression on the frame's rows (its floats, its warnings)
             if m is None:
                 ke = float("nan")
+            elif vv is not None:
+                mk = m[a:b]
+                r0, r1 = a - off[k0], b - off[k0]
+                ke = float(0.5 * (mk.dot(vv[0][r0:r1]) + mk.dot(vv[1][r0:r1])
+                                  + mk.dot(vv[2][r0:r1])))
             else:
-                # _kinetic_energy's expression on the frame's rows (its floats, its warnings)
                 mk, vx, vy, vz = m[a:b], vel[0][a:b], vel[1][a:b], vel[2][a:b]
                 ke = float(0.5 * (np.dot(mk, vx * vx) + np.dot(mk, vy * vy)
                                   + np.dot(mk, vz * vz)))

@@ -466,3 +466,21 @@ def test_other_corrections_and_their_warning(correction):
         out.append((ex, [(x.category, str(x.message)) for x in w]))
     assert out[0][1] == out[1][1] and len(out[0][1]) == 1
     assert_same(out[0][0], out[1][0])
+
+
+@pytest.mark.parametrize("how", HOWS)
+def test_overflowing_speeds_warn_as_per_frame(how):
+    """The squares of the speeds overflow at frames 1 and 3: a warning per component, on both paths."""
+    fr = [frame(k, [1, 2], [0.0, 3.0], v=np.full(6, 1e200 if k % 2 else 1.0))
+          for k in range(5)]
+    cfg = ExtractorConfig(dt=1.0, dump_interval=1, density=1.0, radius=0.5)
+    out = []
+    for run in (per_frame, lambda c, f: by_block(c, f, how)):
+        with warnings.catch_warnings(record=True) as w:
+            warnings.simplefilter("always")
+            ex = run(cfg, fr)
+        out.append((ex, [(x.category, str(x.message)) for x in w]))
+    assert out[0][1] == out[1][1]
+    assert [c for c, _ in out[0][1]] == [RuntimeWarning] * 6  # vx, vy, vz; two frames
+    t = assert_same(out[0][0], out[1][0])
+    assert np.isinf(t["frames"]["kinetic_energy"][[1, 3]]).all()
