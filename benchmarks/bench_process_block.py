@@ -4,7 +4,8 @@ The every-step region dump (4001 frames of about 55 grains) costs far more in
 per-frame Python than in arithmetic.  This reads every frame into memory first
 (``open_dump(...).iter_frames()``), builds the extractor's configuration as the
 extraction workflow does from the run's ``run.json`` (``correction="none"``, the
-sidecar's dt, base, material, outlet and clog log, ``sample_every=100``), then
+sidecar's dt, base, material, outlet and clog log, ``sample_every=100``; or
+``--correction hysteresis`` at the dump's precision), then
 times, best of ``--repeat``, CPU time of this process:
 
 * ``process``: ``for f in frames: ex.process(f)`` then ``ex.flush()``;
@@ -17,6 +18,7 @@ and checks that both give the same tables, bit for bit.  It prints µs per frame
 Usage::
 
     .venv/bin/python benchmarks/bench_process_block.py [--repeat 3] [--block 4096 256 16]
+        [--correction none|hysteresis]
         [--dump benchmarks/data/region_D5_flow300000_rec4000/traj.dump.gz]
 """
 
@@ -39,8 +41,9 @@ HERE = Path(__file__).resolve().parent
 DEFAULT = HERE / "data" / "region_D5_flow300000_rec4000" / "traj.dump.gz"
 
 
-def workflow_config(sidecar: dict[str, Any], dump_interval: int) -> ExtractorConfig:
-    """The configuration ``workflows.extraction`` builds for the run (correction none).
+def workflow_config(sidecar: dict[str, Any], dump_interval: int, correction: str = "none",
+                    precision: int | None = None) -> ExtractorConfig:
+    """The configuration ``workflows.extraction`` builds for the run.
 
     Parameters
     ----------
@@ -48,6 +51,10 @@ def workflow_config(sidecar: dict[str, Any], dump_interval: int) -> ExtractorCon
         The run's ``run.json``.
     dump_interval : int
         Steps between frames.
+    correction : str
+        ``"none"`` (the workflow's choice for a full-precision dump) or ``"hysteresis"``.
+    precision : int or None
+        Significant digits of the positions (the first frame's).
 
     Returns
     -------
@@ -61,7 +68,7 @@ def workflow_config(sidecar: dict[str, Any], dump_interval: int) -> ExtractorCon
 
     return ExtractorConfig(
         dt=float(sidecar["dt"]), dump_interval=int(dump_interval), base_z=opt(geo.get("base_z")),
-        correction="none", precision=None, sample_every=100,
+        correction=correction, precision=precision, sample_every=100,
         radius=None if mat.get("diameter") is None else float(mat["diameter"]) / 2,
         density=opt(mat.get("density")),
         n_particles=None if sidecar.get("n_particles") is None else int(sidecar["n_particles"]),
@@ -108,16 +115,18 @@ def main() -> None:
     ap.add_argument("--dump", type=Path, default=DEFAULT)
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--block", type=int, nargs="+", default=[4096, 256, 16])
+    ap.add_argument("--correction", choices=("none", "hysteresis"), default="none")
     args = ap.parse_args()
     frames = list(open_dump(args.dump).iter_frames())
     sidecar = load_sidecar(args.dump.parent / "run.json")
     steps = np.array([f.step for f in frames])
     interval = (sidecar.get("dumps", {}).get("trajectory", {}) or {}).get("interval")
-    config = workflow_config(sidecar, interval or int(steps[1] - steps[0]))
+    config = workflow_config(sidecar, interval or int(steps[1] - steps[0]), args.correction,
+                             frames[0].precision)
     nat = np.array([f.natoms for f in frames])
     print(f"{args.dump}: {len(frames)} frames, {nat.mean():.1f} grains per frame; "
-          f"load average {os.getloadavg()[0]:.2f} (2 cores shared); CPU time, best of "
-          f"{args.repeat}")
+          f"correction {args.correction}; load average {os.getloadavg()[0]:.2f} (2 cores "
+          f"shared); CPU time, best of {args.repeat}")
     run_frames(config, frames[:50])  # compile / load the kernels
     run_blocks(config, [FrameBlock.from_frames(frames[:50])])
     n = len(frames)

@@ -48,7 +48,7 @@ from collisio.events.kernels import (
 from collisio.events.kernels.block import BlockContacts, block_contacts
 from collisio.events.kernels.kinematic import STATE_COLUMNS, kinematic_bounds
 from collisio.events.kernels.kinmerge import kinematic_update_contacts
-from collisio.events.precision import DEFAULT_WIDTH, max_quantum
+from collisio.events.precision import DEFAULT_WIDTH, coordinate_quantum, max_quantum
 from collisio.schema import (
     FLAG_GAP,
     FLAG_MEMBERSHIP,
@@ -357,11 +357,12 @@ class EventExtractor:
 
         The buffered rows (every table, column, dtype and row order), the state
         afterwards, the errors and the warnings are those of the per-frame path;
-        with ``correction="none"`` the frame checks, contacts, begins, ends and
-        exits of all the frames are one compiled call
+        with ``correction="none"`` or ``"hysteresis"`` the frame checks, contacts,
+        begins, ends and exits of all the frames are one compiled call
         (:func:`~collisio.events.kernels.block.block_contacts`), and the rest (the
-        kinetic energy, clogs, sidecar rows, samples and frames rows) a short
-        loop over the frames.  Other corrections take the per-frame path.
+        kinetic energy, clogs, sidecar rows, samples and frames rows, the
+        hysteresis margins) a short loop over the frames.  ``"kinematic"`` takes
+        the per-frame path, and so does any frame that fails a check or warns.
 
         Parameters
         ----------
@@ -375,10 +376,11 @@ class EventExtractor:
             As :meth:`process`, at the first frame that fails its checks (the
             frames before it are processed).
         """
+        cfg = self.config
         cols = block.columns
-        if (self.config.correction != "none" or block.n_frames == 0
+        if (cfg.correction == "kinematic" or block.n_frames == 0
                 or not all(c in cols for c in ("x", "y", "z"))
-                or ("radius" not in cols and self.config.radius is None)):
+                or ("radius" not in cols and cfg.radius is None)):
             for f in block.frames():  # the per-frame path, its errors included
                 self.process(f)
             return
@@ -393,20 +395,71 @@ class EventExtractor:
             vel = (nan, nan, nan)
         blk = _BlockView(block=block, pos=pos, rad=rad, vel=vel,
                          mass=self._block_masses(block, rad))
+        nf = block.n_frames
+        margins, special = None, np.zeros(nf, dtype=bool)
+        if cfg.correction == "hysteresis":
+            margins, special = self._block_margins(block, pos)
         k = 0
-        while k < block.n_frames:
+        while k < nf:
+            end = k + int(np.argmax(special[k:])) if special[k:].any() else nf
             res = block_contacts(
                 block.steps, block.offsets, block.boxes, block.periodic, block.ids, pos, rad,
-                vel, start=k, last_step=self.last_step, dump_interval=self.config.dump_interval,
-                dt=self.config.dt, base_z=self.config.base_z, prev_ids=self.prev_ids,
-                prev_z=self.prev_z, open_keys=self.open_keys, open_begin=self.open_begin,
-                open_peak=self.open_peak, open_flags=self.open_flags, gap_flag=FLAG_GAP,
-                member_flag=FLAG_MEMBERSHIP, open_flag=FLAG_OPEN_AT_START)
+                vel, start=k, end=end, last_step=self.last_step,
+                dump_interval=cfg.dump_interval, dt=cfg.dt, base_z=cfg.base_z,
+                prev_ids=self.prev_ids, prev_z=self.prev_z, open_keys=self.open_keys,
+                open_begin=self.open_begin, open_peak=self.open_peak,
+                open_flags=self.open_flags, gap_flag=FLAG_GAP, member_flag=FLAG_MEMBERSHIP,
+                open_flag=FLAG_OPEN_AT_START, margins=margins, width=cfg.width,
+                digits=0 if cfg.precision is None else cfg.precision)
             self._commit_block(blk, k, res)
             k = res.stop
-            if k < block.n_frames:  # a frame that failed a check: process() raises its error
+            if k < nf:  # a frame that failed a check, or warns: process() raises / warns
                 self.process(block.frame(k))
                 k += 1
+
+    def _block_margins(self, block: FrameBlock, pos: np.ndarray) -> tuple[np.ndarray,
+                                                                         np.ndarray]:
+        """Hysteresis search margins of the frames (m, shape (F,)), as :meth:`_contact_step`
+        computes them, and which frames (bool, shape (F,)) must take the per-frame path
+        (the first one that warns of its precision, and any whose margin warns)."""
+        cfg = self.config
+        digits = cfg.precision
+        nf = block.n_frames
+        margins = np.zeros(nf)
+        special = np.zeros(nf, dtype=bool)
+        if not self._warned_precision:
+            low = np.flatnonzero((block.precisions >= 0) & (block.precisions < digits))
+            if low.size:
+                special[low[0]] = True
+        # max_quantum(pos, box, digits) of each frame: its extent from the per-frame maxima and
+        # minima (exact, NaN propagating as ndarray.max does), the same Python max() of the
+        # floats, then coordinate_quantum once per distinct extent (mostly the box's)
+        nat = np.diff(block.offsets)
+        full = np.flatnonzero(nat > 0)
+        pmax = np.zeros(nf)
+        pmin = np.zeros(nf)
+        if full.size:
+            starts = block.offsets[full]
+            pmax[full] = np.maximum.reduceat(pos.max(axis=1), starts)
+            pmin[full] = np.minimum.reduceat(pos.min(axis=1), starts)
+        bmax = np.abs(block.boxes).max(axis=(1, 2)).tolist()
+        has = (nat > 0).tolist()
+        pmax_l, pmin_l = pmax.tolist(), pmin.tolist()
+        quanta: dict[float, float] = {}
+        for k in range(nf):
+            extent = max(max(abs(pmax_l[k]), abs(pmin_l[k])) if has[k] else 0.0, bmax[k])
+            q = quanta.get(extent)
+            if q is None:
+                try:
+                    with np.errstate(over="raise", under="raise", invalid="raise",
+                                     divide="raise"):
+                        q = float(coordinate_quantum(np.array([extent]), digits)[0])
+                except FloatingPointError:  # it warns: the per-frame path, for its warning
+                    special[k] = True
+                    continue
+                quanta[extent] = q
+            margins[k] = cfg.width * 2.0 * q
+        return margins, special
 
     def _block_masses(self, block: FrameBlock, rad: np.ndarray) -> np.ndarray | None:
         """Masses of every row of the block, kg, shape (R,) (as :meth:`_masses` per frame)."""

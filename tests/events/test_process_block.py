@@ -452,6 +452,66 @@ def test_no_radius_or_no_positions_raise_as_per_frame(missing):
     assert_same(a, b)
 
 
+# -------------------------------------------------------------- hysteresis
+@pytest.fixture(scope="module")
+def d3_at_g(tmp_path_factory) -> list[Frame]:
+    """The D = 3 d run re-printed at ``%g`` (6 digits, as LIGGGHTS prints by default)."""
+    from collisio.readers import write_dump
+
+    path = tmp_path_factory.mktemp("g") / "traj_g.dump"
+    write_dump(path, read(D3 / "traj.dump.gz"), "%g")
+    return read(path)
+
+
+@pytest.mark.parametrize("how", HOWS)
+def test_hysteresis_on_g_printed_frames(d3_at_g, how):
+    frames = d3_at_g
+    assert frames[0].precision == 6
+    cfg = sidecar_config(D3, correction="hysteresis", precision=6, sample_every=50)
+    none = per_frame(sidecar_config(D3, precision=6, sample_every=50), frames).flush()
+    t = assert_same(per_frame(cfg, frames), by_block(cfg, frames, how, seed=4))
+    # the hysteresis merges the begins the rounding splits: fewer than without it
+    assert 0 < rows(t, "contact_begin") < rows(none, "contact_begin")
+
+
+@pytest.mark.parametrize("how", ["random", "all"])
+def test_hysteresis_from_a_checkpoint_and_wider(d3_at_g, how):
+    frames = d3_at_g
+    cfg = sidecar_config(D3, correction="hysteresis", precision=6, width=2.5, sample_every=9)
+    state = per_frame(cfg, frames[:3000]).state()
+    assert_same(per_frame(cfg, frames[3000:], state),
+                by_block(cfg, frames[3000:], how, state, seed=8))
+
+
+def test_hysteresis_margins_are_the_per_frame_ones(d3_at_g):
+    from collisio.events.precision import max_quantum
+
+    box = ((-1.0, 1.0), (-1, 1), (-1, 1))
+    hand = [frame(0, [1, 2], [0.0, 0.5], box=box), frame(1, [1, 2], [-30.0, 0.5], box=box),
+            frame(2, [], [], box=box), frame(3, [1, 2], [0.0, 7e5], box=box),
+            frame(4, [1, 2], [np.nan, 0.5], box=box), frame(5, [1, 2], [-0.0, 0.0], box=box)]
+    for frames in (d3_at_g[::7], hand):
+        cfg = sidecar_config(D3, correction="hysteresis", precision=6, width=1.7)
+        block = FrameBlock.from_frames(frames)
+        pos = np.column_stack([block.columns[c] for c in "xyz"])
+        margins, special = EventExtractor(cfg)._block_margins(block, pos)
+        want = np.array([1.7 * 2.0 * max_quantum(f.positions, f.box, 6) for f in frames])
+        # a NaN extent sets numpy's invalid flag: that frame takes the per-frame path
+        nan = np.array([np.isnan(f.positions).any() for f in frames])
+        assert (special == nan).all()
+        assert margins[~nan].tobytes() == want[~nan].tobytes()
+
+
+@pytest.mark.parametrize(("value", "expect"), [(np.nan, "NaN or inf"),
+                                               (np.inf, "margin must be finite")])
+def test_hysteresis_errors_as_per_frame(value, expect):
+    good = [frame(k, [1, 2], [0.0, 0.9]) for k in range(3)]
+    bad = frame(3, [1, 2], [0.0, 0.8])
+    bad.columns["x"][1] = value  # inf: an infinite margin, refused before the positions
+    cfg = ExtractorConfig(dt=1.0, dump_interval=1, correction="hysteresis", precision=6)
+    errors_agree(cfg, good, [[bad, frame(4, [1, 2], [0.0, 0.8])]], expect)
+
+
 # -------------------------------------------------- the other corrections
 @pytest.mark.parametrize("correction", ["hysteresis", "kinematic"])
 def test_other_corrections_and_their_warning(correction):
@@ -470,7 +530,7 @@ def test_other_corrections_and_their_warning(correction):
 
 @pytest.mark.parametrize("how", HOWS)
 def test_overflowing_speeds_warn_as_per_frame(how):
-    """The squares of the speeds overflow at frames 1 and 3: a warning per component, on both paths."""
+    """The squared speeds overflow at frames 1 and 3: a warning per component, both paths."""
     fr = [frame(k, [1, 2], [0.0, 3.0], v=np.full(6, 1e200 if k % 2 else 1.0))
           for k in range(5)]
     cfg = ExtractorConfig(dt=1.0, dump_interval=1, density=1.0, radius=0.5)

@@ -3,16 +3,18 @@
 :func:`block_contacts` runs, frame after frame of a
 :class:`~collisio.readers.block.FrameBlock`, what
 :meth:`~collisio.events.extractor.EventExtractor.process` does per frame with
-``correction="none"``: the frame checks (steps increasing, ids strictly
-increasing, finite positions, radii >= 0, periodic axes long enough), the
-contact search, the pair keys, the merge with the open contacts, the columns
-of the begins, the ends with their flags, and the exits.  It calls the very
-kernels the per-frame wrappers call (:func:`~.search._scan`,
+``correction="none"`` or ``"hysteresis"``: the frame checks (steps increasing,
+ids strictly increasing, finite positions, radii >= 0, periodic axes long
+enough), the contact search, the pair keys, the hysteresis half-widths (given
+each frame's margin), the merge with the open contacts, the columns of the
+begins, the ends with their flags, and the exits.  It calls the very kernels
+the per-frame wrappers call (:func:`~.search._scan`,
 :func:`~.search._contacts_kernel`, :func:`~.keys._row_keys_kernel`,
-:func:`~.diff._update_kernel`, :func:`~.diff._take_kernel`,
-:func:`~.search._begin_kernel`) with the same arguments, so its rows are the
-per-frame rows bit for bit; only the Python around them (argument checks,
-workspaces, ``np.where``, ``np.searchsorted``) is written again in the loop.
+:func:`~.tolerances._near_tolerance_kernel`, :func:`~.diff._update_kernel`,
+:func:`~.diff._take_kernel`, :func:`~.search._begin_kernel`) with the same
+arguments, so its rows are the per-frame rows bit for bit; only the Python
+around them (argument checks, workspaces, ``np.where``, ``np.searchsorted``)
+is written again in the loop.
 
 A frame that fails a check is not processed: the call stops before it and
 says which check failed, so that the caller can let the per-frame path raise
@@ -28,6 +30,7 @@ import numpy as np
 from collisio.events.kernels.diff import _take_kernel, _update_kernel
 from collisio.events.kernels.keys import _row_keys_kernel
 from collisio.events.kernels.search import _begin_kernel, _contacts_kernel, _scan
+from collisio.events.kernels.tolerances import _POW10, _near_tolerance_kernel
 from collisio.jit import njit
 
 __all__ = ["BlockContacts", "block_contacts"]
@@ -58,12 +61,12 @@ def _isin_sorted(v, ref):  # pragma: no cover - compiled
 
 
 @njit(cache=True, nogil=True)
-def _block_kernel(steps, offsets, boxes, periodic, ids, pos, z, rad, vx, vy, vz, k0, has_last,
-                  last_step, dump_interval, dt, has_base, base_z, prev_ids0, prev_z0,
+def _block_kernel(steps, offsets, boxes, periodic, ids, pos, z, rad, vx, vy, vz, k0, k_end,
+                  has_last, last_step, dump_interval, dt, has_base, base_z, prev_ids0, prev_z0,
                   open_keys0, open_begin0, open_peak0, open_flags0, gap_flag, member_flag,
-                  open_flag):  # pragma: no cover - compiled
+                  open_flag, hyst, margins, width, digits, pow10):  # pragma: no cover - compiled
     """See :func:`block_contacts`."""
-    nf = steps.shape[0]
+    nf = k_end
     nmax = 0
     for k in range(k0, nf):
         nmax = max(nmax, offsets[k + 1] - offsets[k])
@@ -75,7 +78,7 @@ def _block_kernel(steps, offsets, boxes, periodic, ids, pos, z, rad, vx, vy, vz,
     dws = np.empty(2 * pcap)
     outi = np.empty(2 * pcap, dtype=np.int64)
     outf = np.empty(pcap)
-    tol = np.zeros(pcap)  # stays all zeros (correction "none")
+    tol = np.zeros(pcap)  # the hysteresis half-widths; all zeros for correction "none"
     ext = np.zeros((2, 3))
     lo = np.empty(3)
     hi = np.empty(3)
@@ -120,6 +123,10 @@ def _block_kernel(steps, offsets, boxes, periodic, ids, pos, z, rad, vx, vy, vz,
         if not ok:
             status = 2
             break
+        margin = margins[k] if hyst else 0.0
+        if not (margin >= 0.0 and margin < np.inf):  # find_contacts: finite and >= 0
+            status = 3
+            break
         fpos = pos[a:b]
         frad = rad[a:b]
         ext[:] = 0.0
@@ -127,7 +134,7 @@ def _block_kernel(steps, offsets, boxes, periodic, ids, pos, z, rad, vx, vy, vz,
         if not finite or (n > 0 and rmin < 0):
             status = 3
             break
-        cut = 2.0 * (rmax if n > 0 else 0.0) + 0.0
+        cut = 2.0 * (rmax if n > 0 else 0.0) + margin
         for q in range(3):
             lo[q] = boxes[k, q, 0]
             hi[q] = boxes[k, q, 1]
@@ -137,8 +144,8 @@ def _block_kernel(steps, offsets, boxes, periodic, ids, pos, z, rad, vx, vy, vz,
             status = 3
             break
         while True:
-            ci, cj, ov, m = _contacts_kernel(fpos, frad, lo, hi, periodic, 0.0, rmax, ext, fws,
-                                             iws, pws, dws, outi, outf)
+            ci, cj, ov, m = _contacts_kernel(fpos, frad, lo, hi, periodic, margin, rmax, ext,
+                                             fws, iws, pws, dws, outi, outf)
             if m <= pws.shape[0] // 2:
                 break
             pcap = int(m * 1.25 + 16)
@@ -156,6 +163,8 @@ def _block_kernel(steps, offsets, boxes, periodic, ids, pos, z, rad, vx, vy, vz,
         nprev = open_keys.shape[0]
         if tol.shape[0] < m:
             tol = np.zeros(int(m * 1.25) + 16)
+        if hyst:  # near_tolerance (else tol stays all zeros)
+            _near_tolerance_kernel(fpos, ci, cj, ov, margin, width, digits, pow10, tol[:m])
         sel = np.empty(m, dtype=np.int64)
         begins = np.empty(m, dtype=np.int64)
         ends = np.empty(nprev, dtype=np.int64)
@@ -294,7 +303,8 @@ class BlockContacts(NamedTuple):
         ``STATUS_STEP`` (its step is not above the previous one), ``STATUS_IDS``
         (its ids are not strictly increasing), ``STATUS_VALUES`` (NaN or inf
         positions or radii, a negative radius, or a periodic axis shorter than
-        two contact cut-offs), ``STATUS_KEYS`` (a paired id outside ``0 .. 2**31 - 1``).
+        two contact cut-offs, a margin not finite or negative), ``STATUS_KEYS`` (a
+        paired id outside ``0 .. 2**31 - 1``).
     begin_int : ndarray, shape (4, B), int64
         ``contact_begin`` rows: ``step``, ``i``, ``j``, ``flags``.
     begin_float : ndarray, shape (5, B), float64
@@ -338,14 +348,18 @@ def block_contacts(steps: np.ndarray, offsets: np.ndarray, boxes: np.ndarray,
                    periodic: tuple[bool, bool, bool] | np.ndarray, ids: np.ndarray,
                    positions: np.ndarray, radius: np.ndarray,
                    velocities: tuple[np.ndarray, np.ndarray, np.ndarray], *, start: int,
-                   last_step: int | None, dump_interval: int, dt: float, base_z: float | None,
+                   end: int | None = None, last_step: int | None, dump_interval: int,
+                   dt: float, base_z: float | None,
                    prev_ids: np.ndarray, prev_z: np.ndarray, open_keys: np.ndarray,
                    open_begin: np.ndarray, open_peak: np.ndarray, open_flags: np.ndarray,
-                   gap_flag: int, member_flag: int, open_flag: int) -> BlockContacts:
-    """Contacts (begins, ends), open contacts and exits of frames ``start ..`` of a block.
+                   gap_flag: int, member_flag: int, open_flag: int,
+                   margins: np.ndarray | None = None, width: float = 1.0,
+                   digits: int = 0) -> BlockContacts:
+    """Contacts (begins, ends), open contacts and exits of frames ``start .. end - 1``.
 
     The rows are those of :meth:`~collisio.events.extractor.EventExtractor.process`
-    with ``correction="none"`` for each frame in turn, bit for bit.
+    for each frame in turn, bit for bit, with ``correction="none"`` or (given
+    ``margins``) ``correction="hysteresis"``.
 
     Parameters
     ----------
@@ -367,6 +381,8 @@ def block_contacts(steps: np.ndarray, offsets: np.ndarray, boxes: np.ndarray,
         ``(vx, vy, vz)``, m/s (NaN when the dump has none).
     start : int
         First frame to process.
+    end : int, optional
+        Frame to stop before (default: the end of the block).
     last_step : int or None
         Step of the frame before ``start`` (None: ``start`` is the first frame of the run).
     dump_interval : int
@@ -383,6 +399,13 @@ def block_contacts(steps: np.ndarray, offsets: np.ndarray, boxes: np.ndarray,
         Open contacts after the frame before ``start`` (int64, int64, float64 m, int8).
     gap_flag, member_flag, open_flag : int
         The flag bits of a gap, a membership change and a contact open at the first frame.
+    margins : ndarray, shape (F,), float64, optional
+        ``correction="hysteresis"``: each frame's search margin, m (``width * 2 *
+        max_quantum`` of its positions and box); None: ``correction="none"``.
+    width : float
+        Hysteresis half-width in rounding bounds (with ``margins``).
+    digits : int
+        Significant digits of the printed positions (with ``margins``).
 
     Returns
     -------
@@ -397,7 +420,8 @@ def block_contacts(steps: np.ndarray, offsets: np.ndarray, boxes: np.ndarray,
         np.ascontiguousarray(np.asarray(periodic, dtype=np.bool_)),
         np.ascontiguousarray(ids, dtype=np.int64), pos, np.ascontiguousarray(pos[:, 2]),
         np.ascontiguousarray(radius, dtype=np.float64), vx, vy, vz, int(start),
-        last_step is not None, -1 if last_step is None else int(last_step), int(dump_interval),
+        int(steps.shape[0] if end is None else end), last_step is not None,
+        -1 if last_step is None else int(last_step), int(dump_interval),
         float(dt), base_z is not None, 0.0 if base_z is None else float(base_z),
         np.ascontiguousarray(prev_ids, dtype=np.int64),
         np.ascontiguousarray(prev_z, dtype=np.float64),
@@ -405,5 +429,7 @@ def block_contacts(steps: np.ndarray, offsets: np.ndarray, boxes: np.ndarray,
         np.ascontiguousarray(open_begin, dtype=np.int64),
         np.ascontiguousarray(open_peak, dtype=np.float64),
         np.ascontiguousarray(open_flags, dtype=np.int8), np.int8(gap_flag), np.int8(member_flag),
-        np.int8(open_flag))
+        np.int8(open_flag), margins is not None,
+        np.zeros(0) if margins is None else np.ascontiguousarray(margins, dtype=np.float64),
+        float(width), int(digits), _POW10)
     return BlockContacts(int(res[0]), int(res[1]), *res[2:])
