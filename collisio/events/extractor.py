@@ -505,7 +505,6 @@ class EventExtractor:
             except FloatingPointError:
                 vv = None
         every = cfg.sample_every
-        prev = (self.prev_ids, self.prev_x, self.prev_y, self.prev_z)
         rows = self._frame_rows
         for t in range(k1 - k0):
             k = k0 + t
@@ -527,6 +526,11 @@ class EventExtractor:
                                   + np.dot(mk, vz * vz)))
             n_removed = 0
             if self.clogs.clogged and not first and n_exits[t] == 0:
+                if t == 0:  # the previous frame: the state's, or the block's frame k - 1
+                    prev = (self.prev_ids, self.prev_x, self.prev_y, self.prev_z)
+                else:
+                    pa = off[k - 1]
+                    prev = (ids[pa:a], x[pa:a], y[pa:a], z[pa:a])
                 n_removed = self._arch_removed(ids[a:b], pos[a:b], rad[a:b], block.boxes[k],
                                                block.periodic, same[t], *prev)
             self._flow_rows(step, time, first, ke, n_exits[t], b - a, n_removed)
@@ -535,11 +539,12 @@ class EventExtractor:
                 self._emit("samples", step=step, time=time, id=ids[a:b], x=pos[a:b, 0],
                            y=pos[a:b, 1], z=pos[a:b, 2], vx=vel[0][a:b], vy=vel[1][a:b],
                            vz=vel[2][a:b], radius=rad[a:b])
-            prev = (ids[a:b], x[a:b], y[a:b], z[a:b])
             self.last_step = step
             self.n_frames += 1
             self.buffered_frames += 1
-        self.prev_ids, self.prev_x, self.prev_y, self.prev_z = (p.copy() for p in prev)
+        a, b = off[k1 - 1], off[k1]
+        self.prev_ids, self.prev_x, self.prev_y, self.prev_z = (
+            ids[a:b].copy(), x[a:b].copy(), y[a:b].copy(), z[a:b].copy())
         self.open_keys, self.open_begin = res.open_keys, res.open_begin
         self.open_peak, self.open_flags = res.open_peak, res.open_flags
 

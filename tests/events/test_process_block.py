@@ -328,27 +328,21 @@ def test_exits_and_radius_from_the_config(how):
 def test_clogs_removals_and_the_sidecar_rows(how):
     box = ((0.0, 10.0), (-5, 5), (-5, 5))
     still, moving = np.zeros(9), np.ones(9)
-    x0 = [9.9, 3.0, 5.0]
-    fr = [
-        frame(10, [1, 2, 3], x0, v=still, box=box, periodic=(True, False, False)),  # clog
-        frame(11, [1, 2, 3], [0.1, 3.0, 5.0], v=still, box=box,                     # a wrap
-              periodic=(True, False, False)),
-        frame(12, [1, 2, 3], [0.1, 6.5, 5.0], v=still, box=box,                     # a jump
-              periodic=(True, False, False)),
-        frame(13, [1, 2, 3], [0.1, 6.5, 5.0], v=still, box=box,                     # not armed
-              periodic=(True, False, False)),
-        frame(14, [1, 2, 3], [0.1, 6.5, 5.0], v=moving, box=box,                    # flow
-              periodic=(True, False, False)),
-        frame(15, [1, 2, 3], [0.1, 6.5, 5.0], v=still, box=box,                     # clog
-              periodic=(True, False, False)),
-        frame(16, [1, 2], [0.1, 6.5], v=still[:6], box=box,                         # 3 gone
-              periodic=(True, False, False)),
-        frame(17, [1, 2], [0.1, 6.5], v=moving[:6], box=box, periodic=(True, False, False)),
-    ]
-    clogs = [{"detected_step": 5, "removed_step": 9}, {"detected_step": 12, "removed_step": 16},
-             {"detected_step": 17}]
-    cfg = ExtractorConfig(dt=0.1, dump_interval=1, base_z=-4.0, density=1.0, radius=0.2,
-                          outlet_center_x=5.0, outlet_width=1.0, sidecar_clogs=clogs,
+    xs = [[9.9, 3.0, 5.0], [0.1, 3.0, 5.25], [0.1, 3.0, 5.5], [0.1, 6.5, 5.5], [0.1, 6.5, 5.5],
+          [0.1, 6.5, 5.5], [0.1, 6.5, 5.5]]
+    vs = [still, still, still, still, still, moving, still]
+    # 10: clog; 11: a wrap (no jump) and a drift of 0.25 (< d = 0.4); 12: the same drift
+    # (0.5 since 10: a jump only against the wrong frame); 13: a jump (removal); 14: not
+    # armed; 15: flow; 16: clog; 17: grain 3, over the outlet, gone (removal); 18: flow
+    per = (True, False, False)
+    fr = [frame(10 + k, [1, 2, 3], x, r=0.2, v=v, box=box, periodic=per)
+          for k, (x, v) in enumerate(zip(xs, vs, strict=True))]
+    fr += [frame(17, [1, 2], [0.1, 6.5], r=0.2, v=still[:6], box=box, periodic=per),
+           frame(18, [1, 2], [0.1, 6.5], r=0.2, v=moving[:6], box=box, periodic=per)]
+    clogs = [{"detected_step": 5, "removed_step": 9}, {"detected_step": 12, "removed_step": 17},
+             {"detected_step": 18}]
+    cfg = ExtractorConfig(dt=0.1, dump_interval=1, base_z=-4.0, density=1.0,
+                          outlet_center_x=5.0, outlet_width=1.2, sidecar_clogs=clogs,
                           sample_every=3)
     t = both(cfg, fr, how)
     fl = t["flow"]
@@ -356,9 +350,9 @@ def test_clogs_removals_and_the_sidecar_rows(how):
                    strict=True))
     start, end, removal = 0, 1, 2
     traj, side = 0, 1
-    assert got == [(10, start, traj), (12, removal, traj), (12, end, traj), (12, start, side),
-                   (15, start, traj), (16, removal, traj), (16, end, traj), (16, removal, side),
-                   (16, end, side), (17, start, side)]
+    assert got == [(10, start, traj), (12, start, side), (13, removal, traj), (13, end, traj),
+                   (16, start, traj), (17, removal, traj), (17, end, traj), (17, removal, side),
+                   (17, end, side), (18, start, side)]
 
 
 def test_the_mass_column_and_no_velocities():
