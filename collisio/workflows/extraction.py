@@ -81,6 +81,7 @@ def extract(
     prefetch: int | None = None,
     segment_bytes: int = DEFAULT_SEGMENT_BYTES,
     background_commits: bool | None = None,
+    blocks: bool | None = None,
 ) -> dict[str, Any]:
     """Extract the event tables of a frame stream into a store.
 
@@ -157,6 +158,18 @@ def extract(
         next one are computed (:class:`collisio.workflows.pipeline.BackgroundCommits`);
         default: when this process may use more than one core.  The store is
         the same either way, segment by segment.
+    blocks : bool, optional
+        Read and process the frames of a trajectory (``frames.iter_blocks``;
+        other iterables go frame by frame) after the first ones in blocks
+        (:meth:`collisio.readers.DumpTrajectory.iter_blocks`,
+        :meth:`collisio.events.EventExtractor.process_block`): the Python cost
+        is then paid per block, not per frame.  Default: for a trajectory whose
+        first frame has fewer than
+        :data:`~collisio.workflows.pipeline.THREADED_MIN_GRAINS` grains (whose
+        blocks are then read in this thread unless `prefetch` is given).  The
+        events are the same either way; the byte
+        rule of the segments (`segment_bytes`) is then checked every
+        :data:`BLOCK_CHECK_FRAMES` frames of a segment instead of every frame.
 
     Returns
     -------
@@ -185,7 +198,7 @@ def extract(
                 segment_frames=segment_frames, segment_grains=segment_grains, inputs=inputs,
                 progress=progress,
                 prefetch=prefetch, segment_bytes=int(segment_bytes),
-                background_commits=background_commits)
+                background_commits=background_commits, blocks=blocks)
     try:
         # the warnings of a pass that may be redone with another interval wait for its end
         caught: list[warnings.WarningMessage] | None = None
@@ -211,7 +224,7 @@ def extract(
 def _extract(frames, st, *, dt, geometry, material, sidecar, correction, precision, width,
              sample_every, dump_interval, radius, clog_energy, segment_frames,
              segment_grains, inputs, progress, prefetch, segment_bytes,
-             background_commits) -> dict[str, Any]:
+             background_commits, blocks) -> dict[str, Any]:
     from collisio.events.extractor import EventExtractor, ExtractorConfig  # numba: on use
 
     sc = sidecar or {}
@@ -342,16 +355,26 @@ def _extract(frames, st, *, dt, geometry, material, sidecar, correction, precisi
     total = len(frames) - skipped if known and hasattr(frames, "__len__") else None
     n_before = ex.n_frames
     cores = available_cores()
+    if blocks is None:
+        blocks = small_frames(getattr(frames, "first_natoms", None))
+    blocks = bool(blocks) and hasattr(frames, "iter_blocks")
     if prefetch is None:
-        prefetch = 4 if cores > 1 else 0
+        prefetch = 4 if cores > 1 and not blocks else 0
     if background_commits is None:
         background_commits = cores > 1
+    every = 1
+    if blocks:  # small frames: the rest of the pass in blocks (one compiled call a block)
+        close = getattr(it, "close", None)
+        if close is not None:
+            close()
+        it = frames.iter_blocks(skip=skipped + len(head))
+        every = BLOCK_CHECK_FRAMES
     ahead = prefetched(it, prefetch) if prefetch > 0 else it
     steps: list[int] | None = [] if check_interval else None
     try:
         _loop(itertools.chain(head, ahead), ex, st, attrs["segment_frames"],
               attrs["segment_grains"], segment_bytes, progress, total, steps,
-              bool(background_commits))
+              bool(background_commits), every)
     finally:
         close = getattr(ahead, "close", None)
         if close is not None:
@@ -419,11 +442,26 @@ def _segment_rule(stored: dict[str, Any] | None, frames: int | None, grains: int
     return rule
 
 
+#: Frames of a segment between two checks of its buffered event bytes when the frames
+#: come in blocks (small frames): the checks fall every this many frames from the
+#: segment's first, wherever the reader's blocks begin, so that a resumed pass cuts its
+#: segments where an uninterrupted one does.
+BLOCK_CHECK_FRAMES = 256
+
+
 def _loop(stream, ex, st, segment_frames, segment_grains, segment_bytes, progress, total,
-          steps, background: bool) -> None:
+          steps, background: bool, byte_check_every: int = 1) -> None:
     """Feed the frames to the extractor, committing a segment every `segment_frames`
     frames, once its frames hold `segment_grains` grains, or at `segment_bytes` bytes
-    of events (in a thread when `background`)."""
+    of events (in a thread when `background`).
+
+    `stream` yields frames, or :class:`~collisio.readers.FrameBlock` objects (given
+    to :meth:`~collisio.events.EventExtractor.process_block` in pieces cut where a
+    segment may end).  The frame and grain rules cut after the same frames either
+    way; the byte rule is checked every `byte_check_every` frames of a segment
+    (:data:`BLOCK_CHECK_FRAMES` for a stream of blocks: a check falls between pieces).
+    """
+    from collisio.readers import FrameBlock
     from collisio.workflows.pipeline import BackgroundCommits
 
     commits = BackgroundCommits(st.commit, ex.assemble) if background else None
@@ -440,23 +478,45 @@ def _loop(stream, ex, st, segment_frames, segment_grains, segment_bytes, progres
     done = 0
     seg_first: int | None = None
     seg_grains = 0
+    seg_frames = 0  # frames of the segment so far (the block path's byte checks)
+
+    def after(n: int, grains: int, first: int, check_bytes: bool) -> None:
+        """Count `n` frames of `grains` grains just processed; commit at a segment's end."""
+        nonlocal done, seg_first, seg_grains, seg_frames
+        if seg_first is None:
+            seg_first = first
+        done += n
+        seg_grains += grains
+        seg_frames += n
+        if ((segment_frames is not None and ex.n_frames % segment_frames == 0)
+                or (segment_grains is not None and seg_grains >= segment_grains)
+                or (check_bytes and ex.buffered_bytes >= segment_bytes)):
+            commit(seg_first)
+            seg_first = None
+            seg_grains = seg_frames = 0
+        if progress is not None:
+            progress(done, total)
+
     try:
-        for frame in stream:
-            if seg_first is None:
-                seg_first = int(frame.step)
-            ex.process(frame)
-            if steps is not None:
-                steps.append(ex.last_step)
-            done += 1
-            seg_grains += int(frame.natoms)
-            if ((segment_frames is not None and ex.n_frames % segment_frames == 0)
-                    or (segment_grains is not None and seg_grains >= segment_grains)
-                    or ex.buffered_bytes >= segment_bytes):
-                commit(seg_first)
-                seg_first = None
-                seg_grains = 0
-            if progress is not None:
-                progress(done, total)
+        for item in stream:
+            if not isinstance(item, FrameBlock):
+                ex.process(item)
+                if steps is not None:
+                    steps.append(ex.last_step)
+                after(1, int(item.natoms), int(item.step),
+                      (seg_frames + 1) % byte_check_every == 0)
+                continue
+            k = 0
+            while k < item.n_frames:
+                n = _piece_frames(item, k, ex.n_frames, seg_grains, seg_frames,
+                                  segment_frames, segment_grains, byte_check_every)
+                piece = item.sub(k, k + n) if n < item.n_frames else item
+                ex.process_block(piece)
+                if steps is not None:
+                    steps.extend(piece.steps.tolist())
+                k += n
+                after(n, int(piece.offsets[-1]), int(piece.steps[0]),
+                      (seg_frames + n) % byte_check_every == 0)
         if ex.buffered_frames:
             commit(seg_first)
     except BaseException:
@@ -466,6 +526,21 @@ def _loop(stream, ex, st, segment_frames, segment_grains, segment_bytes, progres
         raise
     if commits is not None:
         commits.close()  # every segment is in the store (or its error is raised)
+
+
+def _piece_frames(block, k: int, n_frames: int, seg_grains: int, seg_frames: int,
+                  segment_frames: int | None, segment_grains: int | None, every: int) -> int:
+    """Frames of `block` from its frame `k` up to the next place a segment may end: the
+    frame rule, the grain rule or a byte check (every `every` frames of the segment),
+    whichever comes first; at least 1."""
+    n = min(block.n_frames - k, every - seg_frames % every)
+    if segment_frames is not None:
+        n = min(n, segment_frames - n_frames % segment_frames)
+    if segment_grains is not None:
+        left = segment_grains - seg_grains  # > 0: a segment at the rule was committed
+        grains = np.cumsum(block.natoms[k:k + n])
+        n = min(n, int(np.searchsorted(grains, left, side="left")) + 1)
+    return max(1, n)
 
 
 #: Bytes hashed at the head of each input file.
