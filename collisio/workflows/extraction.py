@@ -165,9 +165,9 @@ def extract(
         :meth:`collisio.events.EventExtractor.process_block`): the Python cost
         is then paid per block, not per frame.  Default: for a trajectory whose
         first frame has fewer than
-        :data:`~collisio.workflows.pipeline.THREADED_MIN_GRAINS` grains (whose
-        blocks are then read in this thread unless `prefetch` is given).  The
-        events are the same either way; the byte
+        :data:`~collisio.workflows.pipeline.THREADED_MIN_GRAINS` grains read
+        in one thread (its ``threads`` 1, no `prefetch`).  The events are the
+        same either way; the byte
         rule of the segments (`segment_bytes`) is then checked every
         :data:`BLOCK_CHECK_FRAMES` frames of a segment instead of every frame.
 
@@ -355,8 +355,9 @@ def _extract(frames, st, *, dt, geometry, material, sidecar, correction, precisi
     total = len(frames) - skipped if known and hasattr(frames, "__len__") else None
     n_before = ex.n_frames
     cores = available_cores()
-    if blocks is None:
-        blocks = small_frames(getattr(frames, "first_natoms", None))
+    if blocks is None:  # the one-thread pass of small frames (workflows.pipeline)
+        blocks = (small_frames(getattr(frames, "first_natoms", None))
+                  and getattr(frames, "threads", 1) == 1 and not prefetch)
     blocks = bool(blocks) and hasattr(frames, "iter_blocks")
     if prefetch is None:
         prefetch = 4 if cores > 1 and not blocks else 0

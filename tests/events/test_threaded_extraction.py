@@ -117,7 +117,8 @@ def test_threaded_extraction_equals_serial(dumps, tmp_path, suffix):
 
 def test_segments_cut_by_bytes_equal_serial(dumps, tmp_path):
     """Segments closed by their buffered bytes: every commit in the background."""
-    opts = {**OPTS, "segment_frames": 500, "segment_bytes": 2000}
+    # frame by frame (blocks check the bytes every BLOCK_CHECK_FRAMES frames)
+    opts = {**OPTS, "segment_frames": 500, "segment_bytes": 2000, "blocks": False}
     run([dumps["dump"]], tmp_path / "serial", **opts, **SERIAL)
     run([dumps["dump"]], tmp_path / "threads", **opts, **THREADED)
     _assert_same_store(tmp_path / "serial", tmp_path / "threads")

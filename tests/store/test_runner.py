@@ -44,8 +44,10 @@ def test_grown_dump_resumes_and_equals_from_scratch(tmp_path, frames):
     calls = []
     opts = {"sidecar": D6_FLOW_SIDECAR, "segment_frames": 16, "sample_every": 10}
     r1 = run([dump], tmp_path / "s", progress=lambda d, t: calls.append((d, t)), **opts)
-    # a first pass does not count the frames beforehand (that would read the dump twice)
-    assert r1["frames"] == 50 and calls[-1] == (50, None) and len(calls) == 50
+    # a first pass does not count the frames beforehand (that would read the dump twice);
+    # the two first frames are told one by one, the others (small frames: in blocks) at
+    # the ends of the segments of 16 frames
+    assert r1["frames"] == 50 and calls == [(d, None) for d in (1, 2, 16, 32, 48, 50)]
     _write(dump, frames)  # the dump grew: same head, more frames
     r2 = run([dump], tmp_path / "s", **opts)
     assert (r2["frames"], r2["skipped"]) == (N - 50, 50)
@@ -147,7 +149,7 @@ def test_a_cut_short_pass_resumes_with_the_trajectorys_step_interval(tmp_path, f
         pass
 
     def stop(done, total):
-        if done == 20:
+        if done >= 20:  # 32: small frames are told at the ends of the segments
             raise Stop
 
     with pytest.raises(Stop):
