@@ -368,8 +368,9 @@ def _extract(frames, st, *, dt, geometry, material, sidecar, correction, precisi
         close = getattr(it, "close", None)
         if close is not None:
             close()
-        it = frames.iter_blocks(skip=skipped + len(head))
+        it = _coalesced(frames.iter_blocks(skip=skipped + len(head)), BLOCK_CHECK_FRAMES)
         every = BLOCK_CHECK_FRAMES
+        head = list(_coalesced(iter(head), BLOCK_CHECK_FRAMES))  # no frame-by-frame kernels
     ahead = prefetched(it, prefetch) if prefetch > 0 else it
     steps: list[int] | None = [] if check_interval else None
     try:
@@ -527,6 +528,28 @@ def _loop(stream, ex, st, segment_frames, segment_grains, segment_bytes, progres
         raise
     if commits is not None:
         commits.close()  # every segment is in the store (or its error is raised)
+
+
+def _coalesced(items: Iterable[Any], frames: int):
+    """The frames and blocks of `items` as blocks of at least `frames` frames where
+    they can be joined (:meth:`~collisio.readers.FrameBlock.concat`: a series of
+    one-frame files becomes blocks of many), else as they come."""
+    from collisio.readers import FrameBlock
+
+    held: list[Any] = []
+    count = 0
+    for item in items:
+        block = item if isinstance(item, FrameBlock) else FrameBlock.from_frames([item])
+        if held and not held[0].joins(block):
+            yield FrameBlock.concat(held)
+            held, count = [], 0
+        held.append(block)
+        count += block.n_frames
+        if count >= frames:
+            yield FrameBlock.concat(held)
+            held, count = [], 0
+    if held:
+        yield FrameBlock.concat(held)
 
 
 def _piece_frames(block, k: int, n_frames: int, seg_grains: int, seg_frames: int,
