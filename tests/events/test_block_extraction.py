@@ -55,7 +55,7 @@ def test_blocks_give_the_frame_by_frame_store(tmp_path, rule):
         blocks = _run(FLOW, tmp_path / "b", **rule)
     frames = _run(FLOW, tmp_path / "f", blocks=False, **rule)
     _same_store(blocks, frames)
-    assert sum(calls) == 1501 - 2  # all but the two first frames, in blocks
+    assert sum(calls) == 1501  # every frame in blocks (the two first ones too)
     assert max(calls) <= BLOCK_CHECK_FRAMES
     if rule:
         assert len(blocks.segments) > 1
