@@ -361,8 +361,9 @@ class EventExtractor:
         begins, ends and exits of all the frames are one compiled call
         (:func:`~collisio.events.kernels.block.block_contacts`), and the rest (the
         kinetic energy, clogs, sidecar rows, samples and frames rows, the
-        hysteresis margins) a short loop over the frames.  ``"kinematic"`` takes
-        the per-frame path, and so does any frame that fails a check or warns.
+        hysteresis margins) a short loop over the frames.  ``"kinematic"`` and tilted
+        boxes (``block.tilts``) take the per-frame path, and so does any frame that
+        fails a check or warns.
 
         Parameters
         ----------
@@ -378,7 +379,7 @@ class EventExtractor:
         """
         cfg = self.config
         cols = block.columns
-        if (cfg.correction == "kinematic" or block.n_frames == 0
+        if (cfg.correction == "kinematic" or block.n_frames == 0 or block.tilts is not None
                 or not all(c in cols for c in ("x", "y", "z"))
                 or ("radius" not in cols and cfg.radius is None)):
             for f in block.frames():  # the per-frame path, its errors included

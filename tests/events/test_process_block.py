@@ -538,3 +538,19 @@ def test_overflowing_speeds_warn_as_per_frame(how):
     assert [c for c, _ in out[0][1]] == [RuntimeWarning] * 6  # vx, vy, vz; two frames
     t = assert_same(out[0][0], out[1][0])
     assert np.isinf(t["frames"]["kinetic_energy"][[1, 3]]).all()
+
+
+def test_tilted_blocks_go_frame_by_frame():
+    """A block of triclinic frames (tilts): the per-frame results, and its error for a
+    tilted box with periodic axes."""
+    frames = read(D6 / "traj.dump.gz")[:30]
+    tilted = [dataclasses.replace(f, tilt=np.array([0.0, 0.0, 0.0])) for f in frames]
+    cfg = sidecar_config(D6)
+    assert_same(by_block(cfg, tilted, "all"), per_frame(cfg, tilted))
+    bad = [dataclasses.replace(f, tilt=np.array([1e-4, 0.0, 0.0])) for f in frames]
+    assert any(frames[0].periodic)
+    with pytest.raises(CollisioError, match="triclinic box") as by_frame:
+        per_frame(cfg, bad)
+    with pytest.raises(CollisioError, match="triclinic box") as in_block:
+        by_block(cfg, bad, "all")
+    assert str(in_block.value) == str(by_frame.value)
