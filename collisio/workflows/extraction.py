@@ -23,7 +23,7 @@ import hashlib
 import itertools
 import os
 import warnings
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -244,25 +244,32 @@ def _extract(frames, st, *, dt, geometry, material, sidecar, correction, precisi
     state = st.checkpoint()
     last_step = None if state is None else int(state["last_step"])
 
+    if blocks is None:  # the one-thread pass of small frames (workflows.pipeline)
+        blocks = (small_frames(getattr(frames, "first_natoms", None))
+                  and getattr(frames, "threads", 1) == 1 and not prefetch)
+    blocks = bool(blocks) and hasattr(frames, "iter_blocks")
+
     # Skip what the store already holds.
     skipped = 0
-    if last_step is not None and hasattr(frames, "steps") and hasattr(frames, "__getitem__"):
+    indexed = last_step is not None and hasattr(frames, "steps") and hasattr(frames, "__getitem__")
+    if indexed:
         steps = np.asarray(frames.steps)
         skipped = int(np.searchsorted(steps, last_step, side="right"))
-        it: Iterable[Any] = frames[skipped:] if skipped else frames
+    if blocks:  # small frames: the whole pass in blocks (one compiled call a block)
+        it: Iterator[Any] = _coalesced(frames.iter_blocks(skip=skipped), BLOCK_CHECK_FRAMES)
+        skipped, head, it = _block_head(it, last_step, skipped)
     else:
-        it = frames
-    it = iter(it)
-    if last_step is not None:
-        first_new = None
-        for f in it:
-            if int(f.step) > last_step:
-                first_new = f
-                break
-            skipped += 1
-        head = [first_new] if first_new is not None else []
-    else:
-        head = list(itertools.islice(it, 2))
+        it = iter(frames[skipped:] if indexed and skipped else frames)
+        if last_step is not None:
+            first_new = None
+            for f in it:
+                if int(f.step) > last_step:
+                    first_new = f
+                    break
+                skipped += 1
+            head = [first_new] if first_new is not None else []
+        else:
+            head = list(itertools.islice(it, 2))
 
     if dump_interval is None:
         dump_interval = (sc.get("dumps", {}).get("trajectory", {}) or {}).get("interval")
@@ -355,28 +362,16 @@ def _extract(frames, st, *, dt, geometry, material, sidecar, correction, precisi
     total = len(frames) - skipped if known and hasattr(frames, "__len__") else None
     n_before = ex.n_frames
     cores = available_cores()
-    if blocks is None:  # the one-thread pass of small frames (workflows.pipeline)
-        blocks = (small_frames(getattr(frames, "first_natoms", None))
-                  and getattr(frames, "threads", 1) == 1 and not prefetch)
-    blocks = bool(blocks) and hasattr(frames, "iter_blocks")
     if prefetch is None:
         prefetch = 4 if cores > 1 and not blocks else 0
     if background_commits is None:
         background_commits = cores > 1
-    every = 1
-    if blocks:  # small frames: the rest of the pass in blocks (one compiled call a block)
-        close = getattr(it, "close", None)
-        if close is not None:
-            close()
-        it = _coalesced(frames.iter_blocks(skip=skipped + len(head)), BLOCK_CHECK_FRAMES)
-        every = BLOCK_CHECK_FRAMES
-        head = list(_coalesced(iter(head), BLOCK_CHECK_FRAMES))  # no frame-by-frame kernels
     ahead = prefetched(it, prefetch) if prefetch > 0 else it
     steps: list[int] | None = [] if check_interval else None
-    try:
-        _loop(itertools.chain(head, ahead), ex, st, attrs["segment_frames"],
-              attrs["segment_grains"], segment_bytes, progress, total, steps,
-              bool(background_commits), every)
+    try:  # (the blocks hold the head frames: read once, processed with the others)
+        _loop(ahead if blocks else itertools.chain(head, ahead), ex, st,
+              attrs["segment_frames"], attrs["segment_grains"], segment_bytes, progress,
+              total, steps, bool(background_commits), BLOCK_CHECK_FRAMES if blocks else 1)
     finally:
         close = getattr(ahead, "close", None)
         if close is not None:
@@ -528,6 +523,34 @@ def _loop(stream, ex, st, segment_frames, segment_grains, segment_bytes, progres
         raise
     if commits is not None:
         commits.close()  # every segment is in the store (or its error is raised)
+
+
+def _block_head(blocks: Iterator[Any], last_step: int | None, skipped: int
+                ) -> tuple[int, list[Any], Iterator[Any]]:
+    """The head of a pass in blocks: ``(skipped, head, blocks)``.
+
+    Frames up to the store's `last_step` (when resuming) are left out (and counted in
+    `skipped`), as the frame-by-frame pass skips them; `head` is the first frame left
+    (resuming) or the first two (a new store), for the parameters taken from the
+    frames; the blocks returned still hold them (each frame is read once).
+    """
+    want = 1 if last_step is not None else 2
+    held: list[Any] = []
+    head: list[Any] = []
+    for block in blocks:
+        if last_step is not None and held == []:
+            after = np.flatnonzero(block.steps > last_step)
+            if not after.size:
+                skipped += block.n_frames
+                continue
+            k = int(after[0])
+            skipped += k
+            block = block.sub(k, block.n_frames) if k else block
+        held.append(block)
+        head.extend(block.frame(i) for i in range(min(block.n_frames, want - len(head))))
+        if len(head) >= want:
+            break
+    return skipped, head, itertools.chain(held, blocks)
 
 
 def _coalesced(items: Iterable[Any], frames: int):

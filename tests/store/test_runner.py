@@ -45,9 +45,8 @@ def test_grown_dump_resumes_and_equals_from_scratch(tmp_path, frames):
     opts = {"sidecar": D6_FLOW_SIDECAR, "segment_frames": 16, "sample_every": 10}
     r1 = run([dump], tmp_path / "s", progress=lambda d, t: calls.append((d, t)), **opts)
     # a first pass does not count the frames beforehand (that would read the dump twice);
-    # small frames go in blocks: told after the two first frames (read before the pass,
-    # for its parameters) and at the ends of the segments of 16 frames
-    assert r1["frames"] == 50 and calls == [(d, None) for d in (2, 16, 32, 48, 50)]
+    # small frames go in blocks: told at the ends of the segments of 16 frames
+    assert r1["frames"] == 50 and calls == [(d, None) for d in (16, 32, 48, 50)]
     _write(dump, frames)  # the dump grew: same head, more frames
     r2 = run([dump], tmp_path / "s", **opts)
     assert (r2["frames"], r2["skipped"]) == (N - 50, 50)
