@@ -13,8 +13,8 @@ the per-frame wrappers call (:func:`~.search._scan`,
 :func:`~.tolerances._near_tolerance_kernel`, :func:`~.diff._update_kernel`,
 :func:`~.diff._take_kernel`, :func:`~.search._begin_kernel`) with the same
 arguments, so its rows are the per-frame rows bit for bit; only the Python
-around them (argument checks, workspaces, ``np.where``, ``np.searchsorted``)
-is written again in the loop.
+around them (argument checks, workspaces, ``np.where``, ``np.searchsorted``, here
+:func:`~.sorted_search.search_left`) is written again in the loop.
 
 A frame that fails a check is not processed: the call stops before it and
 says which check failed, so that the caller can let the per-frame path raise
@@ -30,6 +30,7 @@ import numpy as np
 from collisio.events.kernels.diff import _take_kernel, _update_kernel
 from collisio.events.kernels.keys import _row_keys_kernel
 from collisio.events.kernels.search import _begin_kernel, _contacts_kernel, _scan
+from collisio.events.kernels.sorted_search import search_left
 from collisio.events.kernels.tolerances import _POW10, _near_tolerance_kernel
 from collisio.jit import njit
 
@@ -56,7 +57,7 @@ def _isin_sorted(v, ref):  # pragma: no cover - compiled
     n = ref.shape[0]
     if n == 0:
         return False
-    loc = min(np.searchsorted(ref, v), n - 1)
+    loc = min(search_left(ref, v), n - 1)
     return ref[loc] == v
 
 
@@ -255,7 +256,7 @@ def _block_kernel(steps, offsets, boxes, periodic, ids, pos, z, rad, vx, vy, vz,
                 if same_set:
                     crossed = prev_z[t] >= base_z and zt < base_z
                 else:
-                    loc = min(np.searchsorted(prev_ids, fids[t]), np_ - 1)
+                    loc = min(search_left(prev_ids, fids[t]), np_ - 1)
                     crossed = (prev_ids[loc] == fids[t] and prev_z[loc] >= base_z
                                and zt < base_z)
                 if crossed:

@@ -26,6 +26,7 @@ import functools
 
 import numpy as np
 
+from collisio.events.kernels.sorted_search import search_left
 from collisio.events.kernels.tolerances import _POW10, _quantum
 from collisio.jit import njit
 
@@ -293,7 +294,7 @@ def _kin_tol_kernel(half, est, st, lo, length, periodic, ii, jj, keys, ov, open_
             out[p] = 0.0
             continue
         kp = keys[p]  # few pairs are within the margin: a binary search each
-        a = np.searchsorted(open_keys, kp)
+        a = search_left(open_keys, kp)
         was_open = a < n and open_keys[a] == kp
         i = ii[p]
         j = jj[p]
@@ -375,11 +376,11 @@ def _backdate_one(est, radius, ids, i, j, key, prev_ids, prev, st, length, perio
     :func:`begin_backdate`."""
     m = prev_ids.shape[0]
     ne = ended_prev.shape[0]
-    pi = np.searchsorted(prev_ids, ids[i])
-    pj = np.searchsorted(prev_ids, ids[j])
+    pi = search_left(prev_ids, ids[i])
+    pj = search_left(prev_ids, ids[j])
     if pi >= m or pj >= m or prev_ids[pi] != ids[i] or prev_ids[pj] != ids[j]:
         return 0  # a particle was not dumped at the previous frame
-    e = np.searchsorted(ended_prev, key)
+    e = search_left(ended_prev, key)
     if e < ne and ended_prev[e] == key:
         return 0  # its previous contact ended there: the pair was apart
     d2 = 0.0
