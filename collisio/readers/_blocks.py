@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import math
 import sys
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -406,16 +406,16 @@ def _copy(block: FrameBlock) -> FrameBlock:
 
 
 def layout(block: FrameBlock) -> tuple:
-    """What blocks of one layout share (their frames may form one block): periodicity,
-    source, column names and dtypes, tilts and times present or not."""
-    return (block.periodic, block.source, block.frame_sources is None,
-            tuple((c, v.dtype.str) for c, v in block.columns.items()),
+    """What blocks of one layout share (their frames may form one block, whatever their
+    files): periodicity, column names and dtypes, tilts and times present or not."""
+    return (block.periodic, tuple((c, v.dtype.str) for c, v in block.columns.items()),
             block.tilts is None, block.times is None)
 
 
 
 class BlockSink:
-    """The block being filled from one file, by the kernel and by the per-frame path.
+    """The block being filled from the files of a series (:meth:`next_file`), by the
+    kernel and by the per-frame path.
 
     :func:`~collisio.readers._stream.stream_parsed` calls :meth:`learn` with each frame it
     parsed itself and :meth:`take` at each frame start; the consumer passes the frames
@@ -452,12 +452,27 @@ class BlockSink:
         self._af = 0  # frames and rows in the arrays
         self._ar = 0
         self._sf = 0  # where the open segment starts in them
+        #: the file of the open segment's first frame, and (frame in the arrays, file) from
+        #: which the next files' frames start in it
+        self._seg_source = source
+        self._marks: list[tuple[int, str]] = []
         self._sr = 0
         self._pieces: list[FrameBlock] = []
         self._frames = 0  # in the block: pieces and open segment
         self._rows = 0
         self._ready: list[FrameBlock] = []
         self._spares: list[tuple[np.ndarray, ...]] = []
+
+    def next_file(self, source: str, cut: int | None) -> None:
+        """The next file of the series: the kernel's frames from here on are of `source`
+        (the open piece goes on, each frame with its file); so do the template and the
+        open block."""
+        if self._arrays is None or self._af == self._sf:
+            self._seg_source = source  # no frame of the kernel's open
+        else:
+            self._marks.append((self._af, source))
+        self.source = source
+        self.cut = -1 if cut is None else int(cut)
 
     @property
     def active(self) -> bool:
@@ -558,8 +573,18 @@ class BlockSink:
         steps, offsets, boxes, cols, maxmant = self._arrays
         f0, f1, r0, r1 = self._sf, self._af, self._sr, self._ar
         piece = build_block(tpl.header, steps[f0:f1], offsets[f0:f1 + 1] - r0, boxes[f0:f1],
-                            cols[:, r0:r1], maxmant[f0:f1], tpl.header.periodic, self.source,
-                            self.scale)
+                            cols[:, r0:r1], maxmant[f0:f1], tpl.header.periodic,
+                            self._seg_source, self.scale)
+        if self._marks:  # frames of several files: each its own
+            sources, at, src = [], f0, self._seg_source
+            for start, nxt in self._marks:
+                sources += [src] * (start - at)
+                at, src = start, nxt
+            sources += [src] * (f1 - at)
+            if len(set(sources)) > 1:
+                piece = replace(piece, frame_sources=tuple(sources))
+            self._marks = []
+        self._seg_source = self.source
         self._pieces.append(piece)
         self._sf, self._sr = f1, r1
         offsets[f1] = r1

@@ -708,8 +708,9 @@ class DumpTrajectory(Sequence[Frame]):
         the first `skip`; a frame's errors and warnings are those of :meth:`iter_frames`,
         raised after the blocks of the frames before it.  Frames whose header has the
         layout of the frame before (the usual case: one ``dump custom`` command) are
-        parsed many at a time by one compiled call, without Python per frame; the
-        others (each file's first frame, a changed header, ``ITEM: UNITS``, CRLF, a
+        parsed many at a time by one compiled call, without Python per frame (a file's
+        first frame too when its header has the layout of the file before: a series of
+        one-frame files); the others (the first frame, a changed header, ``ITEM: UNITS``, CRLF, a
         damaged or cut frame, and every frame with ``ITEM: TIME`` or a triclinic box,
         which its block holds in ``times``/``tilts``) frame by frame.  Reading is one pass
         in the calling thread; memory is a read chunk (or two frames of text, when
@@ -729,7 +730,8 @@ class DumpTrajectory(Sequence[Frame]):
         Yields
         ------
         FrameBlock
-            Frames of one file, of one periodicity and one column layout, sorted by id
+            Frames of consecutive files (``frame_sources`` tells each frame's when they
+            are several), of one periodicity and one column layout, sorted by id
             within each frame, in SI units as :meth:`iter_frames` gives them.
 
         Raises
@@ -755,8 +757,13 @@ class DumpTrajectory(Sequence[Frame]):
         if self._sel is not None:  # a selection: its frames, gathered
             yield from _gather(self._records(self._sel, threads=1), max_rows, max_frames)
             return
+        # one sink for the files of a series: a block holds the frames of consecutive
+        # files, and a file's first frame is the kernel's when its header has the layout
+        # of the file before (a series of one-frame files is parsed many files at a time)
+        sink = BlockSink(max_rows, max_frames, self.files[0], self._scale, self._cut(0))
         for k in range(len(self.files)):
-            sink = BlockSink(max_rows, max_frames, self.files[k], self._scale, self._cut(k))
+            if k:
+                sink.next_file(self.files[k], self._cut(k))
             try:
                 for off, header, payload in self._iter_file(k, "parsed", 1, sink):
                     if header is not None:
@@ -767,7 +774,7 @@ class DumpTrajectory(Sequence[Frame]):
             except DumpFormatError:
                 yield from sink.finish()  # the frames before the error, then the error
                 raise
-            yield from sink.finish()
+        yield from sink.finish()
 
     def close(self) -> None:
         """Nothing stays open between reads; kept for API symmetry (and ``with``)."""

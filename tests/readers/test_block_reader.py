@@ -31,7 +31,8 @@ BOUNDS = [(65536, 4096), (1, 4096), (65536, 1), (37, 5), (101, 7)]
 
 def assert_blocks_equal(blocks: list[FrameBlock], frames: list[Frame], max_rows: int = 65536,
                         max_frames: int = 4096) -> None:
-    """`blocks` hold `frames`, in order, exactly; each block within its bounds, of one file."""
+    """`blocks` hold `frames`, in order, exactly; each block within its bounds, each frame
+    with its file."""
     assert sum(b.n_frames for b in blocks) == len(frames)
     k = 0
     for b in blocks:
@@ -40,7 +41,7 @@ def assert_blocks_equal(blocks: list[FrameBlock], frames: list[Frame], max_rows:
         ref = FrameBlock.from_frames(frames[k : k + b.n_frames])
         k += b.n_frames
         assert b.periodic == ref.periodic and b.source == ref.source
-        assert b.frame_sources is None and ref.frame_sources is None  # one file
+        assert b.frame_sources == ref.frame_sources  # None: one file
         for name in ("steps", "offsets", "boxes", "ids", "precisions", "tilts", "times"):
             got, want = getattr(b, name), getattr(ref, name)
             if want is None:
@@ -102,9 +103,10 @@ def test_real_dumps(path):
     with Counting() as c, warnings.catch_warnings():
         warnings.simplefilter("ignore")  # the element column's warning, as iter_frames
         blocks, frames = read_both(path)
-        n_files = len(open_dump(path).files)
     assert_blocks_equal(blocks, frames)
-    assert c.taken == len(frames) - n_files  # all but each file's first frame: the kernel
+    # all but the first frame: the kernel's (the first files' of a series of one-frame
+    # files too: their headers have the layout of the file before)
+    assert c.taken == len(frames) - 1
 
 
 @pytest.mark.parametrize(("max_rows", "max_frames"), BOUNDS)
@@ -212,7 +214,10 @@ def test_several_files_with_a_restart_overlap(tmp_path):
     assert [f.step for f in frames] == [0, 100, 200, 300, 400, *range(500, 1101, 100), 1200,
                                         1300]
     assert_blocks_equal(blocks, frames, max_frames=4)
-    assert [blk.source for blk in blocks] == [a, a, b, b, c]
+    # a block holds frames of consecutive files, each frame with its own
+    assert [blk.n_frames for blk in blocks] == [4, 4, 4, 2]
+    assert [blk.frame(k).source for blk in blocks for k in range(blk.n_frames)] == (
+        [a] * 5 + [b] * 6 + [c] * 3)
 
 
 @pytest.mark.parametrize("style", ["cgs", "real"])
@@ -483,3 +488,31 @@ def test_blocks_dropped_by_the_consumer_lend_their_arrays_to_later_ones(tmp_path
     assert k == 200 and any(reused)
     for k, f in held:  # not written over by the blocks after them
         assert_blocks_equal([FrameBlock.from_frames([f])], want[k : k + 1])
+
+
+def test_a_series_of_one_frame_files_in_blocks(tmp_path):
+    """One block for many one-frame files, each frame with its file; a file of other
+    columns starts a new block, and a damaged file raises iter_frames' error after the
+    blocks of the files before it."""
+    ref = [shuffled(f, k) for k, f in enumerate(reference_frames(n_frames=12, seed=21))]
+    paths = []
+    for k, f in enumerate(ref):
+        cols = COLS if k != 7 else [c for c in COLS if c != "vz"]  # file 7: other columns
+        paths.append(_write(tmp_path / f"dump{f.step}.liggghts", [f], columns=cols))
+    with Counting() as c:
+        blocks, frames = read_both(paths)
+    assert_blocks_equal(blocks, frames)
+    assert [b.n_frames for b in blocks] == [7, 1, 4]  # the layout changes at file 7, and back
+    assert c.taken == 12 - 3  # the first file's frame, and the two changes: per frame
+    assert blocks[0].frame_sources == tuple(paths[:7])
+    text = Path(paths[9]).read_text().splitlines(keepends=True)
+    text[12] = "1 2 x\n"  # a damaged row in the 10th file
+    Path(paths[9]).write_text("".join(text))
+    with pytest.raises(DumpFormatError) as by_frame:
+        list(open_dump(paths).iter_frames())
+    got: list[FrameBlock] = []
+    with pytest.raises(DumpFormatError) as in_blocks:
+        for b in open_dump(paths).iter_blocks():
+            got.append(b)
+    assert str(in_blocks.value) == str(by_frame.value) and paths[9] in str(in_blocks.value)
+    assert sum(b.n_frames for b in got) == 9
