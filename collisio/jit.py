@@ -22,18 +22,32 @@ This touches numba internals (``Dispatcher._cache``, ``FunctionCache._load_overl
 ``tests/test_jit.py`` checks, in a fresh interpreter, that a warm run takes this path (the
 registries are not imported) and gives the same arrays as numba's own path.
 
+A cache entry is also stamped with every kernel module (:func:`kernels_stamp`): numba stamps
+it with its function's own file, yet a kernel compiles in the kernels it calls from other
+modules, so an edit to one of those (a ``git pull`` into an editable install) would leave the
+caller's entry valid, running the old code.  Any change to a kernel module now recompiles all.
+
 Nothing is compiled at import: the decorator only builds numba's lazy dispatcher.
 """
 
 from __future__ import annotations
 
+import functools
+import os
 from collections.abc import Callable
 from typing import Any
 
 import numba
 from numba.core.caching import FunctionCache
 
-__all__ = ["WarmFunctionCache", "njit"]
+__all__ = ["KERNEL_FOLDERS", "WarmFunctionCache", "kernels_stamp", "njit"]
+
+#: The folders (relative to the ``collisio`` package) of every module that defines kernels.
+#: A kernel's cache entry is stale when any of their ``.py`` files changes, not only its
+#: own: numba stamps an entry with its function's file alone, yet a kernel compiles in the
+#: kernels it calls from other modules (``kernels.block`` calls ``kernels.search``), so an
+#: edit there would leave the caller running the old code from its cache.
+KERNEL_FOLDERS = ("events/kernels", "readers")
 
 
 class WarmFunctionCache(FunctionCache):
@@ -61,11 +75,30 @@ class WarmFunctionCache(FunctionCache):
             return self._load_overload(sig, target_context)
 
 
+@functools.lru_cache(maxsize=1)
+def kernels_stamp(root: str = os.path.dirname(os.path.abspath(__file__))) -> tuple:
+    """``(name, mtime_ns, size)`` of every ``.py`` file of :data:`KERNEL_FOLDERS` under `root`
+    (the ``collisio`` package), sorted: the part of each kernel's cache stamp that changes
+    with any kernel module (read once a process: a ``stat`` a file)."""
+    out = []
+    for folder in KERNEL_FOLDERS:
+        path = os.path.join(root, folder)
+        for name in sorted(os.listdir(path)):
+            if name.endswith(".py"):
+                st = os.stat(os.path.join(path, name))
+                out.append((f"{folder}/{name}", st.st_mtime_ns, st.st_size))
+    return tuple(out)
+
+
 def _warm(dispatcher: Any) -> Any:
-    """Swap ``dispatcher``'s cache for a :class:`WarmFunctionCache` if numba looks as expected."""
+    """Swap ``dispatcher``'s cache for a :class:`WarmFunctionCache` and stamp its entries
+    with :func:`kernels_stamp` too, if numba looks as expected."""
     cache = getattr(dispatcher, "_cache", None)
     if type(cache) is FunctionCache and hasattr(cache, "_load_overload"):
         cache.__class__ = WarmFunctionCache
+        index = getattr(cache, "_cache_file", None)
+        if index is not None and hasattr(index, "_source_stamp"):
+            index._source_stamp = (index._source_stamp, kernels_stamp())
     return dispatcher
 
 

@@ -121,3 +121,48 @@ def test_every_kernel_takes_njit_from_collisio_jit():
                     a.name in ("njit", "jit") for a in node.names):
                 offenders.append(str(path.relative_to(root)))
     assert offenders == []
+
+
+def test_every_kernel_module_is_in_the_cache_stamp():
+    """A kernel's cache entry is stamped with every kernel module (a kernel compiles in the
+    ones it calls): a module that defines kernels outside KERNEL_FOLDERS would leave its
+    callers' entries valid after an edit, running the old code."""
+    import ast
+
+    import collisio
+    from collisio.jit import KERNEL_FOLDERS, kernels_stamp
+
+    root = Path(collisio.__file__).parent
+    users = set()
+    for path in sorted(root.rglob("*.py")):
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.ImportFrom) and node.module == "collisio.jit" and any(
+                    a.name == "njit" for a in node.names):
+                users.add(path.relative_to(root).as_posix())
+    stamped = {name for name, _, _ in kernels_stamp()}
+    assert users and users <= stamped, sorted(users - stamped)
+    assert all(name.rsplit("/", 1)[0] in KERNEL_FOLDERS for name in stamped)
+
+
+def test_a_kernel_entry_is_stale_when_any_kernel_module_changes(tmp_path):
+    """The stamp of every cached kernel holds kernels_stamp(), which changes with the
+    modification time of any kernel module."""
+    import os
+
+    from collisio.events.kernels.block import _block_kernel
+    from collisio.jit import KERNEL_FOLDERS, kernels_stamp
+
+    stamp = _block_kernel._cache._cache_file._source_stamp
+    assert stamp[1] == kernels_stamp()  # (numba's own stamp of its file, the modules')
+    for folder in KERNEL_FOLDERS:
+        (tmp_path / folder).mkdir(parents=True)
+        (tmp_path / folder / "k.py").write_text("x = 1\n")
+    before = kernels_stamp(str(tmp_path))
+    path = tmp_path / KERNEL_FOLDERS[0] / "k.py"
+    st = path.stat()
+    os.utime(path, ns=(st.st_atime_ns, st.st_mtime_ns + 1_000_000))
+    kernels_stamp.cache_clear()
+    after = kernels_stamp(str(tmp_path))
+    kernels_stamp.cache_clear()
+    assert [n for n, _, _ in before] == [f"{f}/k.py" for f in KERNEL_FOLDERS]
+    assert after != before

@@ -145,7 +145,9 @@ def extract(
     inputs : list of dict, optional
         Input files (``path``, ``size``) recorded in the attrs.
     progress : callable, optional
-        Called as ``progress(frames_done, frames_total_or_None)`` after each frame.
+        Called as ``progress(frames_done, frames_total_or_None)`` after each frame
+        (with `blocks`, after each piece of a block: at most every
+        :data:`BLOCK_CHECK_FRAMES` frames).
     prefetch : int, optional
         Frames read ahead in a worker thread (0: read in the calling thread).
         The default (None) reads 4 frames ahead when this process may use more
