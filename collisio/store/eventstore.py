@@ -305,15 +305,7 @@ class EventStore:
         dict of str to pandas.DataFrame
             Each of ``names`` with the segment's rows (an empty table where it has none).
         """
-        selection = self._selection(names, columns)
-        dtypes = {name: {c: dt for c, dt, *_ in TABLES[name]} for name in selection}
-        for seg in self._segment_columns(selection):
-            out = {name: self._frame(name, seg.pop(name, None) or {
-                c: np.empty(0, dtype=dtypes[name][c]) for c in cols})
-                for name, cols in selection.items()}
-            del seg  # the arrays now live in the frames only
-            yield out
-            del out
+        yield from self._segments_as(self._frame, names, columns)
 
     def iter_segment_arrays(self, *names: str, columns: dict[str, Any] | None = None
                             ) -> Iterator[dict[str, dict[str, np.ndarray]]]:
@@ -333,13 +325,18 @@ class EventStore:
             (the schema's dtypes; empty arrays where the segment has none), the
             columns of :meth:`iter_segments`'s tables (see :meth:`arrays`).
         """
+        yield from self._segments_as(self._named, names, columns)
+
+    def _segments_as(self, make: Any, names: tuple[str, ...], columns: dict[str, Any] | None
+                     ) -> Iterator[dict[str, Any]]:
+        """The selected tables segment by segment, each made by ``make(name, columns)``."""
         selection = self._selection(names, columns)
         dtypes = {name: {c: dt for c, dt, *_ in TABLES[name]} for name in selection}
         for seg in self._segment_columns(selection):
-            out = {name: self._named(name, seg.pop(name, None) or {
+            out = {name: make(name, seg.pop(name, None) or {
                 c: np.empty(0, dtype=dtypes[name][c]) for c in cols})
                 for name, cols in selection.items()}
-            del seg
+            del seg  # the arrays now live in the tables only
             yield out
             del out
 
