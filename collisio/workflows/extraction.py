@@ -540,7 +540,7 @@ def _block_head(blocks: Iterator[Any], last_step: int | None, skipped: int
     held: list[Any] = []
     head: list[Any] = []
     for block in blocks:
-        if last_step is not None and held == []:
+        if last_step is not None and not held:
             after = np.flatnonzero(block.steps > last_step)
             if not after.size:
                 skipped += block.n_frames
