@@ -237,7 +237,9 @@ class EventExtractor:
         self.buffered_bytes = 0
 
     def _emit(self, table: str, **cols: Any) -> None:
-        out = {col: np.asarray(cols[col], dtype=dt) for col, dt, _, _ in TABLES[table]}
+        # copies: a view (the samples of a frame of a block) would keep its whole block's
+        # arrays alive until the segment is committed
+        out = {col: np.array(cols[col], dtype=dt) for col, dt, _, _ in TABLES[table]}
         n = max((a.shape[0] for a in out.values() if a.ndim), default=1)
         for col in out:
             if out[col].ndim == 0:

@@ -771,7 +771,7 @@ class DumpTrajectory(Sequence[Frame]):
                         frame = self._build(k, off, header, payload)
                         sink.add(frame)
                     yield from sink.pop()
-            except DumpFormatError:
+            except Exception:  # (a warning made an error too)
                 yield from sink.finish()  # the frames before the error, then the error
                 raise
         yield from sink.finish()

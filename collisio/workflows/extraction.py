@@ -443,8 +443,8 @@ def _segment_rule(stored: dict[str, Any] | None, frames: int | None, grains: int
 
 #: Frames of a segment between two checks of its buffered event bytes when the frames
 #: come in blocks (small frames): the checks fall every this many frames from the
-#: segment's first, wherever the reader's blocks begin, so that a resumed pass cuts its
-#: segments where an uninterrupted one does.
+#: segment's first, wherever the reader's blocks begin, so that a pass resumed in blocks
+#: cuts its segments where an uninterrupted pass in blocks does.
 BLOCK_CHECK_FRAMES = 256
 
 
@@ -563,7 +563,16 @@ def _coalesced(items: Iterable[Any], frames: int):
 
     held: list[Any] = []
     count = 0
-    for item in items:
+    it = iter(items)
+    while True:
+        try:
+            item = next(it)
+        except StopIteration:
+            break
+        except Exception:  # a damaged frame: the frames before it first, as frame by frame
+            if held:
+                yield FrameBlock.concat(held)
+            raise
         block = item if isinstance(item, FrameBlock) else FrameBlock.from_frames([item])
         if held and not held[0].joins(block):
             yield FrameBlock.concat(held)

@@ -90,3 +90,52 @@ def test_interrupted_block_pass_resumes_to_the_same_store(tmp_path):
     assert [s["n_frames"] for s in EventStore.open(path).segments] == [250] * 4
     _same_store(_run(FLOW, path, segment_frames=250),
                 _run(FLOW, tmp_path / "whole", segment_frames=250, blocks=False))
+
+
+def test_a_damaged_file_keeps_the_segments_before_it(tmp_path):
+    """A damaged frame in a series of one-frame files: the pass in blocks commits the
+    segments before it, as frame by frame does (the blocks held back to be joined are
+    processed before the error is raised), and raises the same error."""
+    from collisio.errors import DumpFormatError
+    from collisio.readers import open_dump, write_dump
+
+    frames = list(open_dump(FLOW / "traj.dump.gz"))[:200]
+    paths = []
+    for f in frames:
+        paths.append(tmp_path / f"dump{f.step}.liggghts")
+        write_dump(paths[-1], [f], "%.15g")
+    text = paths[120].read_text().splitlines(keepends=True)
+    text[12] = text[12].replace(" ", " 1x ", 1)
+    paths[120].write_text("".join(text))
+    got = {}
+    for blocks in (True, False):
+        store = tmp_path / f"s{blocks}"
+        with pytest.raises(DumpFormatError) as err:
+            run(paths, store, sidecar=FLOW / "run.json", segment_frames=50, blocks=blocks,
+                **SERIAL)
+        with EventStore.open(store) as st:
+            got[blocks] = ([s["n_frames"] for s in st.segments], st.checkpoint()["last_step"],
+                           str(err.value))
+    assert got[True] == got[False]
+    assert got[True][0] == [50, 50] and str(paths[120]) in got[True][2]
+
+
+def test_buffered_samples_do_not_hold_the_blocks():
+    """The samples of a block's frames are copies: a view would keep the reader's whole
+    block arrays alive until the segment is committed (memory growing with the segment)."""
+    import numpy as np
+
+    from collisio.events.extractor import ExtractorConfig
+    from collisio.readers import open_dump
+
+    ex = EventExtractor(ExtractorConfig(dt=1e-5, dump_interval=1, radius=0.0005,
+                                        sample_every=10))
+    blocks = list(open_dump(FLOW / "traj.dump.gz").iter_blocks(max_frames=100))
+    for b in blocks[:3]:
+        ex.process_block(b)
+    samples = ex._buf["samples"]
+    assert len(samples) == 30
+    for part in samples:
+        for col in part.values():
+            assert not any(np.shares_memory(col, arr) for b in blocks[:3]
+                           for arr in (b.ids, *b.columns.values()))
