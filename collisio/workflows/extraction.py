@@ -161,17 +161,16 @@ def extract(
         default: when this process may use more than one core.  The store is
         the same either way, segment by segment.
     blocks : bool, optional
-        Read and process the frames of a trajectory (``frames.iter_blocks``;
-        other iterables go frame by frame) after the first ones in blocks
+        Read and process the frames of a trajectory in blocks
         (:meth:`collisio.readers.DumpTrajectory.iter_blocks`,
-        :meth:`collisio.events.EventExtractor.process_block`): the Python cost
-        is then paid per block, not per frame.  Default: for a trajectory whose
-        first frame has fewer than
-        :data:`~collisio.workflows.pipeline.THREADED_MIN_GRAINS` grains read
+        :meth:`collisio.events.EventExtractor.process_block`; other iterables
+        go frame by frame): the Python cost is then paid per block, not per
+        frame.  Default: for a trajectory whose first frame has fewer than
+        :data:`~collisio.workflows.pipeline.THREADED_MIN_GRAINS` grains, read
         in one thread (its ``threads`` 1, no `prefetch`).  The events are the
-        same either way; the byte
-        rule of the segments (`segment_bytes`) is then checked every
-        :data:`BLOCK_CHECK_FRAMES` frames of a segment instead of every frame.
+        same either way; the byte rule of the segments (`segment_bytes`) is
+        then checked every :data:`BLOCK_CHECK_FRAMES` frames of a segment
+        instead of every frame.
 
     Returns
     -------
