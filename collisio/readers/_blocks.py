@@ -233,31 +233,9 @@ def take_frames(buf, pos, final, row_bytes, lit_step, lit_count, lit_box, lit_at
                 b = c * count
                 cols[c, r:r + count] = scratch[b:b + count]
         else:
-            ids = scratch[ib:ib + count]
-            lo_id = ids[0]
-            hi_id = ids[0]
-            for i in range(1, count):  # (not ids.min(): its module would load with the cache)
-                lo_id = min(lo_id, ids[i])
-                hi_id = max(hi_id, ids[i])
-            span = hi_id - lo_id
             perm = np.empty(count, dtype=np.int64)
-            if span <= 8.0 * count:
-                slot = np.full(int(span) + 1, -1, dtype=np.int64)
-                for i in range(count):
-                    s = int(ids[i] - lo_id)
-                    if slot[s] >= 0:
-                        return OTHER, f, r, done, prev_step, row_bytes, 0
-                    slot[s] = i
-                j = 0
-                for s in range(slot.shape[0]):
-                    if slot[s] >= 0:
-                        perm[j] = slot[s]
-                        j += 1
-            else:
-                perm[:] = np.argsort(ids, kind="mergesort")
-                for i in range(1, count):
-                    if ids[perm[i]] == ids[perm[i - 1]]:
-                        return OTHER, f, r, done, prev_step, row_bytes, 0
+            if K.id_permutation(scratch[ib:ib + count], perm) >= 0:  # a repeated id
+                return OTHER, f, r, done, prev_step, row_bytes, 0
             for c in range(ncols):
                 b = c * count
                 dst = cols[c]

@@ -367,6 +367,56 @@ def parse_table(
 
 
 @njit(cache=True, nogil=True)
+def id_permutation(ids, perm):  # pragma: no cover - compiled
+    """The rows of `ids` in increasing id order (stable), into `perm`.
+
+    Parameters
+    ----------
+    ids : ndarray, shape (N,), float64
+        Integral ids (N >= 1).
+    perm : ndarray, shape (N,), int64
+        Output: ``ids[perm]`` increases.
+
+    Returns
+    -------
+    int
+        -1, or the row of an id that appears twice (`perm` is then incomplete).
+
+    Notes
+    -----
+    Ids of a dump are dense integers, so when their span is at most 8 times
+    their count they are ordered by direct addressing in O(N); otherwise by a
+    stable argsort.
+    """
+    n = ids.shape[0]
+    lo = ids[0]
+    hi = ids[0]
+    for i in range(1, n):  # (not ids.min(): its module would load with the cache)
+        lo = min(lo, ids[i])
+        hi = max(hi, ids[i])
+    span = hi - lo
+    if span <= 8.0 * n:
+        m = int(span) + 1
+        slot = np.full(m, -1, dtype=np.int64)
+        for i in range(n):
+            s = int(ids[i] - lo)
+            if slot[s] >= 0:
+                return i
+            slot[s] = i
+        j = 0
+        for s in range(m):
+            if slot[s] >= 0:
+                perm[j] = slot[s]
+                j += 1
+    else:
+        perm[:] = np.argsort(ids, kind="mergesort")
+        for i in range(1, n):
+            if ids[perm[i]] == ids[perm[i - 1]]:
+                return perm[i]
+    return -1
+
+
+@njit(cache=True, nogil=True)
 def sort_columns_by_id(values, nrows, ncols, id_col):
     """Order the lines of a column-major table by increasing id.
 
@@ -391,47 +441,23 @@ def sort_columns_by_id(values, nrows, ncols, id_col):
 
     Notes
     -----
-    Ids of a dump are dense integers, so when their span is at most 8 times
-    their count they are ordered by direct addressing in O(N); otherwise by a
-    stable argsort.  Each column is then gathered through the permutation.
+    The order is :func:`id_permutation`'s; each column is then gathered through it.
     """
     table = values[: ncols * nrows].reshape((ncols, nrows))
     if nrows == 0:
         return table, False, 0.0
     ids = table[id_col]
-    lo = ids[0]
-    hi = ids[0]
     ordered = True
     for i in range(1, nrows):
-        v = ids[i]
-        if v <= ids[i - 1]:
+        if ids[i] <= ids[i - 1]:
             ordered = False
-        if v < lo:
-            lo = v
-        if v > hi:
-            hi = v
+            break
     if ordered:
         return table, False, 0.0
-    span = hi - lo
     perm = np.empty(nrows, dtype=np.int64)
-    if span <= 8.0 * nrows:
-        m = int(span) + 1
-        slot = np.full(m, -1, dtype=np.int64)
-        for i in range(nrows):
-            s = int(ids[i] - lo)
-            if slot[s] >= 0:
-                return table, True, ids[i]
-            slot[s] = i
-        j = 0
-        for s in range(m):
-            if slot[s] >= 0:
-                perm[j] = slot[s]
-                j += 1
-    else:
-        perm[:] = np.argsort(ids, kind="mergesort")
-        for i in range(1, nrows):
-            if ids[perm[i]] == ids[perm[i - 1]]:
-                return table, True, ids[perm[i]]
+    dup = id_permutation(ids, perm)
+    if dup >= 0:
+        return table, True, ids[dup]
     out = np.empty((ncols, nrows), dtype=np.float64)
     for c in range(ncols):
         src = table[c]

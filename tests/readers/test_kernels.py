@@ -183,6 +183,20 @@ def test_sort_reports_a_repeated_id(sparse):
     assert dup and value == 3.0 * (10**8 if sparse else 1)
 
 
+@pytest.mark.parametrize("kind", ["dense", "sparse"])
+def test_id_permutation_is_a_stable_argsort(kind):
+    """The one id order of both readers (sort_columns_by_id, the block kernel)."""
+    rng = np.random.default_rng(8)
+    n = 300
+    ids = (rng.permutation(n) + 1 if kind == "dense"
+           else rng.choice(10**9, n, replace=False)).astype(np.float64)
+    perm = np.empty(n, dtype=np.int64)
+    assert K.id_permutation(ids, perm) == -1
+    np.testing.assert_array_equal(perm, np.argsort(ids, kind="stable"))
+    ids[17] = ids[200]  # a repeated id: the row of one of its copies
+    assert ids[K.id_permutation(ids, perm)] == ids[200]
+
+
 @settings(max_examples=3000, deadline=None)
 @given(st.integers(1, 10**19 - 1), st.integers(-345, 310))
 def test_eisel_lemire_is_correctly_rounded_or_abstains(mant, q):
