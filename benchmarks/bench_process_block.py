@@ -81,22 +81,14 @@ def cpu() -> float:
     return time.process_time()
 
 
-def run_frames(config: ExtractorConfig, frames: list) -> tuple[float, dict]:
-    """CPU seconds of ``process`` over the frames, and the flushed tables."""
+def run_pass(config: ExtractorConfig, items: list, blocks: bool) -> tuple[float, dict]:
+    """CPU seconds of ``process`` over frames (or ``process_block`` over blocks), and the
+    flushed tables."""
     ex = EventExtractor(config)
+    step = ex.process_block if blocks else ex.process
     t0 = cpu()
-    for f in frames:
-        ex.process(f)
-    tables = ex.flush()
-    return cpu() - t0, tables
-
-
-def run_blocks(config: ExtractorConfig, blocks: list[FrameBlock]) -> tuple[float, dict]:
-    """CPU seconds of ``process_block`` over the blocks, and the flushed tables."""
-    ex = EventExtractor(config)
-    t0 = cpu()
-    for b in blocks:
-        ex.process_block(b)
+    for item in items:
+        step(item)
     tables = ex.flush()
     return cpu() - t0, tables
 
@@ -127,19 +119,19 @@ def main() -> None:
     print(f"{args.dump}: {len(frames)} frames, {nat.mean():.1f} grains per frame; "
           f"correction {args.correction}; load average {os.getloadavg()[0]:.2f} (2 cores "
           f"shared); CPU time, best of {args.repeat}")
-    run_frames(config, frames[:50])  # compile / load the kernels
-    run_blocks(config, [FrameBlock.from_frames(frames[:50])])
+    run_pass(config, frames[:50], False)  # compile / load the kernels
+    run_pass(config, [FrameBlock.from_frames(frames[:50])], True)
     n = len(frames)
     best_f = np.inf
     for _ in range(args.repeat):
-        tf, ta = run_frames(config, frames)
+        tf, ta = run_pass(config, frames, False)
         best_f = min(best_f, tf)
     print(f"process                    {best_f / n * 1e6:8.1f} us/frame  ({best_f:.3f} s)")
     for size in args.block:
         blocks = [FrameBlock.from_frames(frames[k: k + size]) for k in range(0, n, size)]
         best_b = np.inf
         for _ in range(args.repeat):
-            tb, tbl = run_blocks(config, blocks)
+            tb, tbl = run_pass(config, blocks, True)
             best_b = min(best_b, tb)
         if not same_tables(ta, tbl):
             raise SystemExit(f"process_block's tables (blocks of {size}) differ from process's")
