@@ -33,7 +33,7 @@ from collisio.readers.block import FrameBlock
 from collisio.readers.frame import Frame
 from collisio.readers.units import DIMENSIONS, UnitStyle
 
-__all__ = ["END", "FULL", "OTHER", "BlockSink", "layout", "take_frames"]
+__all__ = ["END", "FULL", "OTHER", "BlockSink", "take_frames"]
 
 END = 0  #: the complete lines ran out (more bytes may hold the next frame)
 FULL = 1  #: the next frame does not fit in the rows or frames left
@@ -383,14 +383,6 @@ def _copy(block: FrameBlock) -> FrameBlock:
                       frame_sources=block.frame_sources)
 
 
-def layout(block: FrameBlock) -> tuple:
-    """What blocks of one layout share (their frames may form one block, whatever their
-    files): periodicity, column names and dtypes, tilts and times present or not."""
-    return (block.periodic, tuple((c, v.dtype.str) for c, v in block.columns.items()),
-            block.tilts is None, block.times is None)
-
-
-
 class BlockSink:
     """The block being filled from the files of a series (:meth:`next_file`), by the
     kernel and by the per-frame path.
@@ -585,7 +577,7 @@ class BlockSink:
         i = 0
         while i < len(pieces):  # consecutive pieces of one layout form one block
             j = i + 1
-            while j < len(pieces) and layout(pieces[j]) == layout(pieces[i]):
+            while j < len(pieces) and pieces[i].joins(pieces[j]):
                 j += 1
             block = FrameBlock.concat(pieces[i:j])
             self._ready.append(_copy(block) if keep and j == i + 1 else block)
@@ -598,7 +590,7 @@ class BlockSink:
         piece = FrameBlock.from_frames([frame])
         if self._frames and (self._frames >= self.max_frames
                              or self._rows + frame.natoms > self.max_rows
-                             or layout(piece) != layout(self._pieces[-1])):
+                             or not self._pieces[-1].joins(piece)):
             self._close_block()
         self._pieces.append(piece)
         self._frames += 1

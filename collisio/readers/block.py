@@ -89,8 +89,11 @@ class FrameBlock:
 
     def joins(self, other: FrameBlock) -> bool:
         """Whether `other` may join this block in one (:meth:`concat`): the same
-        periodicity and columns, and tilts and times alike present or absent."""
-        return (self.periodic == other.periodic and list(self.columns) == list(other.columns)
+        periodicity, column names and dtypes, and tilts and times alike present or absent
+        (whatever their files)."""
+        return (self.periodic == other.periodic
+                and [(c, v.dtype) for c, v in self.columns.items()]
+                == [(c, v.dtype) for c, v in other.columns.items()]
                 and (self.tilts is None) == (other.tilts is None)
                 and (self.times is None) == (other.times is None))
 
@@ -120,8 +123,8 @@ class FrameBlock:
         Raises
         ------
         ValueError
-            If there is no block, or they differ in periodicity, columns, or in
-            having tilts or times.
+            If there is no block, or they differ in periodicity, columns (names or
+            dtypes), or in having tilts or times (:meth:`joins`).
         """
         if not blocks:
             raise ValueError("a block needs at least one frame")

@@ -34,7 +34,7 @@ from typing import Any, BinaryIO, overload
 import numpy as np
 
 from collisio.errors import DumpFormatError
-from collisio.readers._blocks import BlockSink, layout
+from collisio.readers._blocks import BlockSink
 from collisio.readers._build import build_frame, check_columns
 from collisio.readers._header import FrameHeader, HeaderError, count_error, parse_header
 from collisio.readers._io import (
@@ -853,7 +853,7 @@ def _gather(frames: Iterable[Frame], max_rows: int, max_frames: int) -> Iterator
     for f in frames:
         piece = FrameBlock.from_frames([f])
         if run and (len(run) >= max_frames or rows + f.natoms > max_rows
-                    or layout(piece) != layout(run[0])):
+                    or not run[0].joins(piece)):
             yield FrameBlock.concat(run)
             run, rows = [], 0
         run.append(piece)

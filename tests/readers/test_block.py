@@ -84,6 +84,14 @@ def test_frames_of_several_files_keep_their_source():
         np.testing.assert_array_equal(joined.columns[c], ref.columns[c])
     with pytest.raises(ValueError, match="at least one"):
         FrameBlock.concat([])
+    f = named[0]
+    as_float = type(f)(step=f.step, box=f.box, periodic=f.periodic, ids=f.ids,
+                       columns={**f.columns, "id": f.columns["id"].astype(np.float64)},
+                       source=f.source, precision=f.precision)
+    other = FrameBlock.from_frames([as_float])
+    assert not ref.joins(other)  # a column of another dtype: no silent upcast
+    with pytest.raises(ValueError, match="differs"):
+        FrameBlock.concat([ref, other])
 
 
 def test_tilts_and_times_travel_with_the_frames():
