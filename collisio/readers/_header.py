@@ -8,7 +8,8 @@ from math import isfinite
 
 import numpy as np
 
-__all__ = ["FrameHeader", "HeaderError", "count_error", "parse_header"]
+__all__ = ["FrameHeader", "HeaderError", "HeaderShape", "count_error", "parse_header",
+           "parse_like", "shape_of"]
 
 _MAX_HEADER_LINES = 64
 #: Bytes of a frame looked at for its header (and the start of its first data line).
@@ -311,3 +312,86 @@ def parse_header(data: bytes | memoryview) -> FrameHeader:
             # Other one-value items (none known today): skip the value line.
             line()
     raise HeaderError(0, "no 'ITEM: ATOMS' line in the first 64 lines of the frame")
+
+
+# --------------------------------------------------------------- series of files
+@dataclass(frozen=True, slots=True)
+class HeaderShape:
+    """The lines of a parsed header that the first frames of the next files of a series
+    (one ``dump custom`` command, a file a step) repeat byte for byte.
+
+    Attributes
+    ----------
+    header : FrameHeader
+        The header these lines were parsed into (by :func:`parse_header`).
+    items : tuple of 4 bytes
+        Its ``ITEM: TIMESTEP``, ``ITEM: NUMBER OF ATOMS``, ``ITEM: BOX BOUNDS ...`` and
+        ``ITEM: ATOMS ...`` lines (lines 0, 2, 4 and 8, without their newlines).
+    box_lines : tuple of 3 bytes
+        Its three ``BOX BOUNDS`` value lines (5, 6 and 7).
+    """
+
+    header: FrameHeader
+    items: tuple[bytes, bytes, bytes, bytes]
+    box_lines: tuple[bytes, bytes, bytes]
+
+
+def shape_of(data: bytes | memoryview, header: FrameHeader) -> HeaderShape | None:
+    """The :class:`HeaderShape` of `header`, parsed from `data`; None unless its header is
+    the plain nine lines (``TIMESTEP``, ``NUMBER OF ATOMS``, an orthogonal ``BOX BOUNDS``,
+    ``ATOMS``; no ``UNITS``, ``TIME`` nor CR), the only one :func:`parse_like` takes."""
+    if (header.body_line != 9 or header.kind != "ATOMS" or header.units is not None
+            or header.time is not None or header.tilt is not None):
+        return None
+    lines = bytes(data[:header.body]).split(b"\n")
+    if len(lines) != 10 or any(b"\r" in line for line in lines):
+        return None
+    return HeaderShape(header, (lines[0], lines[2], lines[4], lines[8]),
+                       (lines[5], lines[6], lines[7]))
+
+
+def parse_like(data: bytes, shape: HeaderShape) -> FrameHeader | None:
+    """:func:`parse_header` of `data` when its header has the lines of `shape` (but its
+    step, count and box values): the same header, without parsing the repeated lines
+    again (a series has a file a frame, and each file's first header is read at open).
+
+    Returns None whenever the header differs in anything else, or any value is one
+    :func:`parse_header` would refuse: the caller then parses it (and reports it) in
+    full.  A test checks the two agree on every header of the fixtures, and on damaged
+    ones.
+    """
+    lines = data.split(b"\n", 9)
+    items = shape.items
+    if (len(lines) != 10 or lines[0] != items[0] or lines[2] != items[1]
+            or lines[4] != items[2] or lines[8] != items[3]
+            or b"\r" in b"".join(lines[i] for i in (1, 3, 5, 6, 7))):
+        return None
+    body = (len(lines[0]) + len(lines[1]) + len(lines[2]) + len(lines[3]) + len(lines[4])
+            + len(lines[5]) + len(lines[6]) + len(lines[7]) + len(lines[8]) + 9)
+    if body >= _MAX_HEADER_BYTES:
+        return None
+    try:
+        step = _int(lines[1], 2, "the TIMESTEP")
+        count = _int(lines[3], 4, "NUMBER OF ATOMS")
+        prev = shape.header
+        if (lines[5], lines[6], lines[7]) == shape.box_lines:
+            box = prev.box.copy()
+        else:
+            rows = [[float(v) for v in line.split()] for line in lines[5:8]]
+            if any(len(r) != 2 for r in rows):
+                return None
+            box, _ = _box(rows, False, 8)
+    except (HeaderError, ValueError):
+        return None
+    first = None
+    if count > 0:
+        end = data.find(b"\n", body)
+        if end < 0 or end >= _MAX_HEADER_BYTES:
+            return None  # a cut frame, or a first line past the window: the full parse
+        first = data[body:end]
+    # the columns neither named text nor numeric: the first data line tells (as there)
+    text = (text_columns(prev.columns, first) if _column_kinds(prev.columns)[1]
+            else prev.text)
+    return FrameHeader(step, count, box, prev.periodic, None, prev.columns, "ATOMS", body, 9,
+                       None, None, text,
+                       len(lines[0]) + len(lines[1]) + len(lines[2]) + 3)

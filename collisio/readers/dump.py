@@ -36,7 +36,15 @@ import numpy as np
 from collisio.errors import DumpFormatError
 from collisio.readers._blocks import BlockSink
 from collisio.readers._build import build_frame, check_columns
-from collisio.readers._header import FrameHeader, HeaderError, count_error, parse_header
+from collisio.readers._header import (
+    FrameHeader,
+    HeaderError,
+    HeaderShape,
+    count_error,
+    parse_header,
+    parse_like,
+    shape_of,
+)
 from collisio.readers._io import (
     _NL_MARKER,
     MARKER,
@@ -187,6 +195,7 @@ class DumpTrajectory(Sequence[Frame]):
         self._kept = 0
         firsts = []
         raws: dict[str, bytes | None] = {}
+        self._shape: HeaderShape | None = None  # of the last first header parsed in full
         heads: list[FileHead] = []
         for k, p in enumerate(files):
             header, raws[p], head = self._first_header(p, fingerprint_bytes)
@@ -303,12 +312,21 @@ class DumpTrajectory(Sequence[Frame]):
 
     def _first_from(self, path: str, off: int, data: bytes | memoryview, last: bool
                     ) -> tuple[FrameHeader, bytes | None]:
-        """The header of the first frame, `data` at `off` (see :meth:`_first_header`)."""
-        header = self._header(path, off, data, last)
+        """The header of the first frame, `data` at `off` (see :meth:`_first_header`).
+
+        A file's header with the lines of the file before's (a series: all but the step,
+        the count and the box) is taken from those (:func:`parse_like`), not parsed
+        again; it has the columns, so the checks, of the header they were parsed into."""
+        shape = self._shape
+        header = (parse_like(data, shape) if shape is not None and off == 0
+                  and isinstance(data, bytes) else None)
         if header is None:
-            raise DumpFormatError(
-                path, 1, "the file holds no complete frame (truncated at its first frame)"
-            )
+            header = self._header(path, off, data, last)
+            if header is None:
+                raise DumpFormatError(
+                    path, 1, "the file holds no complete frame (truncated at its first frame)"
+                )
+            self._shape = shape_of(data, header) if off == 0 else None
         raw = None
         if off == 0:
             head = bytes(data[:HEADER_WINDOW])
