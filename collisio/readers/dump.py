@@ -783,6 +783,9 @@ class DumpTrajectory(Sequence[Frame]):
             if k:
                 sink.next_file(self.files[k], self._cut(k))
             try:
+                if self._take_whole(k, sink):
+                    yield from sink.pop()
+                    continue
                 for off, header, payload in self._iter_file(k, "parsed", 1, sink):
                     if header is not None:
                         assert isinstance(payload, ParsedTable)
@@ -793,6 +796,30 @@ class DumpTrajectory(Sequence[Frame]):
                 yield from sink.finish()  # the frames before the error, then the error
                 raise
         yield from sink.finish()
+
+    def _take_whole(self, k: int, sink: BlockSink) -> bool:
+        """Whether the kernel of `sink` took file `k` whole, from the bytes kept at open:
+        a file of one complete frame (its rows and nothing after them) in the layout of
+        the frame before.  That is all :meth:`_iter_file` would do with it (a series of
+        one-frame files then costs one compiled call a file); else nothing is taken and
+        the file goes the usual way."""
+        path = self.files[k]
+        whole = self._whole.get(path)
+        if whole is None or not sink.active or not whole.endswith(b"\n"):
+            return False
+        header = self._first[k]
+        if whole.count(b"\n", header.body) != header.count:
+            return False  # blank lines after the rows, or another count of them
+        _, pos, took = sink.take(whole, 0, len(whole), True)
+        if not took:
+            return False
+        if pos != len(whole):  # the rows are the count's: the kernel took them all
+            raise RuntimeError(f"{path}: the block kernel stopped at byte {pos} of "
+                               f"{len(whole)} (a bug: please report it)")
+        del self._whole[path]
+        self._kept -= len(whole)
+        self._warned.add(("unterminated", path))  # it ends with a newline
+        return True
 
     def close(self) -> None:
         """Nothing stays open between reads; kept for API symmetry (and ``with``)."""

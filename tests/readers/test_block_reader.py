@@ -17,6 +17,7 @@ import pytest
 
 from collisio.errors import DumpFormatError
 from collisio.readers import FrameBlock, _blocks, open_dump, write_dump
+from collisio.readers.dump import DumpTrajectory
 from collisio.readers.frame import Frame
 
 from ._data import COLS, reference_frames, shuffled
@@ -516,3 +517,39 @@ def test_a_series_of_one_frame_files_in_blocks(tmp_path):
             got.append(b)
     assert str(in_blocks.value) == str(by_frame.value) and paths[9] in str(in_blocks.value)
     assert sum(b.n_frames for b in got) == 9
+
+
+def test_one_frame_files_taken_whole_and_those_that_are_not(tmp_path):
+    """A one-frame file kept from the open goes to the kernel whole (one call, no stream);
+    one with blank lines after its rows, or a row more than its count, goes the usual
+    way: the same frames, warnings and error as iter_frames."""
+    ref = [shuffled(f, k) for k, f in enumerate(reference_frames(n_frames=10, seed=5))]
+    paths = [_write(tmp_path / f"dump{f.step}.liggghts", [f]) for f in ref]
+    calls = []
+    real = DumpTrajectory._take_whole
+
+    def spy(traj, k, sink):
+        calls.append(real(traj, k, sink))
+        return calls[-1]
+
+    Path(paths[3]).write_text(Path(paths[3]).read_text() + "\n \n")  # blank lines after
+    with mock.patch.object(DumpTrajectory, "_take_whole", spy):
+        blocks, frames = read_both(paths)
+    assert_blocks_equal(blocks, frames)
+    assert [b.n_frames for b in blocks] == [10]
+    # file 0 teaches the kernel; file 3 goes the usual way; the others are taken whole
+    assert calls == [False] + [k != 3 for k in range(1, 10)]
+    lines = Path(paths[6]).read_text().splitlines(keepends=True)
+    Path(paths[6]).write_text("".join(lines) + lines[-1])  # a row more than the count
+    before = []
+    with pytest.raises(DumpFormatError) as by_frame:
+        for f in open_dump(paths).iter_frames():
+            before.append(f)
+    got = []
+    with pytest.raises(DumpFormatError) as in_blocks:
+        for b in open_dump(paths).iter_blocks():
+            got.append(b)
+    assert str(in_blocks.value) == str(by_frame.value) and paths[6] in str(in_blocks.value)
+    assert "more data lines than NUMBER OF ATOMS" in str(in_blocks.value)
+    # file 6's own frame is read (its count of rows) before the row too many is met
+    assert sum(b.n_frames for b in got) == len(before) == 7
