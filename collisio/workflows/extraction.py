@@ -636,12 +636,19 @@ def resolved_paths(paths: Sequence[str | os.PathLike[str]]) -> list[str]:
     """
     split: list[tuple[Any, str, str] | None] = []
     groups: dict[str, set[str]] = {}
+    absolute: dict[str, str] = {}  # os.path.abspath of each folder as given, once
     for p in paths:
         s = os.fspath(p)
         if ".." in s and ".." in Path(s).parts:
             split.append(None)  # what a lexical join could get wrong
             continue
-        folder, name = os.path.split(os.path.abspath(s))
+        head, name = os.path.split(s)
+        if name in ("", "."):
+            folder, name = os.path.split(os.path.abspath(s))
+        else:  # abspath(head)/name is abspath(s): normalising never touches a plain name
+            folder = absolute.get(head)
+            if folder is None:
+                folder = absolute[head] = os.path.abspath(head or os.curdir)
         split.append((p, folder, name))
         groups.setdefault(folder, set()).add(name)
     links = {f: _links_among(f, names) for f, names in groups.items() if len(names) >= SCAN_FROM}

@@ -182,11 +182,15 @@ def test_resolved_paths_are_pathlib_resolve(tmp_path, monkeypatch):
     os.symlink(tmp_path / "real", tmp_path / "lnk")
     os.symlink(tmp_path / "real" / "a.dump", tmp_path / "real" / "b.dump")
     monkeypatch.chdir(tmp_path / "lnk")
+    (tmp_path / "real" / "sub").mkdir()
+    (tmp_path / "real" / "sub" / "c.dump").write_text("x")
     cases = ["a.dump", "b.dump", "./a.dump", "../lnk/a.dump", str(tmp_path / "lnk" / "a.dump"),
-             "missing.dump", tmp_path / "lnk" / "b.dump"]
+             "missing.dump", tmp_path / "lnk" / "b.dump", "sub/c.dump", "sub//c.dump",
+             "./sub/./c.dump", "sub/", "sub/.", ".", str(tmp_path) + "//lnk/./sub/c.dump"]
     assert resolved_paths(cases) == [str(Path(c).resolve()) for c in cases]
-    assert set(resolved_paths(cases)) == {str(tmp_path.resolve() / "real" / n)
-                                          for n in ("a.dump", "missing.dump")}
+    real = tmp_path.resolve() / "real"
+    assert set(resolved_paths(cases)) == {str(real), *(str(real / n) for n in (
+        "a.dump", "missing.dump", "sub", "sub/c.dump"))}
 
 
 @pytest.mark.parametrize("crowded", [False, True])
