@@ -522,7 +522,7 @@ def test_a_series_of_one_frame_files_in_blocks(tmp_path):
 def test_one_frame_files_taken_whole_and_those_that_are_not(tmp_path):
     """A one-frame file kept from the open goes to the kernel whole (one call, no stream);
     one with blank lines after its rows, or a row more than its count, goes the usual
-    way: the same frames, warnings and error as iter_frames."""
+    way: the same frames, and the same error, as iter_frames."""
     ref = [shuffled(f, k) for k, f in enumerate(reference_frames(n_frames=10, seed=5))]
     paths = [_write(tmp_path / f"dump{f.step}.liggghts", [f]) for f in ref]
     calls = []
