@@ -366,8 +366,7 @@ def parse_like(data: bytes, shape: HeaderShape) -> FrameHeader | None:
             or lines[4] != items[2] or lines[8] != items[3]
             or b"\r" in b"".join(lines[i] for i in (1, 3, 5, 6, 7))):
         return None
-    body = (len(lines[0]) + len(lines[1]) + len(lines[2]) + len(lines[3]) + len(lines[4])
-            + len(lines[5]) + len(lines[6]) + len(lines[7]) + len(lines[8]) + 9)
+    body = len(data) - len(lines[9])  # after the nine header lines and their newlines
     if body >= _MAX_HEADER_BYTES:
         return None
     try:
@@ -390,8 +389,6 @@ def parse_like(data: bytes, shape: HeaderShape) -> FrameHeader | None:
             return None  # a cut frame, or a first line past the window: the full parse
         first = data[body:end]
     # the columns neither named text nor numeric: the first data line tells (as there)
-    text = (text_columns(prev.columns, first) if _column_kinds(prev.columns)[1]
-            else prev.text)
     return FrameHeader(step, count, box, prev.periodic, None, prev.columns, "ATOMS", body, 9,
-                       None, None, text,
+                       None, None, text_columns(prev.columns, first),
                        len(lines[0]) + len(lines[1]) + len(lines[2]) + 3)
