@@ -22,6 +22,22 @@ This touches numba internals (``Dispatcher._cache``, ``FunctionCache._load_overl
 ``tests/test_jit.py`` checks, in a fresh interpreter, that a warm run takes this path (the
 registries are not imported) and gives the same arrays as numba's own path.
 
+A warm load also leaves numba's array-library modules unimported.  A cached overload carries
+the *environment* of every function compiled into it (numba's own ``np.empty``, ``np.argsort``,
+... implementations among them), pickled as the name of the module whose globals it holds, and
+numba's unpickling imports that module (``numba.np.arrayobj``: about 27 ms, with its string and
+hashing modules) only to take its ``__dict__``.  Machine code compiled in nopython mode reads
+only an environment's constants, never its globals (those are object mode's), so a module not
+yet imported gets a stand-in namespace (its ``__name__`` alone) instead
+(:class:`WarmIndexFile`); an imported one gives its own, as in numba.
+
+The runtime itself is numba's NRT, whose few LLVM functions (reference counts, atomics) numba
+compiles anew in every process (``rtsys.initialize``: about 25 ms).  Their machine code is kept
+beside the kernels' cache entries (``collisio-nrt-<key>.nbo``, keyed by numba, llvmlite and the
+CPU, as numba keys its own entries) and loaded as numba loads a cached kernel
+(:func:`initialize_runtime`); a missing or unreadable file means numba's own compilation, whose
+code is then written there.
+
 A cache entry is also stamped with every kernel module (:func:`kernels_stamp`): numba stamps
 it with its function's own file, yet a kernel compiles in the kernels it calls from other
 modules, so an edit to one of those (a ``git pull`` into an editable install) would leave the
@@ -33,14 +49,21 @@ Nothing is compiled at import: the decorator only builds numba's lazy dispatcher
 from __future__ import annotations
 
 import functools
+import hashlib
+import io
 import os
+import pickle
+import sys
+import tempfile
 from collections.abc import Callable
 from typing import Any
 
 import numba
-from numba.core.caching import FunctionCache
+from numba.core import environment
+from numba.core.caching import FunctionCache, IndexDataCacheFile
 
-__all__ = ["KERNEL_FOLDERS", "WarmFunctionCache", "kernels_stamp", "njit"]
+__all__ = ["KERNEL_FOLDERS", "WarmFunctionCache", "WarmIndexFile", "initialize_runtime",
+           "kernels_stamp", "njit"]
 
 #: The folders (relative to the ``collisio`` package) of every module that defines kernels.
 #: A kernel's cache entry is stale when any of their ``.py`` files changes, not only its
@@ -68,11 +91,135 @@ class WarmFunctionCache(FunctionCache):
         numba.core.compiler.CompileResult or None
             The rebuilt overload on a hit, None on a miss.
         """
-        from numba.core.runtime import rtsys
-
-        rtsys.initialize(target_context)  # idempotent; what a cached wrapper calls into
+        initialize_runtime(target_context, getattr(self, "_cache_path", None))
         with self._guard_against_spurious_io_errors():
             return self._load_overload(sig, target_context)
+
+
+def _nrt_file(codegen: Any, folder: str) -> str:
+    """The file of the NRT library's machine code in `folder`, named by what it depends on."""
+    import llvmlite
+
+    key = repr((numba.__version__, llvmlite.__version__, codegen.magic_tuple()))
+    return os.path.join(folder, f"collisio-nrt-{hashlib.sha256(key.encode()).hexdigest()[:16]}.nbo")
+
+
+def _compiled_nrt(ctx: Any) -> Any:
+    """numba's ``nrtdynmod.compile_nrt_functions``, with its object code kept (to be saved)."""
+    from numba.core.runtime import nrtdynmod
+
+    ir_mod, library = nrtdynmod.create_nrt_module(ctx)
+    library.enable_object_caching()
+    library.add_ir_module(ir_mod)
+    library.finalize()
+    return library
+
+
+def _load_nrt(codegen: Any, path: str) -> Any:
+    """The NRT library unserialized from `path`, or None when it is missing or unreadable."""
+    try:
+        with open(path, "rb") as f:
+            state = pickle.load(f)
+        return codegen.unserialize_library(state)
+    except Exception:  # a missing, partial or foreign file: numba compiles it instead
+        return None
+
+
+def _save_nrt(library: Any, path: str) -> None:
+    """Write the NRT library's machine code to `path` (atomically; silently not at all when
+    the folder is not writable: numba then compiles it in each process, as it always did)."""
+    try:
+        os.makedirs(os.path.dirname(path), exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=os.path.dirname(path), suffix=".tmp")
+        try:
+            with os.fdopen(fd, "wb") as f:
+                pickle.dump(library.serialize_using_object_code(), f, protocol=-1)
+            os.replace(tmp, path)
+        except BaseException:
+            os.unlink(tmp)
+            raise
+    except OSError:
+        pass
+
+
+def initialize_runtime(target_context: Any, folder: str | None) -> None:
+    """numba's ``rtsys.initialize(target_context)``, with the NRT library's machine code
+    loaded from `folder` (written there on first use) instead of compiled.
+
+    Parameters
+    ----------
+    target_context : numba.core.cpu.CPUContext
+        The CPU target.
+    folder : str or None
+        A kernel's cache folder; None (or a numba whose runtime does not look as
+        expected) leaves the initialization to numba.
+    """
+    from numba.core.compiler_lock import global_compiler_lock
+    from numba.core.runtime import nrtdynmod, rtsys
+
+    if rtsys._init:
+        return
+    compile_nrt = getattr(nrtdynmod, "compile_nrt_functions", None)
+    if (folder is None or not callable(compile_nrt) or not hasattr(type(rtsys), "library")
+            or not callable(getattr(nrtdynmod, "create_nrt_module", None))):
+        rtsys.initialize(target_context)
+        return
+    codegen = target_context.codegen()
+    path = _nrt_file(codegen, folder)
+    with global_compiler_lock:
+        if rtsys._init:
+            return
+        fresh = []
+
+        def provide(ctx: Any) -> Any:
+            # called by numba's initialize once the C helpers its code links to are known
+            library = _load_nrt(codegen, path)
+            if library is None:
+                fresh.append(True)
+                library = _compiled_nrt(ctx)
+            return library
+
+        # numba's initialize, its library provided: it registers the C helpers as ever
+        nrtdynmod.compile_nrt_functions = provide
+        try:
+            rtsys.initialize(target_context)
+        finally:
+            nrtdynmod.compile_nrt_functions = compile_nrt
+        if fresh:
+            _save_nrt(rtsys.library, path)
+
+
+def _rebuild_environment(modname: str, consts: list, env_name: str) -> Any:
+    """numba's ``environment._rebuild_env``, without importing `modname` when it is not
+    imported yet (a namespace holding its ``__name__`` stands in for its globals)."""
+    env = environment.lookup_environment(env_name)
+    if env is not None:
+        return env
+    mod = sys.modules.get(modname)
+    env = environment.Environment(mod.__dict__ if mod is not None else {"__name__": modname})
+    env.consts[:] = consts
+    env.env_name = env_name
+    environment.Environment._memo[env_name] = env
+    return env
+
+
+class _EntryUnpickler(pickle.Unpickler):
+    """Unpickles a cache entry with :func:`_rebuild_environment` for numba's ``_rebuild_env``."""
+
+    def find_class(self, module: str, name: str) -> Any:
+        if module == "numba.core.environment" and name == "_rebuild_env":
+            return _rebuild_environment
+        return super().find_class(module, name)
+
+
+class WarmIndexFile(IndexDataCacheFile):
+    """numba's cache index and data files; entries load without importing the modules
+    whose globals their environments name (see the module docstring)."""
+
+    def _load_data(self, name: str) -> Any:
+        with open(self._data_path(name), "rb") as f:
+            data = f.read()
+        return _EntryUnpickler(io.BytesIO(data)).load()
 
 
 @functools.lru_cache(maxsize=1)
@@ -99,6 +246,10 @@ def _warm(dispatcher: Any) -> Any:
         index = getattr(cache, "_cache_file", None)
         if index is not None and hasattr(index, "_source_stamp"):
             index._source_stamp = (index._source_stamp, kernels_stamp())
+        if (type(index) is IndexDataCacheFile and hasattr(index, "_data_path")
+                and callable(getattr(environment, "_rebuild_env", None))
+                and hasattr(environment, "lookup_environment")):
+            index.__class__ = WarmIndexFile
     return dispatcher
 
 

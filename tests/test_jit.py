@@ -70,8 +70,7 @@ def test_warm_run_loads_cached_kernels_without_the_refresh(tmp_path):
                           for a, b in want]
 
 
-def test_a_cache_miss_still_compiles(tmp_path):
-    (tmp_path / "kern_mod.py").write_text(textwrap.dedent("""
+_KERN_MOD = textwrap.dedent("""
         import numpy as np
         from collisio.jit import njit
 
@@ -83,7 +82,45 @@ def test_a_cache_miss_still_compiles(tmp_path):
                 s += a[k]
                 out[k] = s
             return out
-    """))
+    """)
+
+# the kernel's result, the NRT compilations of the process, the array module imported or not
+_RUN_KERN_MOD = textwrap.dedent("""
+    import json, sys, numpy as np
+    from numba.core.runtime import nrtdynmod
+    made = []
+    create = nrtdynmod.create_nrt_module
+    nrtdynmod.create_nrt_module = lambda ctx: made.append(1) or create(ctx)
+    import kern_mod
+    r = kern_mod.cumulative(np.arange(5.0))
+    print(json.dumps({"r": r.tolist(), "nrt_compiled": len(made),
+                      "arrayobj": "numba.np.arrayobj" in sys.modules,
+                      "hits": sum(kern_mod.cumulative.stats.cache_hits.values())}))
+""")
+
+
+def test_the_runtime_and_the_environments_load_without_compiling_or_importing(tmp_path):
+    """A warm process loads numba's runtime (NRT) from the file beside the kernel's cache
+    entry, and does not import the module of numba's ``np.empty_like`` (its environment)."""
+    (tmp_path / "kern_mod.py").write_text(_KERN_MOD)
+    cold = _run(_RUN_KERN_MOD, cwd=tmp_path)
+    (nrt,) = (tmp_path / "__pycache__").glob("collisio-nrt-*.nbo")
+    warm = _run(_RUN_KERN_MOD, cwd=tmp_path)
+    r = [0.0, 1.0, 3.0, 6.0, 10.0]
+    assert cold == {"r": r, "nrt_compiled": 1, "arrayobj": True, "hits": 0}
+    assert warm == {"r": r, "nrt_compiled": 0, "arrayobj": False, "hits": 1}
+    # a damaged file: numba compiles the runtime again, and the file is written anew
+    nrt.write_bytes(b"not a pickle")
+    again = _run(_RUN_KERN_MOD, cwd=tmp_path)
+    assert again == {"r": r, "nrt_compiled": 1, "arrayobj": False, "hits": 1}
+    # a kernel compiled (its module changed) links to the runtime loaded from the file
+    (tmp_path / "kern_mod.py").write_text(_KERN_MOD + "\n# edited\n")
+    edited = _run(_RUN_KERN_MOD, cwd=tmp_path)
+    assert edited == {"r": r, "nrt_compiled": 0, "arrayobj": True, "hits": 0}
+
+
+def test_a_cache_miss_still_compiles(tmp_path):
+    (tmp_path / "kern_mod.py").write_text(_KERN_MOD)
     code = ("import json, sys, numpy as np, kern_mod; "
             "r = kern_mod.cumulative(np.arange(5.0)); "
             "print(json.dumps({'r': r.tolist(), 'hits': sum(kern_mod.cumulative.stats.cache_hits"

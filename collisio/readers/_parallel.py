@@ -2,7 +2,9 @@
 
 - **Plain files: byte ranges.** The file is cut into ranges of about
   ``RANGE_BYTES`` that start at ``ITEM: TIMESTEP`` lines (finding each start
-  scans only to the next frame).  Each worker parses whole ranges with the
+  scans only to the next frame; a cut is found when its range is handed out,
+  and the first ranges, one per worker, are a quarter as long, so the pass
+  starts before the file is cut and its first frames come back sooner).  Each worker parses whole ranges with the
   single-pass parser and builds their frames; the kernels release the GIL.
   Results come back in file order, at most ``2 * threads`` ranges in flight,
   so memory stays bounded whatever the file length.
@@ -65,18 +67,41 @@ def _next_frame_start(f: BinaryIO, pos: int, size: int) -> int:
     return size
 
 
-def frame_ranges(path: str, range_bytes: int | None = None) -> list[tuple[int, int]]:
-    """Cut a plain dump file into ``[start, end)`` byte ranges at frame starts
-    (about `range_bytes` long, default :data:`RANGE_BYTES`)."""
+def frame_ranges(path: str, range_bytes: int | None = None, lead: int = 0
+                 ) -> Iterator[tuple[int, int]]:
+    """Cut a plain dump file into ``[start, end)`` byte ranges at frame starts, lazily.
+
+    Parameters
+    ----------
+    path : str
+        A plain (uncompressed) dump file.
+    range_bytes : int, optional
+        Nominal bytes per range (default :data:`RANGE_BYTES`); each range ends at the
+        first frame start at or after its nominal end.
+    lead : int
+        The first `lead` ranges are a quarter as long, so that the first frames of a
+        pass come back from the workers sooner (the rest of the cuts do not move).
+
+    Yields
+    ------
+    tuple of int
+        ``(start, end)``; they tile the file.  Each cut reads only from its nominal
+        offset to the next frame, when the range before it is asked for.
+    """
     range_bytes = RANGE_BYTES if range_bytes is None else range_bytes
     size = os.path.getsize(path)
-    starts = [0]
     with open(path, "rb") as f:
-        for nominal in range(range_bytes, size, range_bytes):
-            s = _next_frame_start(f, nominal, size)
-            if s > starts[-1] and s < size:
-                starts.append(s)
-    return list(zip(starts, starts[1:] + [size], strict=True))
+        start = 0
+        nominal = 0
+        k = 0
+        while start < size:
+            nominal += max(1, range_bytes // 4) if k < lead else range_bytes
+            k += 1
+            # (a frame longer than a range: the grid point is behind, the range is the frame)
+            end = size if nominal >= size else _next_frame_start(f, max(nominal, start + 1),
+                                                                   size)
+            yield start, end
+            start = end
 
 
 class _Limited:
@@ -387,7 +412,8 @@ def parallel_items(
     blocks: _Blocks | None = None
     if compression_of(path) is None:
         jobs: Iterator[tuple] = (
-            (_parse_range, path, s, e, build) for s, e in frame_ranges(path, range_bytes)
+            (_parse_range, path, s, e, build)
+            for s, e in frame_ranges(path, range_bytes, lead=threads)
         )
     else:
         blocks = _Blocks(path, range_bytes)
@@ -413,5 +439,8 @@ def parallel_items(
                 for fut in pending:
                     fut.cancel()
     finally:
+        close = getattr(jobs, "close", None)
+        if close is not None:
+            close()  # the file the plain ranges are cut from
         if blocks is not None:
             blocks.close()

@@ -99,6 +99,7 @@ def parse_body(data: bytes | memoryview, header: FrameHeader) -> ParsedTable:
     if min_bytes(header) > len(data) - header.body:
         raise BodyError(header.count_pos, count_error(header))
     buf = np.frombuffer(data, dtype=np.uint8)
+    buf.flags.writeable = False  # one compiled signature, bytes or bytearray
     out, maxmant, fb_start, fb_end, fb_flat = new_buffers(nrows, ncols)
     status, rows, pos, nfb = K.parse_table(
         buf, header.body, 0, nrows, ncols, out, maxmant, fb_start, fb_end, fb_flat, 0,

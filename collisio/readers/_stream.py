@@ -282,6 +282,7 @@ def stream_parsed(
                 status = K.OK
             elif end > p:
                 buf = np.frombuffer(data, dtype=np.uint8, count=end)
+                buf.flags.writeable = False  # one compiled signature, bytes or bytearray
                 status, row, p, nfb2 = K.parse_table(
                     buf, p, row, nrows, ncols, out, maxmant, fb_start, fb_end, fb_flat, nfb, text
                 )

@@ -95,6 +95,36 @@ def test_blocks_cut_the_stream_at_frame_starts(tmp_path, chunk):
         assert len(got) > 2
 
 
+def _nominal_cuts(starts: list[int], size: int, range_bytes: int, lead: int) -> list[int]:
+    """Brute force: the first frame start at or after each nominal offset (a quarter range
+    apart for the first `lead`, a range after), a frame at least past the previous cut."""
+    cuts, nominal, k = [0], 0, 0
+    while cuts[-1] < size:
+        nominal += range_bytes // 4 if k < lead else range_bytes
+        k += 1
+        after = [s for s in starts if s >= max(nominal, cuts[-1] + 1)]
+        cuts.append(after[0] if after and nominal < size else size)
+    return cuts
+
+
+@pytest.mark.parametrize("range_bytes", [4, 97, 400, 1500, 1 << 20])
+@pytest.mark.parametrize("lead", [0, 2])
+def test_frame_ranges_tile_the_file_at_frame_starts(tmp_path, range_bytes, lead):
+    text = _dump_bytes(tmp_path)
+    path = tmp_path / "d.dump"
+    starts = sorted({0} | {m.start() + 1 for m in re.finditer(re.escape(NL_MARKER), text)})
+    got = list(_parallel.frame_ranges(str(path), range_bytes, lead=lead))
+    cuts = _nominal_cuts(starts, len(text), range_bytes, lead)
+    assert got == list(zip(cuts, cuts[1:], strict=False))
+    assert got[0][0] == 0 and got[-1][1] == len(text)
+    assert all(e == s2 for (_, e), (s2, _) in zip(got, got[1:], strict=False))
+    assert {s for s, _ in got} <= set(starts)  # every range starts a frame
+    if range_bytes == 1 << 20:
+        assert got == [(0, len(text))]
+    if range_bytes == 4:  # shorter than any frame: one range a frame
+        assert [s for s, _ in got] == starts
+
+
 def test_decompression_error_comes_after_the_good_frames(tmp_path, monkeypatch):
     """An error of decompression is raised in stream order: the frames of the blocks
     before it are yielded first."""
