@@ -31,6 +31,13 @@ only an environment's constants, never its globals (those are object mode's), so
 yet imported gets a stand-in namespace (its ``__name__`` alone) instead
 (:class:`WarmIndexFile`); an imported one gives its own, as in numba.
 
+A hit's machine code is linked as numba links it, but the LLVM bitcode numba keeps beside it
+(to inline the kernel into another one being compiled) is parsed only if such a compilation asks
+for it: numba parses it at every load, only to list the symbols the library defines, about 60 ms
+a warm ``collisio analyze``.  Here the symbols come from the machine code's own ELF symbol table
+(:func:`elf_defined_symbols`; the same names); an object file that is not ELF is loaded as numba
+loads it.
+
 The runtime itself is numba's NRT, whose few LLVM functions (reference counts, atomics) numba
 compiles anew in every process (``rtsys.initialize``: about 25 ms).  Their machine code is kept
 beside the kernels' cache entries (``collisio-nrt-<key>.nbo``, keyed by numba, llvmlite and the
@@ -53,6 +60,7 @@ import hashlib
 import io
 import os
 import pickle
+import struct
 import sys
 import tempfile
 from collections.abc import Callable
@@ -62,8 +70,8 @@ import numba
 from numba.core import environment
 from numba.core.caching import FunctionCache, IndexDataCacheFile
 
-__all__ = ["KERNEL_FOLDERS", "WarmFunctionCache", "WarmIndexFile", "initialize_runtime",
-           "kernels_stamp", "njit"]
+__all__ = ["KERNEL_FOLDERS", "WarmFunctionCache", "WarmIndexFile", "elf_defined_symbols",
+           "initialize_runtime", "kernels_stamp", "njit", "unserialize_library"]
 
 #: The folders (relative to the ``collisio`` package) of every module that defines kernels.
 #: A kernel's cache entry is stale when any of their ``.py`` files changes, not only its
@@ -91,9 +99,112 @@ class WarmFunctionCache(FunctionCache):
         numba.core.compiler.CompileResult or None
             The rebuilt overload on a hit, None on a miss.
         """
+        from numba.core.compiler_lock import global_compiler_lock
+
         initialize_runtime(target_context, getattr(self, "_cache_path", None))
-        with self._guard_against_spurious_io_errors():
-            return self._load_overload(sig, target_context)
+        codegen = target_context.codegen()
+        with global_compiler_lock, self._guard_against_spurious_io_errors():
+            # (numba's dispatcher holds the lock already: nothing else unserializes meanwhile)
+            if "unserialize_library" in vars(codegen):  # a load within a load
+                return self._load_overload(sig, target_context)
+            codegen.unserialize_library = functools.partial(unserialize_library, codegen)
+            try:
+                return self._load_overload(sig, target_context)
+            finally:
+                del codegen.unserialize_library  # numba's own method again
+
+
+_SHT_SYMTAB = 2
+_STT_SECTION, _STT_FILE = 3, 4
+
+
+def elf_defined_symbols(obj: bytes) -> set[str] | None:
+    """The names of the symbols an ELF64 little-endian object file defines, or None when
+    `obj` is not one.
+
+    Parameters
+    ----------
+    obj : bytes
+        Relocatable object code (what numba caches for a kernel).
+
+    Returns
+    -------
+    set of str or None
+        Every named symbol of its symbol tables with a section (not undefined), other
+        than section and file symbols: the functions and global variables its LLVM
+        module defines.
+    """
+    if len(obj) < 64 or obj[:4] != b"\x7fELF" or obj[4] != 2 or obj[5] != 1:
+        return None
+    (shoff,) = struct.unpack_from("<Q", obj, 0x28)
+    shentsize, shnum = struct.unpack_from("<HH", obj, 0x3A)
+    sections = [struct.unpack_from("<IIQQQQIIQQ", obj, shoff + k * shentsize)
+                for k in range(shnum)]
+    names: set[str] = set()
+    for sec in sections:
+        if sec[1] != _SHT_SYMTAB:
+            continue
+        offset, size, link, entsize = sec[4], sec[5], sec[6], sec[9]
+        strings = sections[link][4]
+        for k in range(size // entsize):
+            name, info, _, shndx, _, _ = struct.unpack_from("<IBBHQQ", obj, offset + k * entsize)
+            if name and shndx and (info & 0xF) not in (_STT_SECTION, _STT_FILE):
+                start = strings + name
+                names.add(obj[start:obj.index(b"\0", start)].decode())
+    return names
+
+
+@functools.lru_cache(maxsize=8)
+def _lazy_class(base: type) -> type:
+    """A subclass of numba's code library `base` whose module for linking (``_shared_module``)
+    is parsed from its bitcode on first use."""
+
+    def get(self: Any) -> Any:
+        mod = self.__dict__.get("_collisio_shared")
+        if mod is None and self.__dict__.get("_collisio_bitcode") is not None:
+            from llvmlite import binding as ll
+
+            mod = self.__dict__["_collisio_shared"] = ll.parse_bitcode(
+                self.__dict__.pop("_collisio_bitcode"))
+        return mod
+
+    def put(self: Any, value: Any) -> None:
+        self.__dict__["_collisio_shared"] = value
+
+    return type(f"Lazy{base.__name__}", (base,), {"_shared_module": property(get, put),
+                                                  "__module__": __name__})
+
+
+def unserialize_library(codegen: Any, state: tuple) -> Any:
+    """numba's ``codegen.unserialize_library(state)``, the bitcode of an ``"object"`` entry
+    left unparsed (see the module docstring); anything else is numba's own.
+
+    Parameters
+    ----------
+    codegen : numba.core.codegen.JITCPUCodegen
+        The CPU target's code generator.
+    state : tuple
+        ``(name, kind, data)``, what ``serialize_using_object_code`` made.
+
+    Returns
+    -------
+    numba.core.codegen.CodeLibrary
+        The library, finalized: its machine code linked, its symbols known to the engine.
+    """
+    name, kind, data = state
+    names = elf_defined_symbols(data[0]) if kind == "object" else None
+    engine = getattr(codegen, "_engine", None)
+    if names is None or not isinstance(getattr(engine, "_defined_symbols", None), set):
+        return type(codegen).unserialize_library(codegen, state)
+    object_code, bitcode = data
+    library = codegen.create_library(name)
+    library.__class__ = _lazy_class(type(library))
+    library.enable_object_caching()
+    library._set_compiled_object(object_code)
+    library.__dict__["_collisio_bitcode"] = bitcode
+    library._finalize_final_module()
+    engine._defined_symbols |= names  # what numba's _load_defined_symbols adds
+    return library
 
 
 def _nrt_file(codegen: Any, folder: str) -> str:
@@ -120,7 +231,7 @@ def _load_nrt(codegen: Any, path: str) -> Any:
     try:
         with open(path, "rb") as f:
             state = pickle.load(f)
-        return codegen.unserialize_library(state)
+        return unserialize_library(codegen, state)
     except Exception:  # a missing, partial or foreign file: numba compiles it instead
         return None
 

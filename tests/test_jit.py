@@ -9,6 +9,7 @@ brute-force NumPy answer computed here.
 from __future__ import annotations
 
 import json
+import pickle
 import subprocess
 import sys
 import textwrap
@@ -203,3 +204,61 @@ def test_a_kernel_entry_is_stale_when_any_kernel_module_changes(tmp_path):
     kernels_stamp.cache_clear()
     assert [n for n, _, _ in before] == [f"{f}/k.py" for f in KERNEL_FOLDERS]
     assert after != before
+
+
+def _object_entries() -> list[tuple[str, tuple]]:
+    """``(file, (name, "object", (object code, bitcode)))`` of the kernels' cache entries
+    (filled by the warm-up of the first kernels this test process called)."""
+    from collisio.readers import open_dump
+
+    open_dump(str(ROOT / "fixtures" / "lammps_features" / "one_frame.dump"))[0]  # warm
+    found = []
+    for path in sorted((ROOT / "collisio").rglob("__pycache__/*.nbc")):
+        try:
+            payload = pickle.loads(path.read_bytes())
+        except Exception:  # an entry of another numba or Python: not this process's
+            continue
+        stack = [payload]
+        while stack:
+            x = stack.pop()
+            if isinstance(x, tuple):
+                if len(x) == 3 and x[1] == "object" and isinstance(x[2], tuple):
+                    found.append((path.name, x))
+                    break
+                stack.extend(x)
+    return found
+
+
+def test_elf_symbols_are_the_symbols_the_bitcode_defines():
+    """The names read from each cached kernel's object code are exactly those numba lists
+    from its bitcode (functions and global variables that are not declarations)."""
+    from llvmlite import binding as ll
+
+    from collisio.jit import elf_defined_symbols
+
+    entries = _object_entries()
+    assert len(entries) >= 5
+    for fname, (_, _, (obj, bitcode)) in entries:
+        mod = ll.parse_bitcode(bitcode)
+        want = {g.name for group in (mod.functions, mod.global_variables) for g in group
+                if not g.is_declaration}
+        assert elf_defined_symbols(obj) == want, fname
+    assert elf_defined_symbols(b"\x7fELF" + bytes(60)) is None  # 32-bit / not ELF64 LE
+    assert elf_defined_symbols(b"MZ" + bytes(100)) is None
+
+
+def test_a_lazily_loaded_library_links_and_parses_its_bitcode_on_demand():
+    from llvmlite import binding as ll
+    from numba.core.registry import cpu_target
+
+    from collisio.jit import unserialize_library
+
+    codegen = cpu_target.target_context.codegen()
+    fname, state = _object_entries()[0]
+    lib = unserialize_library(codegen, state)
+    assert "_collisio_bitcode" in vars(lib)  # not parsed at load
+    mod = lib._get_module_for_linking()  # a compilation inlining it asks for it
+    assert "_collisio_bitcode" not in vars(lib)
+    assert str(mod) == str(ll.parse_bitcode(state[2][1]))
+    names = [f.name for f in mod.functions if not f.is_declaration]
+    assert names and all(lib.get_pointer_to_function(n) for n in names), fname
