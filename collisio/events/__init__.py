@@ -36,6 +36,7 @@ _EXPORTS = {
     "DataQualityWarning": "collisio.events.guards",
     "EventExtractor": "collisio.events.extractor",
     "ExtractorConfig": "collisio.events.extractor",
+    "FRAME_COLUMNS": "collisio.events.extractor",
     "contact_geometry": "collisio.events.kernels",
     "find_contacts": "collisio.events.kernels",
     "hertz_contact_time": "collisio.physics",

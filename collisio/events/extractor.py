@@ -62,7 +62,13 @@ from collisio.schema import (
 if TYPE_CHECKING:
     from collisio.readers.block import FrameBlock
 
-__all__ = ["EventExtractor", "ExtractorConfig"]
+__all__ = ["FRAME_COLUMNS", "EventExtractor", "ExtractorConfig"]
+
+#: Every frame column the extractor reads, besides the ids: positions, radii, velocities,
+#: masses, and the forces of the kinematic correction.  A reader may leave a dump's other
+#: columns unparsed (:func:`collisio.readers.open_dump`'s ``columns``): the events are the
+#: same (``tests/events/test_frame_columns.py``).
+FRAME_COLUMNS = frozenset({"x", "y", "z", "radius", "vx", "vy", "vz", "mass", "fx", "fy", "fz"})
 
 
 

@@ -26,7 +26,7 @@ import numpy as np
 
 from collisio.jit import njit
 from collisio.readers import _kernels as K
-from collisio.readers._build import _plan
+from collisio.readers._build import _plan, skipped_columns
 from collisio.readers._header import TEXT, FrameHeader
 from collisio.readers._parse import digits_of
 from collisio.readers.block import FrameBlock
@@ -272,12 +272,17 @@ class _Template:
     text: np.ndarray
     intcol: np.ndarray
     id_col: int
+    skip: tuple[int, ...] = ()
 
 
-def template_of(raw: bytes, header: FrameHeader) -> _Template | None:
+def template_of(raw: bytes, header: FrameHeader, keep: frozenset[str] | None = None
+                ) -> _Template | None:
     """The template of a frame whose header lines are `raw`, or None when the kernel does
     not read frames like it (not the plain LIGGGHTS/LAMMPS header order, CRLF, ``ITEM:
-    UNITS``/``TIME``, a triclinic box, type labels or other text columns found from the data)."""
+    UNITS``/``TIME``, a triclinic box, type labels or other text columns found from the data).
+
+    With `keep` (frame column names), the columns
+    :func:`~collisio.readers._build.skipped_columns` gives are read past as text."""
     if (header.kind != "ATOMS" or header.tilt is not None or header.time is not None
             or header.units is not None or b"\r" in raw):
         return None
@@ -290,17 +295,20 @@ def template_of(raw: bytes, header: FrameHeader) -> _Template | None:
         return None
     plan = _plan(header.columns)
     ncols = len(header.columns)
+    skip = skipped_columns(header.columns, keep)
     text = np.zeros(ncols, dtype=np.uint8)
     text[list(header.text)] = 1
+    text[list(skip)] = 1
     intcol = np.zeros(ncols, dtype=np.uint8)
-    intcol[[k for k in plan.int_cols if k not in header.text]] = 1
+    intcol[[k for k in plan.int_cols if not text[k]]] = 1
     return _Template(header, _lit(lines[4] + b"\n"), _lit(lines[8] + b"\n"), text, intcol,
-                     plan.id_col)
+                     plan.id_col, skip)
 
 
 def build_block(header: FrameHeader, steps: np.ndarray, offsets: np.ndarray, boxes: np.ndarray,
                 raw: np.ndarray, maxmant: np.ndarray, periodic: tuple[bool, bool, bool],
-                source: str, scale: UnitStyle | None) -> FrameBlock:
+                source: str, scale: UnitStyle | None, skip: tuple[int, ...] = ()
+                ) -> FrameBlock:
     """The :class:`FrameBlock` of frames the kernel parsed, built as
     :func:`~collisio.readers._build.build_frame` builds each of them.
 
@@ -321,6 +329,8 @@ def build_block(header: FrameHeader, steps: np.ndarray, offsets: np.ndarray, box
     source : str
     scale : UnitStyle or None
         A non-SI style to convert to SI.
+    skip : tuple of int
+        Columns read past (left out, as ``build_frame`` leaves them out).
 
     Returns
     -------
@@ -331,9 +341,9 @@ def build_block(header: FrameHeader, steps: np.ndarray, offsets: np.ndarray, box
     plan = _plan(names)
     cols: dict[str, np.ndarray] = dict(zip(names, raw, strict=True))
     for k in plan.int_cols:
-        if k not in header.text:
+        if k not in header.text and k not in skip:
             cols[names[k]] = raw[k].astype(np.int64)
-    for k in header.text:
+    for k in {*header.text, *skip}:  # (a text column may be one to skip too)
         del cols[names[k]]
     if scale is not None:
         boxes = boxes * scale.length
@@ -402,10 +412,14 @@ class BlockSink:
         A non-SI style to convert to SI.
     cut : int or None
         The step from which the file's frames are dropped (a restart's next file).
+    keep : frozenset of str or None
+        The frame columns wanted (the others are read past: see :func:`template_of`).
     """
 
     def __init__(self, max_rows: int, max_frames: int, source: str,
-                 scale: UnitStyle | None, cut: int | None) -> None:
+                 scale: UnitStyle | None, cut: int | None,
+                 keep: frozenset[str] | None = None) -> None:
+        self.keep = keep
         self.max_rows = int(max_rows)
         self.max_frames = int(max_frames)
         self.source = source
@@ -464,7 +478,7 @@ class BlockSink:
             return
         self._close_segment()
         self._key = key
-        self._tpl = template_of(raw, header)
+        self._tpl = template_of(raw, header, self.keep)
         self._arrays = None  # another column count: new arrays (pieces keep the old ones)
 
     def take(self, data: bytes | bytearray, pos: int, end: int, final: bool
@@ -544,7 +558,7 @@ class BlockSink:
         f0, f1, r0, r1 = self._sf, self._af, self._sr, self._ar
         piece = build_block(tpl.header, steps[f0:f1], offsets[f0:f1 + 1] - r0, boxes[f0:f1],
                             cols[:, r0:r1], maxmant[f0:f1], tpl.header.periodic,
-                            self._seg_source, self.scale)
+                            self._seg_source, self.scale, tpl.skip)
         if self._marks:  # frames of several files: each its own
             sources, at, src = [], f0, self._seg_source
             for start, nxt in self._marks:

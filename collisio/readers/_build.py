@@ -15,7 +15,7 @@ from collisio.readers._parse import BodyError, ParsedTable
 from collisio.readers.frame import Frame
 from collisio.readers.units import DIMENSIONS, UnitStyle
 
-__all__ = ["INT_COLUMNS", "build_frame", "check_columns", "derivable"]
+__all__ = ["INT_COLUMNS", "build_frame", "check_columns", "derivable", "skipped_columns"]
 
 INT_COLUMNS = frozenset({"id", "type", "mol", "proc", "procp1", "ix", "iy", "iz"})
 _AXES = ("x", "y", "z")
@@ -44,6 +44,35 @@ def derivable(names: Iterable[str]) -> set[str]:
     if "radius" in names or "diameter" in names:
         out.add("radius")
     return out
+
+
+@lru_cache(maxsize=128)
+def skipped_columns(names: tuple[str, ...], keep: frozenset[str] | None) -> tuple[int, ...]:
+    """The columns of a header with `names` that frames of only the columns `keep` skip.
+
+    Parameters
+    ----------
+    names : tuple of str
+        The ``ITEM: ATOMS`` columns.
+    keep : frozenset of str or None
+        Frame column names (``x``/``y``/``z`` whatever the dump's coordinate style,
+        ``radius`` also from ``diameter``); None keeps every column.
+
+    Returns
+    -------
+    tuple of int
+        Indices into `names`, increasing: every column but ``id``, the coordinate
+        columns the positions come from (all three axes: a tilted box mixes them, and
+        the precision is theirs), the ``diameter`` a kept ``radius`` comes from, and the
+        columns `keep` names.
+    """
+    if keep is None:
+        return ()
+    need = {"id"} | (set(keep) & set(names))
+    need.update(s for a in _AXES if (s := _coordinate_source(a, names)) is not None)
+    if "radius" in keep and "radius" not in names:
+        need.add("diameter")
+    return tuple(k for k, n in enumerate(names) if n not in need)
 
 
 def check_columns(header: FrameHeader, require: Iterable[str]) -> None:
@@ -83,11 +112,13 @@ def _plan(names: tuple[str, ...]) -> _Plan:
 
 
 def build_frame(
-    header: FrameHeader, parsed: ParsedTable, source: str, scale: UnitStyle | None = None
+    header: FrameHeader, parsed: ParsedTable, source: str, scale: UnitStyle | None = None,
+    skip: tuple[int, ...] = (),
 ) -> Frame:
     """Build the sorted, absolute-coordinate :class:`Frame` of a parsed frame.
 
-    Text columns (``header.text``) are left out.  With `scale` (a non-SI
+    Text columns (``header.text``) and the columns `skip` lists (indices, as
+    :func:`skipped_columns` gives them: parsed as text) are left out.  With `scale` (a non-SI
     LAMMPS style), the box, the tilt, ``ITEM: TIME`` and every column of known
     dimension (:data:`~collisio.readers.units.DIMENSIONS`) are converted to SI.
 
@@ -109,7 +140,7 @@ def build_frame(
             "particle must be dumped once per frame",
         )
     cols: dict[str, np.ndarray] = dict(zip(names, table, strict=True))
-    int_cols = [k for k in plan.int_cols if k not in header.text]
+    int_cols = [k for k in plan.int_cols if k not in header.text and k not in skip]
     if int_cols:
         floats = table[int_cols]
         ints = floats.astype(np.int64)
@@ -121,7 +152,7 @@ def build_frame(
             )
         for j, k in enumerate(int_cols):
             cols[names[k]] = ints[j]
-    for k in header.text:
+    for k in {*header.text, *skip}:  # (a text column may be one to skip too)
         del cols[names[k]]
     box, tilt, time = header.box, header.tilt, header.time
     if scale is not None:

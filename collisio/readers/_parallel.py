@@ -4,8 +4,9 @@
   ``RANGE_BYTES`` that start at ``ITEM: TIMESTEP`` lines (finding each start
   scans only to the next frame; a cut is found when its range is handed out,
   and the first ranges, one per worker, are a quarter as long, so the pass
-  starts before the file is cut and its first frames come back sooner).  Each worker parses whole ranges with the
-  single-pass parser and builds their frames; the kernels release the GIL.
+  starts before the file is cut and its first frames come back sooner).  Each
+  worker parses whole ranges with the single-pass parser and builds their
+  frames; the kernels release the GIL.
   Results come back in file order, at most ``2 * threads`` ranges in flight,
   so memory stays bounded whatever the file length.
 - **Compressed files: decompression shared by the workers.** The stream is
@@ -124,7 +125,8 @@ class _Limited:
 
 
 def _parse_range(
-    path: str, start: int, end: int, build: Callable[[Parsed], object]
+    path: str, start: int, end: int, build: Callable[[Parsed], object],
+    keep: frozenset[str] | None = None,
 ) -> tuple[list[tuple], BaseException | None]:
     """Parse and build the frames of bytes ``[start, end)`` of a plain file."""
     f = _Limited(path, start, end)
@@ -132,13 +134,14 @@ def _parse_range(
         # one read of the whole range (no readinto: a plain read allocates the
         # bytes without zeroing them, and a single read means no tail copies)
         final = end >= os.path.getsize(path)
-        return _parse_stream(f, start, end, final, build, max(end - start, 1))
+        return _parse_stream(f, start, end, final, build, max(end - start, 1), keep)
     finally:
         f.close()
 
 
 def _parse_block(
-    base: int, pieces: list[tuple[bytes, int, int]], final: bool, build: Callable[[Parsed], object]
+    base: int, pieces: list[tuple[bytes, int, int]], final: bool,
+    build: Callable[[Parsed], object], keep: frozenset[str] | None = None,
 ) -> tuple[list[tuple], BaseException | None]:
     """Parse and build the frames of a decompressed block (runs in a worker).
 
@@ -151,7 +154,8 @@ def _parse_block(
         data = b[lo:hi]  # the chunk itself (no copy) when the span is all of it
     else:
         data = b"".join(memoryview(b)[lo:hi] for b, lo, hi in pieces)
-    return _parse_stream(_Once(data), base, base + len(data), final, build, max(len(data), 1))
+    return _parse_stream(_Once(data), base, base + len(data), final, build, max(len(data), 1),
+                         keep)
 
 
 def _parse_stream(
@@ -161,6 +165,7 @@ def _parse_stream(
     final: bool,
     build: Callable[[Parsed], object],
     chunk: int = CHUNK,
+    keep: frozenset[str] | None = None,
 ) -> tuple[list[tuple], BaseException | None]:
     """Parse and build the frames of the bytes ``[start, end)`` read from `f`.
 
@@ -178,6 +183,8 @@ def _parse_stream(
         Turns a :class:`Parsed` (absolute offset) into the payload.
     chunk : int
         Bytes per read of `f`.
+    keep : frozenset of str or None
+        The frame columns wanted (see :func:`~collisio.readers._stream.stream_parsed`).
 
     Returns
     -------
@@ -192,7 +199,7 @@ def _parse_stream(
 
     items: list[tuple] = []
     try:
-        for item in stream_parsed(f, chunk=chunk, size=end - start):
+        for item in stream_parsed(f, chunk=chunk, size=end - start, keep=keep):
             off = start + item.offset
             if item.truncated and not final:  # cut short by the next range's first frame
                 h = item.header
@@ -316,7 +323,8 @@ class _Blocks:
 
 
 def _decompress_and_parse(
-    blocks: _Blocks, k: int, build: Callable[[Parsed], object]
+    blocks: _Blocks, k: int, build: Callable[[Parsed], object],
+    keep: frozenset[str] | None = None,
 ) -> tuple[list[tuple] | None, BaseException | None]:
     """Make block `k` and parse it (one worker's job); items None past the end."""
     try:
@@ -325,7 +333,7 @@ def _decompress_and_parse(
         return [], e
     if got is None:
         return None, None
-    return _parse_block(*got, build)
+    return _parse_block(*got, build, keep)
 
 
 def _split(pieces: list[tuple[bytes, int, int]], at: int) -> tuple[list, list]:
@@ -396,7 +404,8 @@ def worth_splitting(path: str) -> bool:
 
 
 def parallel_items(
-    path: str, threads: int, build: Callable[[Parsed], object], range_bytes: int | None = None
+    path: str, threads: int, build: Callable[[Parsed], object], range_bytes: int | None = None,
+    keep: frozenset[str] | None = None,
 ) -> Iterator[tuple]:
     """(offset, header, built payload, truncated) of a file, parsed by `threads` workers.
 
@@ -406,18 +415,20 @@ def parallel_items(
     (:class:`_Blocks`), so that decompression overlaps parsing.  `build`
     turns a :class:`Parsed` into the payload (e.g. a Frame) inside the worker;
     it may return an exception instance to be raised in order.  Results come
-    in file order, with at most ``2 * threads`` jobs in flight.
+    in file order, with at most ``2 * threads`` jobs in flight.  `keep`: the frame
+    columns wanted (the others are read past, as in
+    :func:`~collisio.readers._stream.stream_parsed`).
     """
     range_bytes = RANGE_BYTES if range_bytes is None else range_bytes
     blocks: _Blocks | None = None
     if compression_of(path) is None:
         jobs: Iterator[tuple] = (
-            (_parse_range, path, s, e, build)
+            (_parse_range, path, s, e, build, keep)
             for s, e in frame_ranges(path, range_bytes, lead=threads)
         )
     else:
         blocks = _Blocks(path, range_bytes)
-        jobs = ((_decompress_and_parse, blocks, k, build) for k in itertools.count())
+        jobs = ((_decompress_and_parse, blocks, k, build, keep) for k in itertools.count())
     try:
         with ThreadPoolExecutor(max_workers=threads) as pool:
             pending: deque = deque()

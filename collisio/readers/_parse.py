@@ -72,7 +72,8 @@ def _significant(token: bytes) -> int:
     return len(mant.lstrip(b"0"))
 
 
-def parse_body(data: bytes | memoryview, header: FrameHeader) -> ParsedTable:
+def parse_body(data: bytes | memoryview, header: FrameHeader, skip: tuple[int, ...] = ()
+               ) -> ParsedTable:
     """Parse the ``header.count`` data lines of a frame.
 
     Parameters
@@ -82,6 +83,8 @@ def parse_body(data: bytes | memoryview, header: FrameHeader) -> ParsedTable:
         with a newline (a frame that does not is truncated).
     header : FrameHeader
         Its parsed header.
+    skip : tuple of int
+        Columns read past as text (not converted; their values are 0).
 
     Returns
     -------
@@ -103,7 +106,7 @@ def parse_body(data: bytes | memoryview, header: FrameHeader) -> ParsedTable:
     out, maxmant, fb_start, fb_end, fb_flat = new_buffers(nrows, ncols)
     status, rows, pos, nfb = K.parse_table(
         buf, header.body, 0, nrows, ncols, out, maxmant, fb_start, fb_end, fb_flat, 0,
-        text_mask(header),
+        text_mask(header, skip),
     )
     if status != K.OK:
         raise_body(status, rows, pos, data, header)
@@ -166,10 +169,12 @@ def min_bytes(header: FrameHeader) -> int:
     return 2 * header.count * len(header.columns)
 
 
-def text_mask(header: FrameHeader) -> np.ndarray:
-    """The ``text`` argument of :func:`~collisio.readers._kernels.parse_table`."""
+def text_mask(header: FrameHeader, skip: tuple[int, ...] = ()) -> np.ndarray:
+    """The ``text`` argument of :func:`~collisio.readers._kernels.parse_table`: the text
+    columns of `header` and the columns `skip` lists (read past, not converted)."""
     mask = np.zeros(len(header.columns), dtype=np.uint8)
     mask[list(header.text)] = 1
+    mask[list(skip)] = 1
     return mask
 
 

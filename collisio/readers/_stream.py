@@ -17,6 +17,7 @@ import numpy as np
 
 from collisio.readers import _kernels as K
 from collisio.readers._blocks import END, BlockSink
+from collisio.readers._build import skipped_columns
 from collisio.readers._header import FrameHeader, HeaderError, count_error, parse_header
 from collisio.readers._io import _NL_MARKER, CHUNK, FRAME_STARTS, MARKER, _read_into
 from collisio.readers._parse import (
@@ -133,6 +134,7 @@ READ_AHEAD = 1 << 24
 def stream_parsed(
     f: BinaryIO, *, chunk: int = CHUNK, size: int | None = None,
     first: tuple[bytes, FrameHeader] | None = None, sink: BlockSink | None = None,
+    keep: frozenset[str] | None = None,
 ) -> Iterator[Parsed | Taken]:
     """Parse every frame of a byte stream in one pass.
 
@@ -150,6 +152,10 @@ def stream_parsed(
     ``sink``: a :class:`~collisio.readers._blocks.BlockSink` whose kernel reads the frames
     it can at each frame start (yielded as :class:`Taken`); the frames it leaves are parsed
     here as without it (and shown to it: they give it its template).
+
+    ``keep``: the frame columns wanted (:func:`~collisio.readers._build.skipped_columns`);
+    the other columns are read past as text, not converted (their values are 0: the
+    builder leaves them out).  None converts every column.
 
     Raises
     ------
@@ -179,17 +185,17 @@ def stream_parsed(
     ended = -1  # absolute offset of the last line when the stream lacked its final newline
     refilled_at = -1  # the frame start the sink's kernel last read more bytes for
 
-    def refill(keep: int, at_least: int = 0) -> None:
+    def refill(drop: int, at_least: int = 0) -> None:
         nonlocal data, base, pos, eof, ended
-        kept = len(data) - keep
-        data = _fill(f, data, keep, max(want(base + len(data)), at_least - kept))
+        kept = len(data) - drop
+        data = _fill(f, data, drop, max(want(base + len(data)), at_least - kept))
         if len(data) == kept:
             eof = True
             if data and data[-1] != 10:  # a last line without its newline: end it
-                ended = base + keep + bytes(data).rfind(b"\n") + 1  # data[0] was data[keep]
+                ended = base + drop + bytes(data).rfind(b"\n") + 1  # data[0] was data[drop]
                 data = bytes(data) + b"\n"
-        base += keep
-        pos -= keep
+        base += drop
+        pos -= drop
 
     while True:
         # ---- skip blank space between frames
@@ -272,7 +278,7 @@ def stream_parsed(
         nrows, ncols = header.count, len(header.columns)
         out, maxmant, fb_start, fb_end, fb_flat = new_buffers(nrows, ncols)
         digits = np.zeros(ncols, dtype=np.int64)
-        text = text_mask(header)
+        text = text_mask(header, skipped_columns(header.columns, keep))
         row = 0
         nfb = 0
         p = pos + header.body
@@ -313,9 +319,9 @@ def stream_parsed(
             if eof:
                 yield Parsed(frame_offset, header, None, truncated=True, rows=row)
                 return
-            keep = p  # the start of the first line not parsed yet
-            refill(keep)
-            p -= keep
+            done = p  # the start of the first line not parsed yet
+            refill(done)
+            p -= done
         digits = np.maximum(digits, digits_of(maxmant))
         if sink is not None:
             sink.learn(header_raw, header, base + p - frame_offset - header.body)

@@ -35,7 +35,7 @@ import numpy as np
 
 from collisio.errors import DumpFormatError
 from collisio.readers._blocks import BlockSink
-from collisio.readers._build import build_frame, check_columns
+from collisio.readers._build import build_frame, check_columns, skipped_columns
 from collisio.readers._header import (
     FrameHeader,
     HeaderError,
@@ -171,12 +171,14 @@ class DumpTrajectory(Sequence[Frame]):
         units: str | None = None,
         to_si: bool = True,
         fingerprint_bytes: int = 0,
+        columns: Iterable[str] | None = None,
         _parent: DumpTrajectory | None = None,
         _selection: np.ndarray | None = None,
     ) -> None:
         self.require = tuple(require)
         self.threads = max(1, int(threads))
         if _parent is not None:
+            self._keep = _parent._keep
             self.files = _parent.files
             self._first = _parent._first
             self._first_raw = _parent._first_raw
@@ -189,6 +191,9 @@ class DumpTrajectory(Sequence[Frame]):
             self.heads = _parent.heads
             self._whole, self._kept = {}, 0
             return
+        #: The frame columns parsed (None: all); the others are read past (see open_dump).
+        self._keep: frozenset[str] | None = (None if columns is None
+                                             else frozenset(columns) | set(self.require))
         self._warned: set[tuple[str, object]] = set()  # warnings given once
         # the bytes of one-frame files read whole at open, until the stream takes them
         self._whole: dict[str, bytes] = {}
@@ -360,7 +365,8 @@ class DumpTrajectory(Sequence[Frame]):
         check_columns(header, self.require)
 
     def _make(self, header: FrameHeader, parsed: ParsedTable, path: str) -> Frame:
-        return build_frame(header, parsed, path, self._scale)
+        return build_frame(header, parsed, path, self._scale,
+                           skipped_columns(header.columns, self._keep))
 
     def _warn_truncated(self, path: str, off: int, step: int | None) -> None:
         key = ("truncated", path)
@@ -467,7 +473,7 @@ class DumpTrajectory(Sequence[Frame]):
         ``first``: ``(raw bytes, header)`` of the file's first frame, already parsed;
         ``whole``: the file's bytes, which `f` reads from memory (kept from the open)."""
         size = plain_size(f) if whole is None else len(whole)
-        items = stream_parsed(f, size=size, first=first, sink=sink)
+        items = stream_parsed(f, size=size, first=first, sink=sink, keep=self._keep)
         for item in _with_dump_errors(items, path):
             if isinstance(item, Taken):
                 yield item.offset, None, item, False
@@ -495,7 +501,8 @@ class DumpTrajectory(Sequence[Frame]):
             except BodyError as e:
                 return BodyError(item.offset + e.pos, e.message, e.truncated)
 
-        yield from _with_dump_errors(parallel_items(path, threads, build), path)
+        yield from _with_dump_errors(parallel_items(path, threads, build, keep=self._keep),
+                                     path)
 
     def _items(self, k: int, mode: str, threads: int = 1, sink: BlockSink | None = None
                ) -> Iterator[tuple]:
@@ -582,7 +589,8 @@ class DumpTrajectory(Sequence[Frame]):
     def _parse(self, raw: _Raw) -> Frame:
         path = self.files[raw.file]
         try:
-            parsed = parse_body(raw.data, raw.header)
+            parsed = parse_body(raw.data, raw.header,
+                                skipped_columns(raw.header.columns, self._keep))
             return self._make(raw.header, parsed, path)
         except BodyError as e:
             msg = e.message
@@ -778,7 +786,8 @@ class DumpTrajectory(Sequence[Frame]):
         # one sink for the files of a series: a block holds the frames of consecutive
         # files, and a file's first frame is the kernel's when its header has the layout
         # of the file before (a series of one-frame files is parsed many files at a time)
-        sink = BlockSink(max_rows, max_frames, self.files[0], self._scale, self._cut(0))
+        sink = BlockSink(max_rows, max_frames, self.files[0], self._scale, self._cut(0),
+                         self._keep)
         for k in range(len(self.files)):
             if k:
                 sink.next_file(self.files[k], self._cut(k))
@@ -915,6 +924,7 @@ def open_dump(
     units: str | None = None,
     to_si: bool = True,
     fingerprint_bytes: int = 0,
+    columns: Iterable[str] | None = None,
 ) -> DumpTrajectory:
     """Open one or many LIGGGHTS/LAMMPS ``dump custom`` text files as one trajectory.
 
@@ -951,6 +961,14 @@ def open_dump(
         :attr:`DumpTrajectory.heads` (:class:`FileHead`, in the order given),
         from the same open and read that take its first header: an input
         fingerprint costs no other open (a series has a file a frame).
+    columns : iterable of str, optional
+        The frame columns to parse (named as frames have them: ``x``/``y``/``z``
+        whatever the dump's coordinate style, ``radius`` also from ``diameter``),
+        besides ``id``, the coordinate columns and `require`.  The other columns
+        are read past, not converted, and are not in the frames: a reader that needs
+        a few of a wide dump's columns parses only those.  Their tokens are counted
+        (a line with too few or too many is still an error) but not checked.
+        Default: every column.
 
     Returns
     -------
@@ -968,5 +986,5 @@ def open_dump(
     """
     return DumpTrajectory(
         expand_paths(paths), require=require, threads=threads, units=units, to_si=to_si,
-        fingerprint_bytes=fingerprint_bytes,
+        fingerprint_bytes=fingerprint_bytes, columns=columns,
     )

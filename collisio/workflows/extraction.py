@@ -767,6 +767,7 @@ def run(dump_paths: Sequence[str | os.PathLike[str]], store_dir: str | os.PathLi
     dict
         The summary of :func:`extract`.
     """
+    from collisio.events.extractor import FRAME_COLUMNS
     from collisio.readers import open_dump
     from collisio.sidecar import find_sidecar, load_sidecar
     from collisio.store import EventStore
@@ -783,7 +784,9 @@ def run(dump_paths: Sequence[str | os.PathLike[str]], store_dir: str | os.PathLi
         info = load_sidecar(sp) if sp is not None else None
     with EventStore.open(store_dir, "a") as st:
         # the fingerprint is read in the same open as each file's first header
-        traj = open_dump([str(p) for p in paths], fingerprint_bytes=HEAD_BYTES)
+        # the columns the events read: a wide dump's others are read past, not converted
+        traj = open_dump([str(p) for p in paths], fingerprint_bytes=HEAD_BYTES,
+                         columns=FRAME_COLUMNS)
         inputs = _fingerprint_of(paths, traj)
         if not st.is_empty:
             old = (st.attrs.get("inputs") or [])
