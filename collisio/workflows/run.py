@@ -325,9 +325,12 @@ def _wall_forces(sidecar: dict[str, Any] | None,
         except (OSError, ValueError, KeyError):
             log.info("ignoring an unreadable %s", cache)
     from collisio.observables import wall_force_columns
+    from collisio.observables.janssen import WALL_FX_COLUMNS
     from collisio.readers import open_dump
 
-    table = wall_force_columns(open_dump([str(f) for f in files]), first_step=first)
+    # the heights and the x-forces only: the other force components are read past
+    table = wall_force_columns(open_dump([str(f) for f in files],
+                                         columns=("z", *WALL_FX_COLUMNS)), first_step=first)
     if cache is not None:
         with atomic_path(cache, suffix=".npz") as tmp:
             np.savez(tmp, key=np.array(key), columns=np.array(list(table)),
