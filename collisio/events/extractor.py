@@ -572,9 +572,10 @@ class EventExtractor:
             raise DumpFormatError(where, None,
                                   f"frame at step {step}: ids are not strictly increasing")
         if frame.tilt is not None and np.any(np.asarray(frame.tilt) != 0) and any(frame.periodic):
+            tilt = " ".join(f"{float(t):g}" for t in frame.tilt)
             raise DumpFormatError(
                 where, None,
-                f"frame at step {step}: triclinic box (tilt {tuple(frame.tilt)}) with periodic "
+                f"frame at step {step}: triclinic box (tilt xy xz yz {tilt}) with periodic "
                 "axes; minimum images across a tilted box are not supported: dump an "
                 "orthogonal box or make the tilted axes non-periodic")
         try:
