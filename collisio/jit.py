@@ -87,6 +87,9 @@ class WarmFunctionCache(FunctionCache):
     def load_overload(self, sig: Any, target_context: Any) -> Any:
         """Load the cached overload for ``sig``, or return None (numba then compiles).
 
+        The runtime comes from :func:`initialize_runtime`, and the entry's library from
+        :func:`unserialize_library` (its bitcode unparsed).
+
         Parameters
         ----------
         sig : numba signature

@@ -81,7 +81,7 @@ def frame_ranges(path: str, range_bytes: int | None = None, lead: int = 0
         first frame start at or after its nominal end.
     lead : int
         The first `lead` ranges are a quarter as long, so that the first frames of a
-        pass come back from the workers sooner (the rest of the cuts do not move).
+        pass come back from the workers sooner; the later ones are `range_bytes` apart.
 
     Yields
     ------
