@@ -208,6 +208,21 @@ def test_phi_of_one_disk_half_inside_the_window():
     assert ds.n_in_window.values.tolist() == [0, 0]  # its centre is on the edge, not inside
 
 
+def test_an_area_fraction_above_one_warns_that_the_run_is_not_a_monolayer():
+    """Disks stacked at one spot in x-z (a 3D bed seen as quasi-2D): phi > 1 is no area
+    fraction of a monolayer, and the summary says so; one disk does not warn."""
+    def phi_and_warnings(n):
+        rows = [(step, k + 1, XC, 2e-3, 0.0, -0.1) for step in (0, 10) for k in range(n)]
+        ds = analyze_tables({"frames": frames_table(0, 100, 10),
+                             "samples": samples_table(rows)}, make_attrs())
+        return float(ds.phi), [w for w in summary(ds)["warnings"] if "monolayer" in w]
+
+    phi, said = phi_and_warnings(25)  # 25 whole disks on one centre
+    assert phi == pytest.approx(25 * np.pi * R**2 / D**2, rel=1e-12) and phi > 1
+    assert len(said) == 1 and said[0].startswith(f"phi = {phi:.3g} > 1")
+    assert phi_and_warnings(1)[1] == []
+
+
 def test_temperature_and_gamma_star():
     v = 0.1
     rows = []
