@@ -448,12 +448,12 @@ def sample_family(tables: dict[str, Table], box: WindowBox, rec: Record,
         if sample_flowing.any():
             res = block_average(phi_series[sample_flowing])
             phi, phi_err = res.mean, res.stderr
-            if not box.is_3d and phi > 1:  # grains stacked in depth: not a monolayer
+            if not box.is_3d and phi > 1:  # disks of a monolayer cannot cover more
                 warnings.append(
-                    f"phi = {phi:.3g} > 1: the window's area fraction counts grains stacked "
-                    "in depth, so this run is not a quasi-2D monolayer and phi, Gamma* and "
-                    "the window counts mean little; for a 3D packing give a volume with "
-                    "--window-box XLO:XHI,YLO:YHI,ZLO:ZHI (m)")
+                    f"phi = {phi:.3g} > 1: the grains' disks overlap in the window (x-z), so "
+                    "this run is not a quasi-2D monolayer (grains stacked in depth, or "
+                    "overlapping) and phi and Gamma* mean little; for a 3D packing give a "
+                    "volume with --window-box XLO:XHI,YLO:YHI,ZLO:ZHI (m)")
         temps, temp, temp_err, temp_series = _temperature(ss, sample_flowing)
         pdfs = velocity_pdfs(ss, sample_flowing, u_edges)
         if has_outlet:
