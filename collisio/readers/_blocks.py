@@ -28,7 +28,7 @@ from collisio.jit import njit
 from collisio.readers import _kernels as K
 from collisio.readers._build import _plan, skipped_columns
 from collisio.readers._header import TEXT, FrameHeader
-from collisio.readers._parse import digits_of
+from collisio.readers._parse import digits_of, text_mask
 from collisio.readers.block import FrameBlock
 from collisio.readers.frame import Frame
 from collisio.readers.units import DIMENSIONS, UnitStyle
@@ -296,9 +296,7 @@ def template_of(raw: bytes, header: FrameHeader, keep: frozenset[str] | None = N
     plan = _plan(header.columns)
     ncols = len(header.columns)
     skip = skipped_columns(header.columns, keep)
-    text = np.zeros(ncols, dtype=np.uint8)
-    text[list(header.text)] = 1
-    text[list(skip)] = 1
+    text = text_mask(header, skip)  # the per-frame parse's mask: the same columns read past
     intcol = np.zeros(ncols, dtype=np.uint8)
     intcol[[k for k in plan.int_cols if not text[k]]] = 1
     return _Template(header, _lit(lines[4] + b"\n"), _lit(lines[8] + b"\n"), text, intcol,
