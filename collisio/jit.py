@@ -283,13 +283,14 @@ def initialize_runtime(target_context: Any, folder: str | None) -> None:
     with global_compiler_lock:
         if rtsys._init:
             return
-        fresh = []
+        fresh = False
 
         def provide(ctx: Any) -> Any:
             # called by numba's initialize once the C helpers its code links to are known
+            nonlocal fresh
             library = _load_nrt(codegen, path)
             if library is None:
-                fresh.append(True)
+                fresh = True
                 library = _compiled_nrt(ctx)
             return library
 
